@@ -1,0 +1,19 @@
+# TD3 (Fujimoto et al. 2018): twin critics, target policy smoothing, delayed actor.
+defaults:
+  - base_algo
+  - _self_
+
+name: td3
+hidden_sizes: [256, 256]
+actor_lr: 3.0e-4
+critic_lr: 3.0e-4
+gamma: 0.99
+tau: 0.005
+batch_size: 256
+exploration_noise: 0.1
+n_critics: 2
+policy_delay: 2
+target_noise: 0.2
+target_noise_clip: 0.5
+gradient_steps: 1
+td_priority: max      # PER priority from the twin critics: max or mean of |TD error|

@@ -1,0 +1,31 @@
+# Top-level config of `python -m erci.train`. Groups mirror the modules they configure:
+# algo/ -> erci/agents, buffer/ -> erci/replay, env/ -> erci/envs, causal/ -> erci/causal,
+# profile/ -> the run's budget. Every value is checked against erci/config.py.
+defaults:
+  - algo: td3
+  - buffer: uniform
+  - env: reacher
+  - profile: quick
+  - _self_
+
+seed: 0
+device: auto          # auto | cpu | cuda | cuda:N
+torch_threads: 1      # 0 = torch's default; 1 suits parallel sweeps on small CPUs
+results_dir: results/raw
+run_dir: null         # default: <results_dir>/<profile>/<env>/<algo>-<buffer>/seed_<seed>
+causal: {}
+
+logging:
+  progress_bar: true
+  wandb: false
+  wandb_project: erci
+  wandb_mode: offline  # offline works with no network; `wandb sync` later
+
+hydra:
+  run:
+    dir: ${results_dir}/${profile.name}/${env.name}/${algo.name}-${buffer.name}/seed_${seed}
+  sweep:
+    dir: ${results_dir}
+    subdir: ${profile.name}/${env.name}/${algo.name}-${buffer.name}/seed_${seed}
+  job:
+    chdir: false

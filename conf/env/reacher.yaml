@@ -1,0 +1,9 @@
+# gymnasium MuJoCo Reacher-v5: 50 steps per episode, random policy about -43.
+defaults:
+  - base_env
+  - _self_
+
+name: reacher
+id: Reacher-v5
+family: gym
+learning_starts: 1000

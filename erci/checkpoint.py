@@ -1,0 +1,74 @@
+"""Atomic, safe-to-load checkpoints of a whole training run.
+
+Written with ``torch.save`` and read with ``torch.load(weights_only=True)``: only
+tensors, numbers, strings and containers, no pickled code. RNG states that are not
+tensors are stored as JSON strings.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+FORMAT_VERSION = 1
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint that cannot be used; the message says which file and why."""
+
+
+def rng_state(rng: np.random.Generator) -> dict[str, Any]:
+    return {
+        "numpy": json.dumps(rng.bit_generator.state),
+        "python": json.dumps(random.getstate()),
+        "torch": torch.get_rng_state(),
+    }
+
+
+def restore_rng(rng: np.random.Generator, state: dict[str, Any]) -> None:
+    rng.bit_generator.state = json.loads(state["numpy"])
+    version, internal, gauss = json.loads(state["python"])
+    random.setstate((version, tuple(internal), gauss))
+    torch.set_rng_state(state["torch"])
+
+
+def save(path: Path, payload: dict[str, Any]) -> None:
+    """Write to a temporary file and rename it over the old checkpoint, so a kill in
+    the middle of a save leaves the previous checkpoint intact."""
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    torch.save({"format_version": FORMAT_VERSION, **payload}, tmp)
+    with open(tmp, "rb") as f:
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def load(path: Path) -> dict[str, Any]:
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises several types for truncated/garbled files
+        raise CheckpointError(
+            f"checkpoint {path} is corrupt or unreadable ({type(exc).__name__}: {exc}). "
+            "Delete it to restart this run from scratch (its episodes.csv is then regenerated)."
+        ) from exc
+    if not isinstance(state, dict) or state.get("format_version") != FORMAT_VERSION:
+        raise CheckpointError(f"checkpoint {path} has an unknown format (expected version {FORMAT_VERSION})")
+    return state
+
+
+def config_diff(saved: dict, current: dict, prefix: str = "") -> list[str]:
+    """Dotted keys whose values differ between two nested config dicts."""
+    diffs: list[str] = []
+    for key in sorted(set(saved) | set(current)):
+        a, b = saved.get(key, "<missing>"), current.get(key, "<missing>")
+        name = f"{prefix}{key}"
+        if isinstance(a, dict) and isinstance(b, dict):
+            diffs += config_diff(a, b, name + ".")
+        elif a != b:
+            diffs.append(f"{name}: saved {a!r}, now {b!r}")
+    return diffs

@@ -1,0 +1,250 @@
+"""Structured configuration: the schema every Hydra config is checked against.
+
+Hydra composes YAML groups from ``conf/``; :func:`load_config` merges the result onto
+these dataclasses (so an unknown key or a value of the wrong type fails with the key's
+name) and :func:`validate` checks ranges and cross-field constraints before any
+environment or network is built.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+
+class ConfigError(ValueError):
+    """An invalid configuration value; the message names the offending key."""
+
+
+@dataclass
+class AlgoConfig:
+    """DDPG and TD3 share this schema: DDPG is TD3 with one critic, no target smoothing
+    and policy delay 1."""
+
+    name: str = "td3"
+    hidden_sizes: list[int] = field(default_factory=lambda: [256, 256])
+    actor_lr: float = 3e-4
+    critic_lr: float = 3e-4
+    gamma: float = 0.99
+    tau: float = 0.005
+    batch_size: int = 256
+    exploration_noise: float = 0.1
+    n_critics: int = 2
+    policy_delay: int = 2
+    target_noise: float = 0.2
+    target_noise_clip: float = 0.5
+    gradient_steps: int = 1
+    td_priority: str = "max"
+
+
+@dataclass
+class BufferConfig:
+    """Replay pool and sampler. Fields unused by a sampler are ignored by it."""
+
+    name: str = "uniform"
+    capacity: int = 1_000_000
+    # PER (Schaul et al. 2016)
+    alpha: float = 0.6
+    beta_start: float = 0.4
+    beta_end: float = 1.0
+    priority_eps: float = 1e-6
+    # ERCI / PERCI (paper Eq. 6 and the temporary buffer)
+    eta: float = 0.5
+    temperature: float = 1.0
+    temp_capacity: int = 100_000
+    importance_sampling: bool = False
+    signed_strength: bool = False
+
+
+@dataclass
+class EnvConfig:
+    """One environment of the study; ``kwargs`` go to ``gymnasium.make`` and
+    ``highway_config`` to highway-env's ``configure`` (full top-level keys)."""
+
+    name: str = "pendulum"
+    id: str = "Pendulum-v1"
+    family: str = "gym"
+    learning_starts: int = 1000
+    max_episode_steps: int | None = None
+    fast: bool = False
+    fast_id: str | None = None
+    kwargs: dict[str, Any] = field(default_factory=dict)
+    highway_config: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class ProfileConfig:
+    """Budget of a run: how many episodes, how often to checkpoint."""
+
+    name: str = "quick"
+    episodes: int = 100
+    env_episodes: dict[str, int] = field(default_factory=dict)
+    seeds: list[int] = field(default_factory=lambda: [0])
+    checkpoint_every: int = 10
+
+
+@dataclass
+class LoggingConfig:
+    progress_bar: bool = True
+    wandb: bool = False
+    wandb_project: str = "erci"
+    wandb_mode: str = "offline"
+
+
+@dataclass
+class RunConfig:
+    """The composed configuration of one training run."""
+
+    algo: AlgoConfig = field(default_factory=AlgoConfig)
+    buffer: BufferConfig = field(default_factory=BufferConfig)
+    env: EnvConfig = field(default_factory=EnvConfig)
+    profile: ProfileConfig = field(default_factory=ProfileConfig)
+    logging: LoggingConfig = field(default_factory=LoggingConfig)
+    causal: dict[str, Any] = field(default_factory=dict)
+    seed: int = 0
+    device: str = "auto"
+    torch_threads: int = 1
+    results_dir: str = "results/raw"
+    run_dir: str | None = None
+
+
+_SCHEMAS: dict[str, type] = {"AlgoConfig": AlgoConfig, "BufferConfig": BufferConfig, "EnvConfig": EnvConfig,
+                             "ProfileConfig": ProfileConfig, "LoggingConfig": LoggingConfig}
+
+ALGOS = ("ddpg", "td3")
+BUFFERS = ("uniform", "per", "erci", "perci")
+ENV_FAMILIES = ("gym", "highway")
+
+
+def load_config(cfg: DictConfig | dict) -> RunConfig:
+    """Merge a composed config onto the schema and validate it.
+
+    Raises :class:`ConfigError` naming the key for unknown keys, wrong types and
+    out-of-range values.
+    """
+    raw = cfg if isinstance(cfg, DictConfig) else OmegaConf.create(cfg)
+    raw = OmegaConf.masked_copy(raw, [k for k in raw if k != "hydra"]) if "hydra" in raw else raw
+    unknown = _unknown_keys(OmegaConf.to_container(raw, resolve=False), RunConfig)
+    if unknown:
+        raise ConfigError(f"invalid config key '{unknown[0]}': not a known option"
+                          + (f" (also unknown: {', '.join(unknown[1:])})" if len(unknown) > 1 else ""))
+    try:
+        merged = OmegaConf.merge(OmegaConf.structured(RunConfig), raw)
+        run: RunConfig = OmegaConf.to_object(merged)  # type: ignore[assignment]
+    except OmegaConfBaseException as exc:
+        key = getattr(exc, "full_key", None) or "?"
+        raise ConfigError(f"invalid config key '{key}': {exc.msg if hasattr(exc, 'msg') else exc}") from exc
+    validate(run)
+    return run
+
+
+def _unknown_keys(node: Any, schema: type, prefix: str = "") -> list[str]:
+    """Dotted keys present in ``node`` that the dataclass ``schema`` does not define
+    (OmegaConf drops keys that were force-added onto a typed node, so check first)."""
+    if not isinstance(node, dict):
+        return []
+    fields = {f.name: f for f in dataclasses.fields(schema)}
+    out: list[str] = []
+    for key, value in node.items():
+        if key not in fields:
+            out.append(f"{prefix}{key}")
+            continue
+        ftype = fields[key].type
+        sub = _SCHEMAS.get(ftype if isinstance(ftype, str) else getattr(ftype, "__name__", ""))
+        if sub is not None:
+            out += _unknown_keys(value, sub, f"{prefix}{key}.")
+    return out
+
+
+def _check(ok: bool, key: str, message: str) -> None:
+    if not ok:
+        raise ConfigError(f"invalid config key '{key}': {message}")
+
+
+def validate(c: RunConfig) -> None:
+    """Check ranges and cross-field constraints; raise ConfigError naming the key."""
+    a, b, e, p = c.algo, c.buffer, c.env, c.profile
+    _check(a.name in ALGOS, "algo.name", f"must be one of {ALGOS}, got {a.name!r}")
+    _check(len(a.hidden_sizes) >= 1 and all(h > 0 for h in a.hidden_sizes), "algo.hidden_sizes",
+           f"needs at least one positive layer size, got {a.hidden_sizes}")
+    for key, val in (("actor_lr", a.actor_lr), ("critic_lr", a.critic_lr)):
+        _check(val > 0 and math.isfinite(val), f"algo.{key}", f"must be > 0, got {val}")
+    _check(0.0 <= a.gamma < 1.0, "algo.gamma", f"must lie in [0, 1), got {a.gamma}")
+    _check(0.0 < a.tau <= 1.0, "algo.tau", f"must lie in (0, 1], got {a.tau}")
+    _check(a.batch_size > 0, "algo.batch_size", f"must be > 0, got {a.batch_size}")
+    _check(a.exploration_noise >= 0, "algo.exploration_noise", f"must be >= 0, got {a.exploration_noise}")
+    _check(a.n_critics in (1, 2), "algo.n_critics", f"must be 1 (DDPG) or 2 (TD3), got {a.n_critics}")
+    _check(a.policy_delay >= 1, "algo.policy_delay", f"must be >= 1, got {a.policy_delay}")
+    _check(a.target_noise >= 0, "algo.target_noise", f"must be >= 0, got {a.target_noise}")
+    _check(a.target_noise_clip >= 0, "algo.target_noise_clip", f"must be >= 0, got {a.target_noise_clip}")
+    _check(a.gradient_steps >= 1, "algo.gradient_steps", f"must be >= 1, got {a.gradient_steps}")
+    _check(a.td_priority in ("max", "mean"), "algo.td_priority", f"must be 'max' or 'mean', got {a.td_priority!r}")
+
+    _check(b.name in BUFFERS, "buffer.name", f"must be one of {BUFFERS}, got {b.name!r}")
+    _check(b.capacity > 0, "buffer.capacity", f"must be > 0, got {b.capacity}")
+    _check(a.batch_size <= b.capacity, "algo.batch_size",
+           f"batch size {a.batch_size} is larger than buffer.capacity {b.capacity}")
+    _check(b.alpha >= 0, "buffer.alpha", f"must be >= 0, got {b.alpha}")
+    _check(0 <= b.beta_start <= 1, "buffer.beta_start", f"must lie in [0, 1], got {b.beta_start}")
+    _check(0 <= b.beta_end <= 1, "buffer.beta_end", f"must lie in [0, 1], got {b.beta_end}")
+    _check(b.priority_eps > 0, "buffer.priority_eps", f"must be > 0, got {b.priority_eps}")
+    _check(0 <= b.eta <= 1, "buffer.eta", f"must lie in [0, 1] (it is the largest mixing weight), got {b.eta}")
+    _check(b.temperature > 0, "buffer.temperature", f"must be > 0, got {b.temperature}")
+    temp = b.temp_capacity
+    _check(temp > 0, "buffer.temp_capacity", f"must be > 0, got {temp}")
+    if b.name in ("erci", "perci"):
+        _check(temp <= b.capacity, "buffer.temp_capacity",
+               f"temporary buffer ({temp}) cannot exceed buffer.capacity ({b.capacity}): "
+               "transitions would be overwritten before they are analysed")
+
+    _check(e.family in ENV_FAMILIES, "env.family", f"must be one of {ENV_FAMILIES}, got {e.family!r}")
+    _check(bool(e.id), "env.id", "must be a gymnasium environment id")
+    _check(e.learning_starts >= 0, "env.learning_starts", f"must be >= 0, got {e.learning_starts}")
+    _check(e.max_episode_steps is None or e.max_episode_steps > 0, "env.max_episode_steps",
+           f"must be > 0 or null, got {e.max_episode_steps}")
+
+    _check(p.episodes > 0, "profile.episodes", f"must be > 0, got {p.episodes}")
+    for env_name, n in p.env_episodes.items():
+        _check(n > 0, f"profile.env_episodes.{env_name}", f"must be > 0, got {n}")
+    _check(p.checkpoint_every > 0, "profile.checkpoint_every", f"must be > 0, got {p.checkpoint_every}")
+    _check(c.seed >= 0, "seed", f"must be >= 0, got {c.seed}")
+    _check(c.device in ("auto", "cpu", "cuda") or c.device.startswith("cuda:"), "device",
+           f"must be auto, cpu or cuda[:N], got {c.device!r}")
+    _check(c.torch_threads >= 0, "torch_threads", f"must be >= 0 (0 = torch default), got {c.torch_threads}")
+    _check(c.logging.wandb_mode in ("online", "offline", "disabled"), "logging.wandb_mode",
+           f"must be online, offline or disabled, got {c.logging.wandb_mode!r}")
+
+
+def n_episodes(c: RunConfig) -> int:
+    """Episode budget of this run: the profile's per-environment value if it has one."""
+    return int(c.profile.env_episodes.get(c.env.name, c.profile.episodes))
+
+
+def semantic_dict(c: RunConfig) -> dict[str, Any]:
+    """The part of the config that determines results (used to detect a mismatched resume)."""
+    d = OmegaConf.to_container(OmegaConf.structured(c), resolve=True)
+    assert isinstance(d, dict)
+    for k in ("logging", "run_dir", "results_dir", "device", "torch_threads"):
+        d.pop(k, None)
+    d["profile"].pop("checkpoint_every", None)
+    d["profile"].pop("seeds", None)
+    return d
+
+
+def register_schemas() -> None:
+    """Register the dataclasses as Hydra schemas, so every YAML option of a group is
+    type-checked at composition and every schema key can be overridden from the CLI."""
+    from hydra.core.config_store import ConfigStore
+
+    cs = ConfigStore.instance()
+    cs.store(group="algo", name="base_algo", node=AlgoConfig)
+    cs.store(group="buffer", name="base_buffer", node=BufferConfig)
+    cs.store(group="env", name="base_env", node=EnvConfig)
+
+
+register_schemas()

@@ -1,0 +1,84 @@
+"""Build the study's environments with one interface: flat float32 observations and
+actions rescaled to [-1, 1], so agents and replay never see environment specifics."""
+
+from __future__ import annotations
+
+import copy
+import logging
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.wrappers import FlattenObservation, RescaleAction, TransformObservation
+
+from erci.config import ConfigError, EnvConfig
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class EnvSpec:
+    """What the agent needs to know about an environment."""
+
+    obs_dim: int
+    act_dim: int
+    env_id: str
+    max_episode_steps: int | None
+
+
+def make_env(cfg: EnvConfig) -> gym.Env:
+    """Create the environment described by ``cfg``.
+
+    highway-env environments are configured through ``config=`` at construction (its
+    ``configure`` replaces a top-level key whole, so the config files carry the full
+    ``action`` dict). Deprecation warnings from highway-env are turned into errors
+    so an out-of-date version id cannot slip into a study unnoticed.
+    """
+    env_id = cfg.fast_id if cfg.fast and cfg.fast_id else cfg.id
+    kwargs: dict[str, Any] = dict(cfg.kwargs)
+    if cfg.max_episode_steps is not None:
+        kwargs["max_episode_steps"] = cfg.max_episode_steps
+    if cfg.family == "highway":
+        import highway_env  # noqa: F401  (registers the ids)
+
+        kwargs["config"] = copy.deepcopy(dict(cfg.highway_config))
+    if env_id not in gym.registry:
+        raise ConfigError(f"invalid config key 'env.id': unknown environment id {env_id!r} (env={cfg.name})")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        env = gym.make(env_id, **kwargs)
+    for w in caught:
+        if "out of date" in str(w.message):
+            raise ConfigError(f"invalid config key 'env.id': {env_id} is deprecated by its library: {w.message}")
+    if not isinstance(env.action_space, gym.spaces.Box):
+        raise ConfigError(f"invalid config key 'env.id': {env_id} has a {type(env.action_space).__name__} action space; "
+                         "DDPG/TD3 need continuous (Box) actions")
+    if len(env.observation_space.shape or ()) != 1:
+        env = FlattenObservation(env)
+    low, high = env.action_space.low, env.action_space.high
+    if not (np.allclose(low, -1.0) and np.allclose(high, 1.0)):
+        ones = np.ones(low.shape, dtype=np.float32)
+        env = RescaleAction(env, -ones, ones)
+    if env.observation_space.dtype != np.float32:
+        box = env.observation_space
+        env = TransformObservation(
+            env, lambda o: np.asarray(o, dtype=np.float32),
+            gym.spaces.Box(box.low.astype(np.float32), box.high.astype(np.float32), dtype=np.float32),
+        )
+    return env
+
+
+def env_spec(env: gym.Env, env_id: str) -> EnvSpec:
+    obs_shape = env.observation_space.shape
+    act_shape = env.action_space.shape
+    assert obs_shape is not None and act_shape is not None
+    max_steps = env.spec.max_episode_steps if env.spec is not None else None
+    return EnvSpec(int(np.prod(obs_shape)), int(np.prod(act_shape)), env_id, max_steps)
+
+
+def episode_seed(run_seed: int, episode: int) -> int:
+    """Seed of one episode's reset: a pure function of (run seed, episode) so a resumed
+    run resets its environment exactly as the uninterrupted one did."""
+    return int(np.random.SeedSequence([run_seed, episode]).generate_state(1)[0])

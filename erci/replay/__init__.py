@@ -1,0 +1,77 @@
+"""Experience replay: ring storage plus one of four samplers (uniform, PER, ERCI, PERCI).
+
+This package knows nothing of the causal module: ERCI and PERCI take a strength
+provider (a callable) and call it when their temporary buffer is full.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from erci.replay.samplers import (
+    ERCISampler,
+    PERCISampler,
+    PERSampler,
+    Sampler,
+    StrengthProvider,
+    UniformSampler,
+)
+from erci.replay.storage import Batch, TransitionStorage, TransitionView
+from erci.replay.sum_tree import SumTree
+
+__all__ = ["Batch", "ReplayBuffer", "Sampler", "StrengthProvider", "SumTree", "TransitionStorage",
+           "TransitionView", "make_sampler"]
+
+
+def make_sampler(name: str, capacity: int, *, alpha: float = 0.6, beta_start: float = 0.4,
+                 beta_end: float = 1.0, priority_eps: float = 1e-6, eta: float = 0.5,
+                 temperature: float = 1.0, temp_capacity: int = 100_000,
+                 importance_sampling: bool = False, signed_strength: bool = False,
+                 provider: StrengthProvider | None = None) -> Sampler:
+    """Build a sampler by name; ERCI and PERCI need a strength provider."""
+    if name == "uniform":
+        return UniformSampler()
+    if name == "per":
+        return PERSampler(capacity, alpha, beta_start, beta_end, priority_eps)
+    if name in ("erci", "perci") and provider is None:
+        raise ValueError(f"buffer={name} needs a causal-strength provider")
+    if name == "erci":
+        assert provider is not None
+        return ERCISampler(capacity, provider, eta, temperature, temp_capacity, signed_strength,
+                           importance_sampling, beta_start, beta_end)
+    if name == "perci":
+        assert provider is not None
+        return PERCISampler(capacity, provider, eta, temperature, temp_capacity, alpha, beta_start,
+                            beta_end, priority_eps, signed_strength)
+    raise ValueError(f"buffer.name: unknown sampler {name!r}")
+
+
+class ReplayBuffer:
+    """Storage + sampler: what the training loop adds to and samples batches from."""
+
+    def __init__(self, storage: TransitionStorage, sampler: Sampler, device: torch.device) -> None:
+        self.storage, self.sampler, self.device = storage, sampler, device
+
+    def __len__(self) -> int:
+        return self.storage.size
+
+    def add(self, obs: np.ndarray, action: np.ndarray, reward: float, next_obs: np.ndarray,
+            terminated: bool, episode: int, step: int) -> int:
+        index = self.storage.add(obs, action, reward, next_obs, terminated, episode, step)
+        self.sampler.on_add(index, self.storage.size)
+        return index
+
+    def sample(self, batch_size: int, rng: np.random.Generator) -> Batch:
+        indices, weights = self.sampler.sample(batch_size, self.storage.size, rng)
+        return self.storage.batch(indices, weights, self.device)
+
+    def update_priorities(self, indices: np.ndarray, td_abs: np.ndarray) -> None:
+        self.sampler.update_priorities(indices, td_abs)
+
+    def state_dict(self) -> dict:
+        return {"storage": self.storage.state_dict(), "sampler": self.sampler.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.storage.load_state_dict(state["storage"])
+        self.sampler.load_state_dict(state["sampler"])

@@ -1,0 +1,381 @@
+"""The four replay samplers behind one small protocol.
+
+Every sampler answers ``sample`` with slot indices *and* importance weights (ones where
+unused), so the agent always minimises the weighted TD loss. ``update_priorities`` is
+a no-op where priorities are not used.
+
+ERCI and PERCI sample from a *mixture*: with probability ``mu`` a batch element comes
+from the causal weight tree (softmax of causal strengths), otherwise from the uniform /
+TD-priority part. The resulting probability of slot i is exactly the paper's
+``p_i = (1 - mu) * q_i + mu * w_i`` (q = 1/N for ERCI, the normalised TD priority for
+PERCI), while the leaves never need an O(N) rewrite when ``mu``, ``N`` or the priority
+total changes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Protocol
+
+import numpy as np
+
+from erci.replay.sum_tree import SumTree
+
+StrengthProvider = Callable[[np.ndarray], "np.ndarray | None"]
+"""Maps storage slots to causal strengths (same length), or None when the analysis
+could not run; the slots then keep the mean weight."""
+
+
+def curriculum_mu(eta: float, episode: int, max_episodes: int) -> float:
+    """Paper Eq. 6: mu = eta * sqrt(E_max^2 - E_cur^2) / E_max (E counted in episodes,
+    the first episode being E_cur = 0, so mu starts at eta and reaches 0 at E_max)."""
+    e = min(max(episode, 0), max_episodes)
+    return eta * math.sqrt(max_episodes**2 - e**2) / max_episodes
+
+
+def linear_schedule(start: float, end: float, episode: int, max_episodes: int) -> float:
+    frac = min(max(episode / max(max_episodes, 1), 0.0), 1.0)
+    return start + (end - start) * frac
+
+
+def importance_weights(probs: np.ndarray, size: int, beta: float) -> np.ndarray:
+    """(N * P(i))^-beta normalised by the batch maximum (Schaul et al. 2016, Alg. 1)."""
+    w = (size * probs) ** (-beta)
+    return (w / w.max()).astype(np.float32)
+
+
+class Sampler(Protocol):
+    """What the training loop needs from a replay sampler."""
+
+    name: str
+
+    def on_add(self, index: int, size: int) -> None: ...
+    def sample(self, batch_size: int, size: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]: ...
+    def update_priorities(self, indices: np.ndarray, td_abs: np.ndarray) -> None: ...
+    def set_progress(self, episode: int, max_episodes: int) -> None: ...
+    def stats(self, size: int) -> dict[str, float]: ...
+    def state_dict(self) -> dict: ...
+    def load_state_dict(self, state: dict) -> None: ...
+
+
+class UniformSampler:
+    """Classic experience replay: every stored transition equally likely."""
+
+    name = "uniform"
+
+    def on_add(self, index: int, size: int) -> None:
+        pass
+
+    def sample(self, batch_size: int, size: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        return rng.integers(0, size, batch_size), np.ones(batch_size, dtype=np.float32)
+
+    def update_priorities(self, indices: np.ndarray, td_abs: np.ndarray) -> None:
+        pass
+
+    def set_progress(self, episode: int, max_episodes: int) -> None:
+        pass
+
+    def stats(self, size: int) -> dict[str, float]:
+        return {}
+
+    def state_dict(self) -> dict:
+        return {}
+
+    def load_state_dict(self, state: dict) -> None:
+        pass
+
+
+class TDPriorities:
+    """Proportional TD priorities p_i = (|delta_i| + eps)^alpha in a sum tree; new
+    transitions enter at the largest priority seen so far."""
+
+    def __init__(self, capacity: int, alpha: float, eps: float) -> None:
+        self.tree = SumTree(capacity)
+        self.alpha, self.eps = alpha, eps
+        self.max_priority = 1.0
+
+    def on_add(self, index: int) -> None:
+        self.tree.set([index], self.max_priority**self.alpha)
+
+    def update(self, indices: np.ndarray, td_abs: np.ndarray) -> None:
+        p = np.abs(np.asarray(td_abs, dtype=np.float64)) + self.eps
+        self.tree.set(indices, p**self.alpha)
+        self.max_priority = max(self.max_priority, float(p.max()))
+
+    def probs(self, indices: np.ndarray) -> np.ndarray:
+        return self.tree.get(indices) / self.tree.total
+
+    def state_dict(self) -> dict:
+        import torch
+
+        return {"leaves": torch.from_numpy(self.tree.leaves.copy()), "max_priority": self.max_priority}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.tree.rebuild(state["leaves"].numpy())
+        self.max_priority = float(state["max_priority"])
+
+
+class PERSampler:
+    """Proportional prioritized experience replay (Schaul et al. 2016)."""
+
+    name = "per"
+
+    def __init__(self, capacity: int, alpha: float, beta_start: float, beta_end: float, eps: float) -> None:
+        self.td = TDPriorities(capacity, alpha, eps)
+        self.beta_start, self.beta_end = beta_start, beta_end
+        self.beta = beta_start
+
+    def on_add(self, index: int, size: int) -> None:
+        self.td.on_add(index)
+
+    def sample(self, batch_size: int, size: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        idx = self.td.tree.sample(batch_size, rng)
+        return idx, importance_weights(self.td.probs(idx), size, self.beta)
+
+    def update_priorities(self, indices: np.ndarray, td_abs: np.ndarray) -> None:
+        self.td.update(indices, td_abs)
+
+    def set_progress(self, episode: int, max_episodes: int) -> None:
+        self.beta = linear_schedule(self.beta_start, self.beta_end, episode, max_episodes)
+
+    def stats(self, size: int) -> dict[str, float]:
+        return {"beta": self.beta, "mean_priority": self.td.tree.total / max(size, 1)}
+
+    def state_dict(self) -> dict:
+        return {"td": self.td.state_dict(), "beta": self.beta}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.td.load_state_dict(state["td"])
+        self.beta = float(state["beta"])
+
+
+class TemporaryIndexBuffer:
+    """Indices of the transitions added since the last causal analysis (paper: 100,000)."""
+
+    def __init__(self, capacity: int) -> None:
+        self.capacity = int(capacity)
+        self.indices = np.zeros(self.capacity, dtype=np.int64)
+        self.count = 0
+
+    def push(self, index: int) -> bool:
+        """Record a slot; True when the buffer has just become full."""
+        self.indices[self.count] = index
+        self.count += 1
+        return self.count == self.capacity
+
+    def drain(self) -> np.ndarray:
+        out = self.indices[:self.count].copy()
+        self.count = 0
+        return out
+
+
+class CausalWeights:
+    """Causal replay weights w = softmax(tau / T) over the stored transitions.
+
+    ``strength`` holds tau per slot (NaN = not analysed yet). The tree holds the
+    unnormalised softmax terms exp((tau - max tau) / T); slots without a strength hold
+    the mean term of the analysed ones (1 before any analysis, i.e. uniform).
+    """
+
+    def __init__(self, capacity: int, temperature: float, signed: bool) -> None:
+        self.tree = SumTree(capacity)
+        self.temperature = temperature
+        self.signed = signed
+        self.strength = np.full(capacity, np.nan, dtype=np.float64)
+        self.fill = 1.0
+        self.n_refreshes = 0
+
+    def on_add(self, index: int) -> None:
+        self.strength[index] = np.nan
+        self.tree.set([index], self.fill)
+
+    def refresh(self, indices: np.ndarray, strengths: np.ndarray, size: int) -> None:
+        s = np.asarray(strengths, dtype=np.float64)
+        if s.shape != indices.shape:
+            raise ValueError(f"strength provider returned {s.shape} values for {indices.shape} transitions")
+        if not np.all(np.isfinite(s)):
+            raise ValueError("strength provider returned non-finite strengths")
+        self.strength[indices] = s if self.signed else np.abs(s)
+        self.n_refreshes += 1
+        self._recompute(size)
+
+    def _recompute(self, size: int) -> None:
+        leaves = np.zeros(self.tree.capacity)
+        tau = self.strength[:size]
+        known = np.isfinite(tau)
+        if known.any():
+            x = tau[known] / self.temperature
+            terms = np.exp(x - x.max())
+            leaves[:size][known] = terms
+            self.fill = float(terms.mean())
+        else:
+            self.fill = 1.0
+        leaves[:size][~known] = self.fill
+        self.tree.rebuild(leaves)
+
+    def probs(self, indices: np.ndarray) -> np.ndarray:
+        return self.tree.get(indices) / self.tree.total
+
+    def stats(self, size: int) -> dict[str, float]:
+        leaves = self.tree.leaves[:size]
+        p = leaves / leaves.sum()
+        nz = p[p > 0]
+        entropy = float(-(nz * np.log(nz)).sum())
+        return {
+            "causal_weight_entropy": entropy / math.log(size) if size > 1 else 1.0,
+            "causal_fraction": float(np.isfinite(self.strength[:size]).mean()),
+            "causal_refreshes": float(self.n_refreshes),
+        }
+
+    def state_dict(self) -> dict:
+        import torch
+
+        return {"strength": torch.from_numpy(self.strength.copy()), "fill": self.fill,
+                "leaves": torch.from_numpy(self.tree.leaves.copy()), "n_refreshes": self.n_refreshes}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.strength[:] = state["strength"].numpy()
+        self.fill = float(state["fill"])
+        self.tree.rebuild(state["leaves"].numpy())
+        self.n_refreshes = int(state["n_refreshes"])
+
+
+class _CausalMixture:
+    """Shared machinery of ERCI and PERCI: causal weights, curriculum mu, temporary buffer."""
+
+    name = "causal"
+
+    def __init__(self, capacity: int, provider: StrengthProvider, eta: float, temperature: float,
+                 temp_capacity: int, signed: bool) -> None:
+        self.causal = CausalWeights(capacity, temperature, signed)
+        self.temp = TemporaryIndexBuffer(temp_capacity)
+        self.provider = provider
+        self.eta = eta
+        self.mu = eta
+        self.failed_refreshes = 0
+
+    def _on_add_causal(self, index: int, size: int) -> None:
+        self.causal.on_add(index)
+        if self.temp.push(index):
+            indices = self.temp.drain()
+            strengths = self.provider(indices)
+            if strengths is None:
+                self.failed_refreshes += 1
+            else:
+                self.causal.refresh(indices, strengths, size)
+
+    def _mixture_indices(self, base: Callable[[int], np.ndarray], batch_size: int,
+                         rng: np.random.Generator) -> np.ndarray:
+        from_causal = rng.random(batch_size) < self.mu
+        idx = np.empty(batch_size, dtype=np.int64)
+        k = int(from_causal.sum())
+        if k:
+            idx[from_causal] = self.causal.tree.sample(k, rng)
+        if k < batch_size:
+            idx[~from_causal] = base(batch_size - k)
+        return idx
+
+    def set_progress(self, episode: int, max_episodes: int) -> None:
+        self.mu = curriculum_mu(self.eta, episode, max_episodes)
+
+    def _stats(self, size: int) -> dict[str, float]:
+        return {"mu": self.mu, **self.causal.stats(size), "failed_refreshes": float(self.failed_refreshes)}
+
+    def _state(self) -> dict:
+        import torch
+
+        return {"causal": self.causal.state_dict(), "mu": self.mu, "failed": self.failed_refreshes,
+                "temp_indices": torch.from_numpy(self.temp.indices[:self.temp.count].copy())}
+
+    def _load(self, state: dict) -> None:
+        self.causal.load_state_dict(state["causal"])
+        self.mu = float(state["mu"])
+        self.failed_refreshes = int(state["failed"])
+        t = state["temp_indices"].numpy()
+        self.temp.count = len(t)
+        self.temp.indices[:len(t)] = t
+
+
+class ERCISampler(_CausalMixture):
+    """ERCI: p_i = (1 - mu) / N + mu * w_i (paper Eq. 6 curriculum); IS correction optional."""
+
+    name = "erci"
+
+    def __init__(self, capacity: int, provider: StrengthProvider, eta: float, temperature: float,
+                 temp_capacity: int, signed: bool = False, importance_sampling: bool = False,
+                 beta_start: float = 0.4, beta_end: float = 1.0) -> None:
+        super().__init__(capacity, provider, eta, temperature, temp_capacity, signed)
+        self.importance_sampling = importance_sampling
+        self.beta_start, self.beta_end, self.beta = beta_start, beta_end, beta_start
+
+    def on_add(self, index: int, size: int) -> None:
+        self._on_add_causal(index, size)
+
+    def probs(self, indices: np.ndarray, size: int) -> np.ndarray:
+        return (1.0 - self.mu) / size + self.mu * self.causal.probs(indices)
+
+    def sample(self, batch_size: int, size: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        idx = self._mixture_indices(lambda n: rng.integers(0, size, n), batch_size, rng)
+        if not self.importance_sampling:
+            return idx, np.ones(batch_size, dtype=np.float32)
+        return idx, importance_weights(self.probs(idx, size), size, self.beta)
+
+    def update_priorities(self, indices: np.ndarray, td_abs: np.ndarray) -> None:
+        pass
+
+    def set_progress(self, episode: int, max_episodes: int) -> None:
+        super().set_progress(episode, max_episodes)
+        self.beta = linear_schedule(self.beta_start, self.beta_end, episode, max_episodes)
+
+    def stats(self, size: int) -> dict[str, float]:
+        return self._stats(size)
+
+    def state_dict(self) -> dict:
+        return {**self._state(), "beta": self.beta}
+
+    def load_state_dict(self, state: dict) -> None:
+        self._load(state)
+        self.beta = float(state["beta"])
+
+
+class PERCISampler(_CausalMixture):
+    """PERCI: p_i = (1 - mu) * p_td_i / sum(p_td) + mu * w_i; IS weights from p_i."""
+
+    name = "perci"
+
+    def __init__(self, capacity: int, provider: StrengthProvider, eta: float, temperature: float,
+                 temp_capacity: int, alpha: float, beta_start: float, beta_end: float, eps: float,
+                 signed: bool = False) -> None:
+        super().__init__(capacity, provider, eta, temperature, temp_capacity, signed)
+        self.td = TDPriorities(capacity, alpha, eps)
+        self.beta_start, self.beta_end, self.beta = beta_start, beta_end, beta_start
+
+    def on_add(self, index: int, size: int) -> None:
+        self.td.on_add(index)
+        self._on_add_causal(index, size)
+
+    def probs(self, indices: np.ndarray, size: int) -> np.ndarray:
+        return (1.0 - self.mu) * self.td.probs(indices) + self.mu * self.causal.probs(indices)
+
+    def sample(self, batch_size: int, size: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        idx = self._mixture_indices(lambda n: self.td.tree.sample(n, rng), batch_size, rng)
+        return idx, importance_weights(self.probs(idx, size), size, self.beta)
+
+    def update_priorities(self, indices: np.ndarray, td_abs: np.ndarray) -> None:
+        self.td.update(indices, td_abs)
+
+    def set_progress(self, episode: int, max_episodes: int) -> None:
+        super().set_progress(episode, max_episodes)
+        self.beta = linear_schedule(self.beta_start, self.beta_end, episode, max_episodes)
+
+    def stats(self, size: int) -> dict[str, float]:
+        return {**self._stats(size), "beta": self.beta, "mean_priority": self.td.tree.total / max(size, 1)}
+
+    def state_dict(self) -> dict:
+        return {**self._state(), "td": self.td.state_dict(), "beta": self.beta}
+
+    def load_state_dict(self, state: dict) -> None:
+        self._load(state)
+        self.td.load_state_dict(state["td"])
+        self.beta = float(state["beta"])

@@ -1,0 +1,341 @@
+"""Training entry point: ``python -m erci.train algo=td3 buffer=erci env=racetrack seed=3``.
+
+This is the one module that wires environment, agent, replay sampler and causal-strength
+provider together. A run lives in a deterministic directory
+(``results/raw/<profile>/<env>/<algo>-<buffer>/seed_<n>/``); running the same command
+again resumes it from its last checkpoint, or does nothing if it is finished.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import platform
+import random
+import signal
+import sys
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from types import FrameType
+
+import numpy as np
+import torch
+from omegaconf import OmegaConf
+
+from erci import checkpoint as ckpt
+from erci.agents import TD3Agent
+from erci.config import (
+    ConfigError,
+    RunConfig,
+    load_config,
+    n_episodes,
+    semantic_dict,
+)
+from erci.envs import env_spec, episode_seed, make_env
+from erci.replay import ReplayBuffer, StrengthProvider, TransitionStorage, make_sampler
+from erci.results import EpisodeLog, read_rows
+
+log = logging.getLogger("erci.train")
+
+CHECKPOINT = "checkpoint.pt"
+SUMMARY = "summary.json"
+ProviderFactory = Callable[[RunConfig, TransitionStorage, Path], StrengthProvider]
+
+
+class Preempted(Exception):
+    """Raised after a checkpoint was written in response to SIGTERM/SIGUSR1/SIGINT."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(f"stopped by signal {signal.Signals(signum).name}")
+        self.signum = signum
+
+
+@dataclass
+class Counters:
+    episode: int = 0
+    total_steps: int = 0
+    elapsed: float = 0.0
+
+
+def run_directory(cfg: RunConfig) -> Path:
+    if cfg.run_dir:
+        return Path(cfg.run_dir)
+    return (Path(cfg.results_dir) / cfg.profile.name / cfg.env.name
+            / f"{cfg.algo.name}-{cfg.buffer.name}" / f"seed_{cfg.seed}")
+
+
+def resolve_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name.startswith("cuda") and not torch.cuda.is_available():
+        raise ConfigError("invalid config key 'device': CUDA was requested but torch sees no GPU")
+    return torch.device(name)
+
+
+def default_provider_factory(cfg: RunConfig, storage: TransitionStorage, run_dir: Path) -> StrengthProvider:
+    """The causal module as ERCI/PERCI's strength provider."""
+    try:
+        from erci.causal.provider import make_provider
+    except ImportError as exc:
+        raise ConfigError(f"invalid config key 'buffer': buffer={cfg.buffer.name} needs the causal module "
+                          f"(erci.causal), which could not be imported: {exc}") from exc
+    return make_provider(cfg, storage, run_dir)
+
+
+def _versions(env_id: str) -> dict[str, str]:
+    import gymnasium
+
+    out = {"python": platform.python_version(), "torch": str(torch.__version__), "numpy": np.__version__,
+           "gymnasium": gymnasium.__version__, "env_id": env_id}
+    for mod in ("highway_env", "mujoco"):
+        with contextlib.suppress(ImportError, AttributeError):
+            out[mod] = str(__import__(mod).__version__)
+    return out
+
+
+class _SignalFlag:
+    """Turns the first SIGTERM/SIGUSR1/SIGINT into a checkpoint at the episode's end;
+    a second SIGINT interrupts at once (the last periodic checkpoint still holds)."""
+
+    SIGNALS = (signal.SIGTERM, signal.SIGUSR1, signal.SIGINT)
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self._previous: dict[int, object] = {}
+
+    def __enter__(self) -> _SignalFlag:
+        for s in self.SIGNALS:
+            # Outside the main thread (some launchers) handlers cannot be set: run without.
+            with contextlib.suppress(ValueError):
+                self._previous[s] = signal.signal(s, self._handle)
+        return self
+
+    def _handle(self, signum: int, frame: FrameType | None) -> None:
+        if self.signum is not None and signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        self.signum = signum
+        log.warning("received %s: will checkpoint at the end of this episode", signal.Signals(signum).name)
+
+    def __exit__(self, *exc: object) -> None:
+        for s, h in self._previous.items():
+            signal.signal(s, h)  # type: ignore[arg-type]
+
+
+def train(cfg: RunConfig, run_dir: Path | None = None,
+          provider_factory: ProviderFactory | None = None) -> Path:
+    """Train one run to its episode budget (resuming if a checkpoint exists); return its directory."""
+    run_dir = Path(run_dir) if run_dir is not None else run_directory(cfg)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    if (run_dir / SUMMARY).exists():
+        log.info("run %s is already complete; nothing to do", run_dir)
+        return run_dir
+
+    device = resolve_device(cfg.device)
+    if cfg.torch_threads > 0:
+        torch.set_num_threads(cfg.torch_threads)
+    random.seed(cfg.seed)
+    torch.manual_seed(cfg.seed)
+    rng = np.random.default_rng(cfg.seed)
+
+    env = make_env(cfg.env)
+    env_id = env.spec.id if env.spec is not None else cfg.env.id
+    spec = env_spec(env, env_id)
+    agent = TD3Agent(spec.obs_dim, spec.act_dim, cfg.algo, device)
+    storage = TransitionStorage(cfg.buffer.capacity, spec.obs_dim, spec.act_dim)
+    provider = None
+    if cfg.buffer.name in ("erci", "perci"):
+        provider = (provider_factory or default_provider_factory)(cfg, storage, run_dir)
+    b = cfg.buffer
+    sampler = make_sampler(b.name, b.capacity, alpha=b.alpha, beta_start=b.beta_start, beta_end=b.beta_end,
+                           priority_eps=b.priority_eps, eta=b.eta, temperature=b.temperature,
+                           temp_capacity=b.temp_capacity, importance_sampling=b.importance_sampling,
+                           signed_strength=b.signed_strength, provider=provider)
+    buffer = ReplayBuffer(storage, sampler, device)
+    total_episodes = n_episodes(cfg)
+    starts = cfg.env.learning_starts
+    semantic = semantic_dict(cfg)
+    counters = _restore(run_dir, semantic, agent, buffer, rng)
+    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(
+        {"config": semantic, "run_dir": str(run_dir), "episodes": total_episodes,
+         "learning_starts": starts, "versions": _versions(env_id)})))
+
+    episodes = EpisodeLog(run_dir / "episodes.csv", keep_rows=counters.episode)
+    recent: deque[float] = deque(maxlen=10)
+    for _, row in zip(range(counters.episode), read_rows(run_dir / "episodes.csv")[1], strict=False):
+        recent.append(float(row[2]))
+    wandb_run = _wandb(cfg, run_dir, semantic)
+    bar = _progress(cfg, total_episodes, counters.episode)
+    start = time.perf_counter() - counters.elapsed
+    noise = cfg.algo.exploration_noise
+    try:
+        with _SignalFlag() as stop:
+            while counters.episode < total_episodes:
+                ep = counters.episode
+                sampler.set_progress(ep, total_episodes)
+                obs, _ = env.reset(seed=episode_seed(cfg.seed, ep))
+                ep_return, ep_len, done = 0.0, 0, False
+                critic_losses: list[float] = []
+                actor_losses: list[float] = []
+                while not done:
+                    if counters.total_steps < starts:
+                        action = rng.uniform(-1.0, 1.0, spec.act_dim).astype(np.float32)
+                    else:
+                        action = agent.act(obs)
+                        action = np.clip(action + noise * rng.standard_normal(spec.act_dim), -1.0, 1.0).astype(np.float32)
+                    next_obs, reward, terminated, truncated, _ = env.step(action)
+                    buffer.add(obs, action, float(reward), next_obs, bool(terminated), ep, ep_len)
+                    obs = next_obs
+                    ep_return += float(reward)
+                    ep_len += 1
+                    counters.total_steps += 1
+                    done = bool(terminated or truncated)
+                    if counters.total_steps >= starts:
+                        for _ in range(cfg.algo.gradient_steps):
+                            batch = buffer.sample(cfg.algo.batch_size, rng)
+                            info = agent.update(batch)
+                            buffer.update_priorities(batch.indices, info.td_abs)
+                            critic_losses.append(info.critic_loss)
+                            if info.actor_loss is not None:
+                                actor_losses.append(info.actor_loss)
+                counters.episode += 1
+                counters.elapsed = time.perf_counter() - start
+                recent.append(ep_return)
+                row = {"episode": ep, "env_steps": counters.total_steps, "return": ep_return,
+                       "length": ep_len, "wall_time": round(counters.elapsed, 3),
+                       "critic_loss": float(np.mean(critic_losses)) if critic_losses else None,
+                       "actor_loss": float(np.mean(actor_losses)) if actor_losses else None,
+                       **sampler.stats(storage.size)}
+                episodes.append(row)
+                if wandb_run is not None:
+                    wandb_run.log({k: v for k, v in row.items() if v is not None}, step=counters.total_steps)
+                bar.update(1)
+                bar.set_postfix(ma10=f"{np.mean(recent):.2f}",
+                                sps=f"{counters.total_steps / max(counters.elapsed, 1e-9):.0f}")
+                if stop.signum is not None or counters.episode % cfg.profile.checkpoint_every == 0:
+                    _save(run_dir, semantic, agent, buffer, rng, counters)
+                if stop.signum is not None:
+                    raise Preempted(stop.signum)
+    finally:
+        bar.close()
+        episodes.close()
+        env.close()
+        if wandb_run is not None:
+            wandb_run.finish()
+
+    torch.save({"actor": agent.actor.state_dict(), "critics": agent.critics.state_dict()},
+               run_dir / "final_model.pt")
+    summary = {"episodes": counters.episode, "env_steps": counters.total_steps,
+               "wall_time": round(counters.elapsed, 3), "last10_return": float(np.mean(recent))}
+    (run_dir / SUMMARY).write_text(json.dumps(summary, indent=2))
+    (run_dir / CHECKPOINT).unlink(missing_ok=True)
+    log.info("finished %s: %s", run_dir, summary)
+    return run_dir
+
+
+def _save(run_dir: Path, semantic: dict, agent: TD3Agent, buffer: ReplayBuffer,
+          rng: np.random.Generator, counters: Counters) -> None:
+    ckpt.save(run_dir / CHECKPOINT, {
+        "config": json.dumps(semantic, sort_keys=True),
+        "agent": agent.state_dict(),
+        "replay": buffer.state_dict(),
+        "rng": ckpt.rng_state(rng),
+        "counters": {"episode": counters.episode, "total_steps": counters.total_steps,
+                     "elapsed": counters.elapsed},
+    })
+
+
+def _restore(run_dir: Path, semantic: dict, agent: TD3Agent, buffer: ReplayBuffer,
+             rng: np.random.Generator) -> Counters:
+    """Load the run's checkpoint if there is one; refuse one made with another config."""
+    path = run_dir / CHECKPOINT
+    if not path.exists():
+        _, rows = read_rows(run_dir / "episodes.csv")
+        if rows:
+            _check_same_config(run_dir, semantic)
+            log.warning("%s has %d episodes but no checkpoint (killed before the first one): "
+                        "restarting from episode 0; the seeded run regenerates the same episodes",
+                        run_dir, len(rows))
+        return Counters()
+    state = ckpt.load(path)
+    diffs = ckpt.config_diff(json.loads(state["config"]), semantic)
+    if diffs:
+        raise ckpt.CheckpointError(f"checkpoint {path} was made with a different config: "
+                                   + "; ".join(diffs) + ". Use another results_dir or delete the run directory.")
+    try:
+        agent.load_state_dict(state["agent"])
+        buffer.load_state_dict(state["replay"])
+        ckpt.restore_rng(rng, state["rng"])
+    except (KeyError, RuntimeError, ValueError) as exc:
+        raise ckpt.CheckpointError(f"checkpoint {path} does not match this run: {exc}") from exc
+    c = state["counters"]
+    log.info("resuming %s from episode %d", run_dir, c["episode"])
+    return Counters(int(c["episode"]), int(c["total_steps"]), float(c["elapsed"]))
+
+
+def _check_same_config(run_dir: Path, semantic: dict) -> None:
+    saved_path = run_dir / "config.yaml"
+    if not saved_path.exists():
+        return
+    saved = OmegaConf.to_container(OmegaConf.load(saved_path)).get("config", {})  # type: ignore[union-attr]
+    diffs = ckpt.config_diff(saved, semantic)
+    if diffs:
+        raise ckpt.CheckpointError(f"{run_dir} holds results of a different config: " + "; ".join(diffs)
+                                   + ". Use another results_dir or delete the run directory.")
+
+
+def _progress(cfg: RunConfig, total: int, initial: int):  # noqa: ANN202 (tqdm type)
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, unit="ep", dynamic_ncols=True,
+                desc=f"{cfg.env.name} {cfg.algo.name}-{cfg.buffer.name} s{cfg.seed}",
+                disable=not cfg.logging.progress_bar, file=sys.stderr)
+
+
+def _wandb(cfg: RunConfig, run_dir: Path, semantic: dict):  # noqa: ANN202 (optional dependency)
+    if not cfg.logging.wandb:
+        return None
+    try:
+        import wandb
+    except ImportError as exc:
+        raise ConfigError("invalid config key 'logging.wandb': wandb is not installed "
+                          "(pip install -e '.[wandb]')") from exc
+    run_id = "-".join(run_dir.parts[-4:]).replace("_", "")
+    return wandb.init(project=cfg.logging.wandb_project, mode=cfg.logging.wandb_mode, dir=str(run_dir),
+                      id=run_id, name=run_id, config=semantic, resume="allow")
+
+
+def _hydra_main() -> None:
+    import hydra
+    from hydra.utils import get_original_cwd
+    from omegaconf import DictConfig
+
+    @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
+    def main(raw: DictConfig) -> None:
+        try:
+            cfg = load_config(raw)
+        except ConfigError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            raise SystemExit(2) from None
+        run_dir = run_directory(cfg)
+        if not run_dir.is_absolute():
+            run_dir = Path(get_original_cwd()) / run_dir
+        try:
+            out = train(cfg, run_dir)
+        except (ConfigError, ckpt.CheckpointError) as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            raise SystemExit(2) from None
+        except Preempted as exc:
+            print(f"{exc}: checkpoint saved in {run_dir}; run the same command again to resume",
+                  file=sys.stderr)
+            raise SystemExit(128 + exc.signum) from None
+        print(f"results: {out / 'episodes.csv'}")
+
+    main()
+
+
+if __name__ == "__main__":
+    _hydra_main()

@@ -1,0 +1,50 @@
+"""Shared test helpers: compose real Hydra configs and run real training jobs."""
+
+from __future__ import annotations
+
+import csv
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
+
+from erci.config import RunConfig, load_config
+
+ROOT = Path(__file__).resolve().parents[1]
+CONF = ROOT / "conf"
+
+
+def compose_cfg(overrides: list[str]) -> RunConfig:
+    """Compose ``conf/config.yaml`` with overrides exactly as the CLI would, then validate."""
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        raw = compose(config_name="config", overrides=overrides)
+    return load_config(raw)
+
+
+def smoke_cfg(*overrides: str, tmp: Path | None = None) -> RunConfig:
+    base = ["profile=smoke", "env=pendulum", "logging.progress_bar=false"]
+    if tmp is not None:
+        base.append(f"results_dir={tmp}")
+    return compose_cfg(base + list(overrides))
+
+
+def run_cli(args: list[str], cwd: Path = ROOT, timeout: float = 600, **kw) -> subprocess.CompletedProcess:
+    env = {**os.environ, "HYDRA_FULL_ERROR": "0"}
+    return subprocess.run([sys.executable, "-m", "erci.train", *args], cwd=cwd, capture_output=True,
+                          text=True, timeout=timeout, env=env, **kw)
+
+
+def read_episodes(path: Path, drop: tuple[str, ...] = ("wall_time",)) -> list[dict[str, str]]:
+    """Rows of an episodes.csv without the columns that legitimately differ between runs."""
+    with open(path, newline="") as f:
+        return [{k: v for k, v in row.items() if k not in drop} for row in csv.DictReader(f)]
+
+
+@pytest.fixture
+def results(tmp_path: Path) -> Path:
+    return tmp_path / "raw"

@@ -1,0 +1,76 @@
+"""Invalid configurations fail before training with a message naming the key."""
+
+from __future__ import annotations
+
+import pytest
+from hydra.errors import ConfigCompositionException
+
+from erci.config import ConfigError
+from tests.conftest import compose_cfg, run_cli
+
+
+def test_defaults_compose_and_validate():
+    cfg = compose_cfg([])
+    assert cfg.algo.name == "td3" and cfg.buffer.name == "uniform" and cfg.env.name == "reacher"
+    assert cfg.profile.name == "quick"
+
+
+@pytest.mark.parametrize("override,key", [
+    ("algo.gamma=1.0", "algo.gamma"),
+    ("algo.gamma=-0.1", "algo.gamma"),
+    ("algo.tau=0", "algo.tau"),
+    ("algo.batch_size=-4", "algo.batch_size"),
+    ("buffer.capacity=-1", "buffer.capacity"),
+    ("buffer.capacity=100", "algo.batch_size"),  # batch 256 larger than the buffer
+    ("algo.actor_lr=0", "algo.actor_lr"),
+    ("algo.hidden_sizes=[]", "algo.hidden_sizes"),
+    ("algo.n_critics=3", "algo.n_critics"),
+    ("algo.td_priority=median", "algo.td_priority"),
+    ("profile.episodes=0", "profile.episodes"),
+    ("profile.checkpoint_every=0", "profile.checkpoint_every"),
+    ("env.learning_starts=-5", "env.learning_starts"),
+    ("seed=-1", "seed"),
+    ("device=tpu", "device"),
+    ("algo.batch_size=abc", "algo.batch_size"),  # wrong type
+    ("+algo.learning_rate=0.1", "algo.learning_rate"),  # unknown key
+])
+def test_invalid_values_name_their_key(override: str, key: str):
+    # Type errors and unknown keys are caught by Hydra while composing (against the
+    # registered schemas), range errors by erci.config.validate: both before training.
+    with pytest.raises((ConfigError, ConfigCompositionException)) as err:
+        compose_cfg([override])
+    message = str(err.value) + str(err.value.__cause__ or "")
+    assert key in message
+
+
+@pytest.mark.parametrize("override,key", [
+    ("buffer=erci buffer.temp_capacity=0", "buffer.temp_capacity"),
+    ("buffer=erci buffer.capacity=1000 buffer.temp_capacity=5000", "buffer.temp_capacity"),
+    ("buffer=per buffer.beta_start=1.5", "buffer.beta_start"),
+    ("buffer=per buffer.alpha=-1", "buffer.alpha"),
+    ("buffer=erci buffer.eta=2", "buffer.eta"),
+    ("buffer=erci buffer.temperature=0", "buffer.temperature"),
+])
+def test_invalid_buffer_values(override: str, key: str):
+    with pytest.raises(ConfigError) as err:
+        compose_cfg(override.split())
+    assert f"'{key}'" in str(err.value)
+
+
+def test_cli_rejects_bad_value_before_training(tmp_path):
+    proc = run_cli(["algo.gamma=1.5", f"results_dir={tmp_path}"], timeout=120)
+    assert proc.returncode == 2
+    assert "algo.gamma" in proc.stderr
+    assert not any(tmp_path.rglob("episodes.csv"))
+
+
+def test_cli_rejects_unknown_group_option(tmp_path):
+    proc = run_cli(["env=moonlander", f"results_dir={tmp_path}"], timeout=120)
+    assert proc.returncode != 0
+    assert "env" in proc.stderr and "moonlander" in proc.stderr
+
+
+def test_cli_rejects_unknown_env_id(tmp_path):
+    proc = run_cli(["env=pendulum", "env.id=Nope-v9", "profile=smoke", f"results_dir={tmp_path}"], timeout=120)
+    assert proc.returncode == 2
+    assert "env.id" in proc.stderr and "Nope-v9" in proc.stderr

@@ -1,0 +1,89 @@
+"""The vectorised sum tree agrees with a plain numpy reference under random use."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from erci.replay.sum_tree import SumTree
+
+
+def reference_find(leaves: np.ndarray, prefix: np.ndarray) -> np.ndarray:
+    # Leaf i covers [cumsum[i-1], cumsum[i]); zero leaves cover nothing.
+    return np.searchsorted(np.cumsum(leaves), prefix, side="right")
+
+
+@pytest.mark.parametrize("capacity", [1, 2, 3, 7, 64, 1000])
+def test_interleaved_add_update_sample_matches_reference(capacity: int):
+    rng = np.random.default_rng(capacity)
+    tree, ref = SumTree(capacity), np.zeros(capacity)
+    for _ in range(300):
+        op = rng.integers(3)
+        if op == 0:  # one add (as the replay does on every env step)
+            i = int(rng.integers(capacity))
+            v = float(rng.exponential())
+            tree.set([i], v)
+            ref[i] = v
+        elif op == 1:  # batch update with duplicate indices: the last write wins
+            idx = rng.integers(capacity, size=int(rng.integers(1, 40)))
+            vals = rng.exponential(size=idx.size) * (rng.random(idx.size) > 0.2)
+            tree.set(idx, vals)
+            for i, v in zip(idx, vals, strict=True):
+                ref[i] = v
+        elif ref.sum() > 0:
+            prefix = rng.random(64) * ref.sum()
+            got = tree.find(prefix)
+            assert np.all(ref[got] > 0), "sampled a zero-weight leaf"
+            want = reference_find(ref, prefix)
+            # Away from interval boundaries both must agree exactly.
+            cs = np.cumsum(ref)
+            safe = np.min(np.abs(cs[None, :] - prefix[:, None]), axis=1) > 1e-9 * ref.sum()
+            assert np.array_equal(got[safe], want[safe])
+        assert tree.total == pytest.approx(ref.sum(), rel=1e-12, abs=1e-12)
+        assert np.array_equal(tree.leaves, ref)
+    # every internal node is exactly the sum of its children
+    n = tree.n_leaves
+    assert np.array_equal(tree.tree[1:n], tree.tree[2:2 * n:2] + tree.tree[3:2 * n:2])
+
+
+def test_rebuild_equals_incremental_sets():
+    rng = np.random.default_rng(0)
+    vals = rng.exponential(size=37)
+    a, b = SumTree(37), SumTree(37)
+    a.rebuild(vals)
+    b.set(np.arange(37), vals)
+    assert np.allclose(a.tree, b.tree, rtol=1e-12)
+
+
+def test_sampling_frequencies_match_leaves():
+    from scipy.stats import chisquare
+
+    rng = np.random.default_rng(1)
+    vals = rng.exponential(size=20) + 0.05
+    tree = SumTree(20)
+    tree.set(np.arange(20), vals)
+    draws = np.concatenate([tree.sample(256, rng) for _ in range(500)])
+    counts = np.bincount(draws, minlength=20)
+    expected = vals / vals.sum() * draws.size
+    assert chisquare(counts, expected).pvalue > 1e-3
+    # the test has power: the same draws are far from uniform
+    assert chisquare(counts, np.full(20, draws.size / 20)).pvalue < 1e-6
+
+
+def test_last_prefix_lands_on_a_positive_leaf():
+    tree = SumTree(5)  # padded to 8 leaves; slots 5..7 must never be drawn
+    tree.set([0, 4], [1.0, 2.0])
+    got = tree.find(np.array([0.0, 0.999999, 1.0, 2.9999999, np.nextafter(3.0, 0)]))
+    assert set(got.tolist()) <= {0, 4}
+
+
+def test_bad_values_are_rejected():
+    tree = SumTree(4)
+    with pytest.raises(ValueError):
+        tree.set([0], -1.0)
+    with pytest.raises(ValueError):
+        tree.set([0], np.nan)
+    with pytest.raises(IndexError):
+        tree.set([4], 1.0)
+    with pytest.raises(ValueError):
+        tree.sample(3, np.random.default_rng(0))

@@ -1,0 +1,56 @@
+"""All eight models (DDPG/TD3 x uniform/PER/ERCI/PERCI) run in the real training loop."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from erci.train import train
+from tests.conftest import smoke_cfg
+from tests.providers import StorageProvider
+
+STATS = {"uniform": set(), "per": {"beta", "mean_priority"},
+         "erci": {"mu", "causal_weight_entropy", "causal_fraction", "causal_refreshes"},
+         "perci": {"mu", "causal_fraction", "beta", "mean_priority"}}
+
+
+@pytest.mark.parametrize("buffer", ["uniform", "per", "erci", "perci"])
+@pytest.mark.parametrize("algo", ["ddpg", "td3"])
+def test_variant_runs_a_smoke_episode(algo: str, buffer: str, tmp_path):
+    providers: list[StorageProvider] = []
+
+    def factory(cfg, storage, run_dir):  # noqa: ANN001, ANN202
+        providers.append(StorageProvider(storage))
+        return providers[-1]
+
+    cfg = smoke_cfg(f"algo={algo}", f"buffer={buffer}", "env.max_episode_steps=100", tmp=tmp_path)
+    run_dir = train(cfg, provider_factory=factory)
+    df = pd.read_csv(run_dir / "episodes.csv")
+    assert len(df) == 2 and np.isfinite(df["critic_loss"]).all()
+    assert STATS[buffer] <= set(df.columns)
+    if buffer in ("erci", "perci"):
+        # 200 transitions with a temporary buffer of 64: three refreshes
+        assert len(providers[0].calls) == 3
+        assert df["causal_refreshes"].iloc[-1] == 3
+        assert df["mu"].iloc[0] == pytest.approx(cfg.buffer.eta)
+        assert 0 < df["causal_fraction"].iloc[-1] < 1
+    else:
+        assert not providers
+
+
+def test_erci_without_causal_module_fails_clearly(tmp_path, monkeypatch):
+    import builtins
+
+    real_import = builtins.__import__
+
+    def no_causal(name, *a, **kw):  # noqa: ANN001, ANN002, ANN003, ANN202
+        if name.startswith("erci.causal"):
+            raise ImportError("simulated missing module")
+        return real_import(name, *a, **kw)
+
+    monkeypatch.setattr(builtins, "__import__", no_causal)
+    from erci.config import ConfigError
+
+    with pytest.raises(ConfigError, match="buffer"):
+        train(smoke_cfg("buffer=erci", tmp=tmp_path))
