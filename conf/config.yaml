@@ -5,6 +5,7 @@ defaults:
   - algo: td3
   - buffer: uniform
   - env: reacher
+  - causal: default
   - profile: quick
   - _self_
 
@@ -13,7 +14,6 @@ device: auto          # auto | cpu | cuda | cuda:N
 torch_threads: 1      # 0 = torch's default; 1 suits parallel sweeps on small CPUs
 results_dir: results/raw
 run_dir: null         # default: <results_dir>/<profile>/<env>/<algo>-<buffer>/seed_<seed>
-causal: {}
 
 logging:
   progress_bar: true

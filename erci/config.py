@@ -89,6 +89,24 @@ class ProfileConfig:
 
 
 @dataclass
+class CausalConfig:
+    """The causal module (DESIGN §4): TICC, DTW k-means, GFCI and strength knobs."""
+
+    ticc_window: int = 1
+    ticc_clusters: int = 4
+    ticc_sparsity: float = 0.11
+    ticc_switch_cost: float = 2.0
+    ticc_max_iter: int = 100
+    n_tscf: int = 6
+    dtw_max_iter: int = 10
+    dtw_max_fit: int = 200
+    dtw_radius: int | None = None
+    alpha: float = 0.05
+    penalty_discount: float = 1.0
+    min_episodes: int = 10
+
+
+@dataclass
 class LoggingConfig:
     progress_bar: bool = True
     wandb: bool = False
@@ -105,7 +123,7 @@ class RunConfig:
     env: EnvConfig = field(default_factory=EnvConfig)
     profile: ProfileConfig = field(default_factory=ProfileConfig)
     logging: LoggingConfig = field(default_factory=LoggingConfig)
-    causal: dict[str, Any] = field(default_factory=dict)
+    causal: CausalConfig = field(default_factory=CausalConfig)
     seed: int = 0
     device: str = "auto"
     torch_threads: int = 1
@@ -114,7 +132,8 @@ class RunConfig:
 
 
 _SCHEMAS: dict[str, type] = {"AlgoConfig": AlgoConfig, "BufferConfig": BufferConfig, "EnvConfig": EnvConfig,
-                             "ProfileConfig": ProfileConfig, "LoggingConfig": LoggingConfig}
+                             "ProfileConfig": ProfileConfig, "LoggingConfig": LoggingConfig,
+                             "CausalConfig": CausalConfig}
 
 ALGOS = ("ddpg", "td3")
 BUFFERS = ("uniform", "per", "erci", "perci")
@@ -212,6 +231,19 @@ def validate(c: RunConfig) -> None:
     for env_name, n in p.env_episodes.items():
         _check(n > 0, f"profile.env_episodes.{env_name}", f"must be > 0, got {n}")
     _check(p.checkpoint_every > 0, "profile.checkpoint_every", f"must be > 0, got {p.checkpoint_every}")
+    k = c.causal
+    _check(k.ticc_window >= 1, "causal.ticc_window", f"must be >= 1, got {k.ticc_window}")
+    _check(k.ticc_clusters >= 2, "causal.ticc_clusters", f"must be >= 2, got {k.ticc_clusters}")
+    _check(k.ticc_sparsity >= 0, "causal.ticc_sparsity", f"must be >= 0, got {k.ticc_sparsity}")
+    _check(k.ticc_switch_cost >= 0, "causal.ticc_switch_cost", f"must be >= 0, got {k.ticc_switch_cost}")
+    _check(k.ticc_max_iter >= 1, "causal.ticc_max_iter", f"must be >= 1, got {k.ticc_max_iter}")
+    _check(k.n_tscf >= 2, "causal.n_tscf", f"must be >= 2, got {k.n_tscf}")
+    _check(k.dtw_max_iter >= 1, "causal.dtw_max_iter", f"must be >= 1, got {k.dtw_max_iter}")
+    _check(k.dtw_max_fit >= k.n_tscf, "causal.dtw_max_fit", f"must be >= causal.n_tscf ({k.n_tscf}), got {k.dtw_max_fit}")
+    _check(k.dtw_radius is None or k.dtw_radius >= 1, "causal.dtw_radius", f"must be >= 1 or null, got {k.dtw_radius}")
+    _check(0 < k.alpha < 1, "causal.alpha", f"must lie in (0, 1), got {k.alpha}")
+    _check(k.penalty_discount > 0, "causal.penalty_discount", f"must be > 0, got {k.penalty_discount}")
+    _check(k.min_episodes >= 3, "causal.min_episodes", f"must be >= 3, got {k.min_episodes}")
     _check(c.seed >= 0, "seed", f"must be >= 0, got {c.seed}")
     _check(c.device in ("auto", "cpu", "cuda") or c.device.startswith("cuda:"), "device",
            f"must be auto, cpu or cuda[:N], got {c.device!r}")
@@ -245,6 +277,7 @@ def register_schemas() -> None:
     cs.store(group="algo", name="base_algo", node=AlgoConfig)
     cs.store(group="buffer", name="base_buffer", node=BufferConfig)
     cs.store(group="env", name="base_env", node=EnvConfig)
+    cs.store(group="causal", name="base_causal", node=CausalConfig)
 
 
 register_schemas()

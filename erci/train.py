@@ -159,6 +159,8 @@ def train(cfg: RunConfig, run_dir: Path | None = None,
     starts = cfg.env.learning_starts
     semantic = semantic_dict(cfg)
     counters = _restore(run_dir, semantic, agent, buffer, rng)
+    if provider is not None and hasattr(provider, "resume"):
+        provider.resume(getattr(sampler, "n_analyses", 0))
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(
         {"config": semantic, "run_dir": str(run_dir), "episodes": total_episodes,
          "learning_starts": starts, "versions": _versions(env_id)})))

@@ -14,7 +14,6 @@ from erci.replay.samplers import (
     PERCISampler,
     PERSampler,
     curriculum_mu,
-    importance_weights,
 )
 from tests.providers import TableProvider
 

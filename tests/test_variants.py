@@ -37,20 +37,3 @@ def test_variant_runs_a_smoke_episode(algo: str, buffer: str, tmp_path):
         assert 0 < df["causal_fraction"].iloc[-1] < 1
     else:
         assert not providers
-
-
-def test_erci_without_causal_module_fails_clearly(tmp_path, monkeypatch):
-    import builtins
-
-    real_import = builtins.__import__
-
-    def no_causal(name, *a, **kw):  # noqa: ANN001, ANN002, ANN003, ANN202
-        if name.startswith("erci.causal"):
-            raise ImportError("simulated missing module")
-        return real_import(name, *a, **kw)
-
-    monkeypatch.setattr(builtins, "__import__", no_causal)
-    from erci.config import ConfigError
-
-    with pytest.raises(ConfigError, match="buffer"):
-        train(smoke_cfg("buffer=erci", tmp=tmp_path))

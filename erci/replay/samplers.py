@@ -255,6 +255,11 @@ class _CausalMixture:
         self.mu = eta
         self.failed_refreshes = 0
 
+    @property
+    def n_analyses(self) -> int:
+        """How many times the provider has been called (successful or not)."""
+        return self.causal.n_refreshes + self.failed_refreshes
+
     def _on_add_causal(self, index: int, size: int) -> None:
         self.causal.on_add(index)
         if self.temp.push(index):

@@ -1,0 +1,139 @@
+"""Episodes -> per-transition causal strengths (the whole ERCI module, paper Fig. 1).
+
+1. TSCFs from the episodes' action series (TICC + DTW k-means, ``segment.py``);
+2. the binary table X[e, i] = [TSCF i occurs in episode e] with the outcome R = return;
+3. GFCI PAG, PAG -> DAG by the paper's rules, do-operator strengths (``analysis.py``);
+4. a transition's strength is tau(F -> R) of its TSCF.
+
+Degenerate input never raises: the result then carries ``strengths=None`` and the reason.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from erci.causal.analysis import TableAnalysis, analyse_table
+from erci.causal.segment import TSCFs, extract_tscfs
+
+log = logging.getLogger(__name__)
+OUTCOME = "R"
+
+
+@dataclass
+class Episode:
+    """One episode's action series and return, with the storage slot of each step."""
+
+    actions: np.ndarray
+    ret: float
+    slots: np.ndarray
+
+
+@dataclass
+class Analysis:
+    strengths_by_episode: list[np.ndarray] | None
+    record: dict[str, Any]
+    tscfs: TSCFs | None = None
+    table: TableAnalysis | None = None
+    tscf_strength: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.strengths_by_episode is not None
+
+
+def tscf_name(i: int) -> str:
+    return f"F{i + 1}"
+
+
+def group_episodes(slots: np.ndarray, episode_ids: np.ndarray, steps: np.ndarray, actions: np.ndarray,
+                   rewards: np.ndarray) -> list[Episode]:
+    """Rebuild episodes (ordered by step) from a set of stored transitions."""
+    order = np.lexsort((steps, episode_ids))
+    ep_sorted = episode_ids[order]
+    cuts = np.flatnonzero(np.diff(ep_sorted)) + 1
+    out = []
+    for part in np.split(order, cuts):
+        out.append(Episode(actions[part], float(rewards[part].sum()), slots[part]))
+    return out
+
+
+def analyse_episodes(episodes: list[Episode], params: dict[str, Any], rng: np.random.Generator) -> Analysis:
+    """The full analysis; never raises for degenerate data (returns the reason instead)."""
+    t_start = time.perf_counter()
+    record: dict[str, Any] = {"n_episodes": len(episodes), "n_transitions": int(sum(len(e.slots) for e in episodes))}
+    returns = np.array([e.ret for e in episodes])
+    min_eps = int(params.get("min_episodes", 10))
+
+    def fail(reason: str, **extra: Any) -> Analysis:
+        record.update(extra)
+        record["fallback"] = reason
+        record["timings"] = {**record.get("timings", {}), "total_s": time.perf_counter() - t_start}
+        log.warning("causal analysis fell back (previous weights kept): %s", reason)
+        return Analysis(None, record)
+
+    if len(episodes) < min_eps:
+        return fail(f"only {len(episodes)} episodes (causal.min_episodes = {min_eps})")
+    if np.ptp(returns) < 1e-9:
+        return fail("all episode returns are equal: nothing to explain")
+    actions = [e.actions for e in episodes]
+    if np.ptp(np.concatenate(actions), axis=0).max() < 1e-9:
+        return fail("actions are constant: no time-series structure to segment")
+    try:
+        tscfs = extract_tscfs(
+            actions, window=params["ticc_window"], clusters=params["ticc_clusters"],
+            sparsity=params["ticc_sparsity"], switch_cost=params["ticc_switch_cost"],
+            ticc_max_iter=params["ticc_max_iter"], n_tscf=params["n_tscf"],
+            dtw_max_iter=params["dtw_max_iter"], dtw_max_fit=params["dtw_max_fit"],
+            dtw_radius=params.get("dtw_radius"), rng=rng)
+    except Exception as exc:  # TICC/k-means failures on degenerate data must not stop training
+        return fail(f"TSCF extraction failed: {type(exc).__name__}: {exc}")
+    record["timings"] = dict(tscfs.timings)
+    x = tscfs.presence()
+    first = tscfs.first_occurrence()
+    rates = x.mean(0)
+    record["tscfs"] = [
+        {"name": tscf_name(i), "n_segments": int(sum(s.tscf == i for s in tscfs.segments)),
+         "presence_rate": float(rates[i]),
+         "mean_length": float(np.mean([s.stop - s.start for s in tscfs.segments if s.tscf == i])),
+         "mean_first_position": float(np.nanmean(first[:, i])) if np.isfinite(first[:, i]).any() else None,
+         "centroid": np.round(tscfs.centroids[i], 4).tolist()}
+        for i in range(tscfs.n_tscf)]
+    record["segments_per_episode"] = len(tscfs.segments) / len(episodes)
+    informative = [i for i in range(tscfs.n_tscf) if 0 < rates[i] < 1]
+    record["excluded_tscfs"] = [tscf_name(i) for i in range(tscfs.n_tscf) if i not in informative]
+    if not informative:
+        return fail("every TSCF occurs in all episodes or in none: presence carries no information")
+    names = [tscf_name(i) for i in informative]
+    columns = {tscf_name(i): x[:, i] for i in informative}
+    columns[OUTCOME] = returns
+
+    def precedence(a: str, b: str) -> float:
+        ia, ib = int(a[1:]) - 1, int(b[1:]) - 1
+        both = np.isfinite(first[:, ia]) & np.isfinite(first[:, ib])
+        if not both.any():
+            return 0.5
+        fa, fb = first[both, ia], first[both, ib]
+        return float(np.mean(fa < fb) + 0.5 * np.mean(fa == fb))
+
+    try:
+        table = analyse_table(columns, OUTCOME, precedence, names + [OUTCOME], alpha=params["alpha"],
+                              penalty_discount=params.get("penalty_discount", 1.0))
+    except Exception as exc:  # singular covariances etc.
+        return fail(f"causal discovery failed: {type(exc).__name__}: {exc}")
+    record["timings"].update(table.timings)
+    record.update(table.to_dict())
+    tau = {tscf_name(i): 0.0 for i in range(tscfs.n_tscf)}
+    tau.update({k: v for k, v in table.total.items() if k in tau})
+    if not all(np.isfinite(v) for v in tau.values()):
+        return fail("non-finite causal strengths", tscf_strength=tau)
+    record["tscf_strength"] = tau
+    per_tscf = np.array([tau[tscf_name(i)] for i in range(tscfs.n_tscf)])
+    strengths = [per_tscf[lab] for lab in tscfs.labels]
+    record["timings"]["total_s"] = time.perf_counter() - t_start
+    record["fallback"] = None
+    return Analysis(strengths, record, tscfs, table, tau)

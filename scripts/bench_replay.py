@@ -1,0 +1,133 @@
+"""Replay benchmark.
+
+1. Batch sample + priority update of 256 items at capacity 10^6: our vectorised sum tree
+   against a per-item Python segment tree in the style of openai/baselines (written here,
+   one Python loop iteration per tree level per item). Prints both times and the ratio.
+2. Per-update cost of each sampler relative to uniform inside the training loop: the time
+   of `sample` + `update_priorities` per gradient step on a full buffer, and the wall time
+   of a short Reacher training run per sampler. ERCI/PERCI get a provider that returns
+   random strengths, so this measures the sampler alone (bench_causal.py measures the
+   causal module).
+
+    .venv/bin/python scripts/bench_replay.py [--reps 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from erci.replay import make_sampler  # noqa: E402
+from erci.replay.sum_tree import SumTree  # noqa: E402
+
+
+class PythonSumSegmentTree:
+    """Per-item segment tree as in openai/baselines' segment_tree.py (reimplemented)."""
+
+    def __init__(self, capacity: int) -> None:
+        self.capacity = 1
+        while self.capacity < capacity:
+            self.capacity *= 2
+        self.value = [0.0] * (2 * self.capacity)
+
+    def __setitem__(self, idx: int, val: float) -> None:
+        idx += self.capacity
+        self.value[idx] = val
+        idx //= 2
+        while idx >= 1:
+            self.value[idx] = self.value[2 * idx] + self.value[2 * idx + 1]
+            idx //= 2
+
+    def sum(self) -> float:
+        return self.value[1]
+
+    def find_prefixsum_idx(self, prefixsum: float) -> int:
+        idx = 1
+        while idx < self.capacity:
+            if self.value[2 * idx] > prefixsum:
+                idx = 2 * idx
+            else:
+                prefixsum -= self.value[2 * idx]
+                idx = 2 * idx + 1
+        return idx - self.capacity
+
+
+def bench_tree(reps: int) -> None:
+    cap, batch = 1_000_000, 256
+    rng = np.random.default_rng(0)
+    init = rng.exponential(size=cap)
+    ours = SumTree(cap)
+    ours.rebuild(init)
+    ref = PythonSumSegmentTree(cap)
+    ref.value[ref.capacity:ref.capacity + cap] = init.tolist()
+    for i in range(ref.capacity - 1, 0, -1):
+        ref.value[i] = ref.value[2 * i] + ref.value[2 * i + 1]
+
+    def run_ours() -> None:
+        idx = ours.sample(batch, rng)
+        ours.set(idx, rng.exponential(size=batch))
+
+    def run_ref() -> None:
+        total = ref.sum()
+        seg = total / batch
+        idx = [ref.find_prefixsum_idx((i + rng.random()) * seg) for i in range(batch)]
+        for i, v in zip(idx, rng.exponential(size=batch).tolist(), strict=True):
+            ref[i] = v
+
+    t_ours, t_ref = [], []
+    for _ in range(reps):
+        t_ours.append(_time(run_ours, 50))
+        t_ref.append(_time(run_ref, 5))
+    mo, mr = statistics.median(t_ours), statistics.median(t_ref)
+    print(f"sum tree, capacity 1e6, sample + update of 256 (median of {reps}):")
+    print(f"  ours (vectorised numpy)     {mo * 1e3:8.3f} ms")
+    print(f"  per-item Python (baselines) {mr * 1e3:8.3f} ms")
+    print(f"  speed-up                    {mr / mo:8.1f}x")
+
+
+def _time(fn, n: int) -> float:  # noqa: ANN001
+    t = time.perf_counter()
+    for _ in range(n):
+        fn()
+    return (time.perf_counter() - t) / n
+
+
+def bench_samplers(reps: int) -> None:
+    cap, batch, size = 1_000_000, 256, 200_000
+    rng = np.random.default_rng(1)
+    table = rng.normal(size=cap)
+    per_step: dict[str, float] = {}
+    for name in ("uniform", "per", "erci", "perci"):
+        s = make_sampler(name, cap, temp_capacity=size, provider=lambda idx: table[idx])
+        for i in range(size):
+            s.on_add(i, i + 1)
+        s.set_progress(10, 100)
+
+        def step(s=s) -> None:  # noqa: ANN001
+            idx, _ = s.sample(batch, size, rng)
+            s.update_priorities(idx, rng.exponential(size=batch))
+
+        per_step[name] = statistics.median(_time(step, 200) for _ in range(reps))
+    base = per_step["uniform"]
+    print(f"\nsampler cost per gradient step (sample + update, 256 of {size} stored, median of {reps}):")
+    for name, t in per_step.items():
+        print(f"  {name:8s} {t * 1e3:7.3f} ms  ({t / base:5.1f}x uniform's sampling cost)")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--reps", type=int, default=5)
+    args = ap.parse_args()
+    bench_tree(args.reps)
+    bench_samplers(args.reps)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,104 @@
+"""Env steps per second during updates: our TD3 against stable-baselines3's TD3.
+
+Same settings for both (Reacher-v5, 256-256 MLPs, batch 256, learning starts 1000, one
+gradient step per env step, Gaussian action noise 0.1, lr 3e-4, same torch thread count),
+run back to back in this process, alternating, several repetitions. Only the steps after
+learning starts are timed. Prints each repetition, the medians and the ratio ours / SB3.
+
+    .venv/bin/python scripts/bench_throughput.py [--steps 3000] [--reps 3] [--threads 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+LEARNING_STARTS = 1000
+
+
+def ours(steps: int, threads: int, seed: int) -> float:
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from erci.config import load_config
+    from erci.train import train
+
+    episodes = steps // 50  # Reacher-v5 episodes are 50 steps
+    GlobalHydra.instance().clear()
+    with tempfile.TemporaryDirectory() as tmp, initialize_config_dir(
+            config_dir=str(Path(__file__).resolve().parents[1] / "conf"), version_base="1.3"):
+        cfg = load_config(compose(config_name="config", overrides=[
+            "algo=td3", "buffer=uniform", "env=reacher", f"profile.episodes={episodes}",
+            f"profile.env_episodes.reacher={episodes}", f"env.learning_starts={LEARNING_STARTS}",
+            f"torch_threads={threads}", f"seed={seed}", "logging.progress_bar=false",
+            "profile.checkpoint_every=100000", f"results_dir={tmp}", "device=cpu"]))
+        run_dir = train(cfg)
+        df = pd.read_csv(run_dir / "episodes.csv")
+    start = df[df["env_steps"] == LEARNING_STARTS].iloc[0]
+    end = df.iloc[-1]
+    return float((end["env_steps"] - start["env_steps"]) / (end["wall_time"] - start["wall_time"]))
+
+
+def sb3(steps: int, threads: int, seed: int) -> float:
+    import gymnasium as gym
+    from stable_baselines3 import TD3
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    class Clock(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.t0: float | None = None
+            self.t1 = 0.0
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps == LEARNING_STARTS:
+                self.t0 = time.perf_counter()
+            self.t1 = time.perf_counter()
+            return True
+
+    torch.set_num_threads(threads)
+    env = gym.make("Reacher-v5")
+    model = TD3("MlpPolicy", env, learning_rate=3e-4, buffer_size=1_000_000,
+                learning_starts=LEARNING_STARTS, batch_size=256, tau=0.005, gamma=0.99, train_freq=1,
+                gradient_steps=1, policy_delay=2, target_policy_noise=0.2, target_noise_clip=0.5,
+                action_noise=NormalActionNoise(np.zeros(2), 0.1 * np.ones(2)),
+                policy_kwargs={"net_arch": [256, 256]}, seed=seed, device="cpu", verbose=0)
+    clock = Clock()
+    model.learn(total_timesteps=steps, callback=clock)
+    assert clock.t0 is not None
+    return (steps - LEARNING_STARTS) / (clock.t1 - clock.t0)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--steps", type=int, default=3000)
+    ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--threads", type=int, default=1, help="torch threads for both (default 1)")
+    args = ap.parse_args()
+    res: dict[str, list[float]] = {"ours": [], "sb3": []}
+    for rep in range(args.reps):
+        for name, fn in (("ours", ours), ("sb3", sb3)):
+            sps = fn(args.steps, args.threads, rep)
+            res[name].append(sps)
+            print(f"rep {rep}  {name:4s}  {sps:7.1f} env steps/s (during updates)", flush=True)
+    m_ours, m_sb3 = statistics.median(res["ours"]), statistics.median(res["sb3"])
+    print(f"\nmedian over {args.reps} reps, torch threads {args.threads}, "
+          f"{args.steps - LEARNING_STARTS} update steps each:")
+    print(f"  ours  {m_ours:7.1f} steps/s   ({1000 / m_ours:.2f} ms/step)")
+    print(f"  sb3   {m_sb3:7.1f} steps/s   ({1000 / m_sb3:.2f} ms/step)")
+    print(f"  ratio ours / sb3 = {m_ours / m_sb3:.2f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,73 @@
+"""ERCI and PERCI with the real causal module in the real training loop."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+
+from erci.causal.provider import RECORDS
+from erci.train import train
+from tests.conftest import ROOT, read_episodes, run_cli, smoke_cfg
+
+# Reacher: 50-step episodes; a 600-transition temporary buffer holds 12 episodes, so
+# 26 episodes give two full analyses per run.
+REACHER = ["env=reacher", "profile.episodes=26", "buffer.temp_capacity=600", "env.learning_starts=200"]
+
+
+@pytest.mark.parametrize("buffer", ["erci", "perci"])
+@pytest.mark.parametrize("algo", ["ddpg", "td3"])
+def test_real_module_refreshes_and_records(algo: str, buffer: str, tmp_path):
+    run_dir = train(smoke_cfg(f"algo={algo}", f"buffer={buffer}", *REACHER, tmp=tmp_path))
+    lines = (run_dir / RECORDS).read_text().splitlines()
+    assert len(lines) == 2
+    records = [json.loads(ln) for ln in lines]
+    for i, rec in enumerate(records):
+        assert rec["refresh"] == i and rec["n_transitions"] == 600
+        assert {"ticc_s", "dtw_kmeans_s", "total_s"} <= set(rec["timings"])
+        if rec["fallback"] is None:
+            assert {"pag", "dag", "tscf_strength", "tscfs"} <= set(rec)
+            assert len(rec["tscf_strength"]) == len(rec["tscfs"])
+    assert any(r["fallback"] is None for r in records)
+    df = pd.read_csv(run_dir / "episodes.csv")
+    assert df["causal_refreshes"].iloc[-1] + df["failed_refreshes"].iloc[-1] == 2
+
+
+def test_erci_kill_and_resume_equals_uninterrupted(tmp_path):
+    args = ["algo=td3", "buffer=erci", "profile=smoke", "logging.progress_bar=false", "profile.checkpoint_every=3",
+            *REACHER]
+    full = run_cli(args + [f"results_dir={tmp_path / 'full'}"], timeout=400)
+    assert full.returncode == 0, full.stderr
+    rel = "smoke/reacher/td3-erci/seed_0"
+    out = tmp_path / "killed"
+    csv_path = out / rel / "episodes.csv"
+    proc = subprocess.Popen([sys.executable, "-m", "erci.train", *args, f"results_dir={out}"], cwd=ROOT,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 300
+    # past the first analysis (episode 12) and between checkpoints
+    while time.time() < deadline and proc.poll() is None:
+        if csv_path.exists() and len(read_episodes(csv_path)) >= 17:
+            proc.send_signal(signal.SIGKILL)
+            break
+        time.sleep(0.05)
+    proc.wait(timeout=30)
+    assert proc.returncode == -signal.SIGKILL
+    resumed = run_cli(args + [f"results_dir={out}"], timeout=400)
+    assert resumed.returncode == 0, resumed.stderr
+    assert read_episodes(csv_path) == read_episodes(tmp_path / "full" / rel / "episodes.csv")
+
+    def records(path):  # noqa: ANN001, ANN202
+        keep = []
+        for ln in path.read_text().splitlines():
+            r = json.loads(ln)
+            r.pop("timings", None)
+            r.pop("wall_s", None)
+            keep.append(r)
+        return keep
+
+    assert records(out / rel / RECORDS) == records(tmp_path / "full" / rel / RECORDS)
