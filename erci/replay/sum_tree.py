@@ -48,9 +48,13 @@ class SumTree:
         uniq, first = np.unique(rev_idx, return_index=True)
         nodes = uniq + self.n_leaves
         self.tree[nodes] = rev_vals[first]
+        # Parents are recomputed from children that are already final, so duplicate
+        # parent indices all write the same value and need no de-duplication.
+        tree = self.tree
         for _ in range(self.depth):
-            nodes = np.unique(nodes >> 1)
-            self.tree[nodes] = self.tree[2 * nodes] + self.tree[2 * nodes + 1]
+            nodes >>= 1
+            left = nodes << 1
+            tree[nodes] = tree[left] + tree[left + 1]
 
     def rebuild(self, values: np.ndarray) -> None:
         """Replace every leaf at once (O(n)); used after a causal refresh."""
@@ -68,16 +72,24 @@ class SumTree:
 
     def find(self, prefix: np.ndarray) -> np.ndarray:
         """Leaf index whose cumulative interval contains each prefix sum (batch descent)."""
-        value = np.asarray(prefix, dtype=np.float64).copy()
+        value = np.array(prefix, dtype=np.float64)
         node = np.ones(value.shape, dtype=np.int64)
+        tree = self.tree
         for _ in range(self.depth):
-            left = self.tree[2 * node]
-            # Never step into an empty right subtree: rounding can put a prefix at the
-            # very end of the total, which must still land on a positive leaf.
-            go_right = (value >= left) & (self.tree[2 * node + 1] > 0)
-            value = np.where(go_right, value - left, value)
-            node = 2 * node + go_right
-        return node - self.n_leaves
+            node <<= 1
+            left = tree[node]
+            go_right = value >= left
+            value -= left * go_right
+            node += go_right
+        leaf = node - self.n_leaves
+        # Rounding can carry a prefix at the very end of the total into an empty (zero
+        # or padding) leaf; move those few to the last positive leaf before them.
+        empty = tree[node] <= 0
+        if empty.any():
+            positive = np.flatnonzero(self.leaves > 0)
+            pos = np.searchsorted(positive, leaf[empty], side="right") - 1
+            leaf[empty] = positive[np.maximum(pos, 0)]
+        return leaf
 
     def sample(self, n: int, rng: np.random.Generator, stratified: bool = True) -> np.ndarray:
         """Draw ``n`` leaves with probability proportional to their value.
