@@ -3,7 +3,14 @@ PY      := .venv/bin/python
 PIP     := .venv/bin/pip
 STAMP   := .venv/.installed
 
-.PHONY: install test test-slow lint demo bench clean-venv
+PROFILE ?= quick
+JOBS    ?= 2
+SEEDS_smoke := 0
+SEEDS_quick := 0,1
+SEEDS_paper := 0,1,2,3,4
+SEEDS   ?= $(SEEDS_$(PROFILE))
+
+.PHONY: install test test-slow lint demo bench reproduce-table1 tables plots clean-venv
 
 $(STAMP): pyproject.toml requirements.lock
 	python3.11 -m venv .venv || python3 -m venv .venv
@@ -27,6 +34,20 @@ lint: $(STAMP)
 ## A short real training job: TD3 on Pendulum-v1 (about 2 minutes on 2 cores).
 demo: $(STAMP)
 	$(PY) -m erci.train algo=td3 env=pendulum profile=smoke profile.name=demo profile.episodes=60 env.learning_starts=1000
+
+## The paper's Table 1 grid at PROFILE (quick: ~1 h on 2 cores; paper: a cluster's job),
+## JOBS parallel workers; finished cells are skipped, interrupted ones resume. Then tables + plots.
+reproduce-table1: $(STAMP)
+	$(PY) -m erci.train -m +experiment=table1 profile=$(PROFILE) seed=$(SEEDS) \
+		hydra/launcher=joblib hydra.launcher.n_jobs=$(JOBS)
+	$(MAKE) tables plots PROFILE=$(PROFILE)
+
+## Rebuild tables / figures from the runs on disk only.
+tables: $(STAMP)
+	$(PY) -m erci.analysis.tables --runs results/raw/$(PROFILE) --out results/tables/$(PROFILE) --seeds $(SEEDS)
+
+plots: $(STAMP)
+	$(PY) -m erci.analysis.plots --runs results/raw/$(PROFILE) --tables results/tables/$(PROFILE) --out results/figures/$(PROFILE)
 
 bench: $(STAMP)
 	$(PY) scripts/bench_throughput.py

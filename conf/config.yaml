@@ -7,6 +7,8 @@ defaults:
   - env: reacher
   - causal: default
   - profile: quick
+  # per-(profile, environment) budgets, e.g. profile_env/quick_racetrack.yaml
+  - optional profile_env: ${profile}_${env}
   - _self_
 
 seed: 0

@@ -83,7 +83,6 @@ class ProfileConfig:
 
     name: str = "quick"
     episodes: int = 100
-    env_episodes: dict[str, int] = field(default_factory=dict)
     seeds: list[int] = field(default_factory=lambda: [0])
     checkpoint_every: int = 10
 
@@ -228,8 +227,6 @@ def validate(c: RunConfig) -> None:
            f"must be > 0 or null, got {e.max_episode_steps}")
 
     _check(p.episodes > 0, "profile.episodes", f"must be > 0, got {p.episodes}")
-    for env_name, n in p.env_episodes.items():
-        _check(n > 0, f"profile.env_episodes.{env_name}", f"must be > 0, got {n}")
     _check(p.checkpoint_every > 0, "profile.checkpoint_every", f"must be > 0, got {p.checkpoint_every}")
     k = c.causal
     _check(k.ticc_window >= 1, "causal.ticc_window", f"must be >= 1, got {k.ticc_window}")
@@ -253,8 +250,8 @@ def validate(c: RunConfig) -> None:
 
 
 def n_episodes(c: RunConfig) -> int:
-    """Episode budget of this run: the profile's per-environment value if it has one."""
-    return int(c.profile.env_episodes.get(c.env.name, c.profile.episodes))
+    """Episode budget of this run (per-environment values come from conf/profile_env/)."""
+    return int(c.profile.episodes)
 
 
 def semantic_dict(c: RunConfig) -> dict[str, Any]:

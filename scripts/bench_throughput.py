@@ -39,7 +39,7 @@ def ours(steps: int, threads: int, seed: int) -> float:
             config_dir=str(Path(__file__).resolve().parents[1] / "conf"), version_base="1.3"):
         cfg = load_config(compose(config_name="config", overrides=[
             "algo=td3", "buffer=uniform", "env=reacher", f"profile.episodes={episodes}",
-            f"profile.env_episodes.reacher={episodes}", f"env.learning_starts={LEARNING_STARTS}",
+f"env.learning_starts={LEARNING_STARTS}",
             f"torch_threads={threads}", f"seed={seed}", "logging.progress_bar=false",
             "profile.checkpoint_every=100000", f"results_dir={tmp}", "device=cpu"]))
         run_dir = train(cfg)

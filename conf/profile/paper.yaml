@@ -6,7 +6,6 @@ profile:
   episodes: 1000
   seeds: [0, 1, 2, 3, 4]
   checkpoint_every: 25
-  env_episodes: {}
 env:
   fast: false
 buffer:

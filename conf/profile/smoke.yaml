@@ -7,7 +7,6 @@ profile:
   episodes: 2
   seeds: [0]
   checkpoint_every: 1
-  env_episodes: {}
 env:
   fast: true
   learning_starts: 32

@@ -1,0 +1,66 @@
+"""Find the runs of a sweep on disk and compute each run's metrics."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+from erci.metrics import compute
+
+MODEL_NAMES = {("ddpg", "uniform"): "DDPG", ("ddpg", "erci"): "DDPG-ERCI", ("td3", "uniform"): "TD3",
+               ("td3", "erci"): "TD3-ERCI", ("ddpg", "per"): "DDPG-PER", ("ddpg", "perci"): "DDPG-PERCI",
+               ("td3", "per"): "TD3-PER", ("td3", "perci"): "TD3-PERCI"}
+MODELS = list(MODEL_NAMES.values())
+ENVS = ["highway", "intersection", "racetrack", "reacher", "humanoid"]
+
+
+def model_name(algo: str, buffer: str) -> str:
+    return MODEL_NAMES[(algo, buffer)]
+
+
+def find_runs(root: Path) -> list[Path]:
+    """Run directories (those holding an episodes.csv) under ``root``, sorted."""
+    return sorted(p.parent for p in Path(root).glob("**/episodes.csv"))
+
+
+def parse_run_dir(run_dir: Path) -> dict[str, object]:
+    """<profile>/<env>/<algo>-<buffer>/seed_<n> -> its parts."""
+    seed_part, model_part, env, profile = run_dir.parts[-1], run_dir.parts[-2], run_dir.parts[-3], run_dir.parts[-4]
+    algo, _, buffer = model_part.partition("-")
+    if not seed_part.startswith("seed_") or not buffer:
+        raise ValueError(f"{run_dir}: not a run directory (<profile>/<env>/<algo>-<buffer>/seed_<n>)")
+    return {"profile": profile, "env": env, "algo": algo, "buffer": buffer, "seed": int(seed_part[5:])}
+
+
+def load_episodes(run_dir: Path) -> pd.DataFrame:
+    path = run_dir / "episodes.csv"
+    try:
+        df = pd.read_csv(path)
+    except Exception as exc:
+        raise ValueError(f"{path}: unreadable ({exc})") from exc
+    missing = {"episode", "env_steps", "return"} - set(df.columns)
+    if missing:
+        raise ValueError(f"{path}: missing column(s) {sorted(missing)}")
+    return df
+
+
+def run_metrics(root: Path, window: int = 10) -> pd.DataFrame:
+    """One row per run: identifiers, completeness and AS/BS/SAS/SAS_steps/ACS."""
+    rows = []
+    for run_dir in find_runs(root):
+        try:
+            ids = parse_run_dir(run_dir)
+            df = load_episodes(run_dir)
+        except ValueError as exc:
+            print(f"warning: skipping {exc}", file=sys.stderr)
+            continue
+        if df.empty:
+            continue
+        m = compute(df["return"].to_numpy(), df["env_steps"].to_numpy(), window)
+        rows.append({**ids, "model": model_name(str(ids["algo"]), str(ids["buffer"])),
+                     "complete": (run_dir / "summary.json").exists(), **m.to_dict(),
+                     "env_steps": int(df["env_steps"].iloc[-1]), "wall_time": float(df["wall_time"].iloc[-1]),
+                     "run_dir": str(run_dir)})
+    return pd.DataFrame(rows)
