@@ -162,3 +162,18 @@ def test_cli_errors_name_the_problem(tmp_path):
     assert p.returncode != 0 and "'Z'" in p.stderr
     p = _cli("gfci", str(ok), "--order", "A,C")
     assert p.returncode != 0 and "--order" in p.stderr
+
+
+def test_collinear_presence_columns_are_aliased_not_fatal():
+    from erci.causal.pipeline import independent_columns
+
+    rng = np.random.default_rng(0)
+    a = (rng.random(12) < 0.5).astype(float)
+    b = (rng.random(12) < 0.5).astype(float)
+    x = np.column_stack([a, a, 1 - a, b, np.clip(a + b, 0, 1) * 0 + a * b])
+    r = rng.normal(size=12)
+    kept, aliases = independent_columns(x, [0, 1, 2, 3, 4], r)
+    assert kept[:1] == [0] and 1 not in kept and 2 not in kept
+    assert aliases[1] == (0, 1) and aliases[2] == (0, -1)
+    trial = np.column_stack([x[:, kept], r])
+    assert np.linalg.matrix_rank(trial - trial.mean(0)) == trial.shape[1]

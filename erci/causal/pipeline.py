@@ -62,6 +62,35 @@ def group_episodes(slots: np.ndarray, episode_ids: np.ndarray, steps: np.ndarray
     return out
 
 
+def independent_columns(x: np.ndarray, candidates: list[int], outcome: np.ndarray,
+                        ) -> tuple[list[int], dict[int, tuple[int, int]]]:
+    """Keep presence columns that, with the outcome, have a non-singular correlation matrix.
+
+    With few episodes two TSCFs often occur in exactly the same episodes (or in exactly
+    the complementary ones), which makes Fisher-z and BIC fail on a singular matrix. Such a
+    column is dropped from discovery and *aliased*: a copy of a kept column gets its
+    strength (sign +1), a complement its negated strength (-1); any other collinear column
+    gets 0 (sign 0).
+    """
+    kept: list[int] = []
+    aliases: dict[int, tuple[int, int]] = {}
+    z = (outcome - outcome.mean()) / outcome.std()
+    for i in candidates:
+        trial = np.column_stack([x[:, kept + [i]], z])
+        centred = trial - trial.mean(0)
+        if np.linalg.matrix_rank(centred, tol=1e-8 * np.sqrt(len(x))) == trial.shape[1]:
+            kept.append(i)
+            continue
+        alias = (-1, 0)
+        for j in kept:
+            if np.array_equal(x[:, i], x[:, j]):
+                alias = (j, 1)
+            elif np.array_equal(x[:, i], 1 - x[:, j]):
+                alias = (j, -1)
+        aliases[i] = alias
+    return kept, aliases
+
+
 def analyse_episodes(episodes: list[Episode], params: dict[str, Any], rng: np.random.Generator) -> Analysis:
     """The full analysis; never raises for degenerate data (returns the reason instead)."""
     t_start = time.perf_counter()
@@ -108,8 +137,10 @@ def analyse_episodes(episodes: list[Episode], params: dict[str, Any], rng: np.ra
     record["excluded_tscfs"] = [tscf_name(i) for i in range(tscfs.n_tscf) if i not in informative]
     if not informative:
         return fail("every TSCF occurs in all episodes or in none: presence carries no information")
-    names = [tscf_name(i) for i in informative]
-    columns = {tscf_name(i): x[:, i] for i in informative}
+    kept, aliases = independent_columns(x, informative, returns)
+    record["aliased_tscfs"] = {tscf_name(i): [tscf_name(j), sign] for i, (j, sign) in aliases.items()}
+    names = [tscf_name(i) for i in kept]
+    columns = {tscf_name(i): x[:, i] for i in kept}
     columns[OUTCOME] = returns
 
     def precedence(a: str, b: str) -> float:
@@ -129,6 +160,9 @@ def analyse_episodes(episodes: list[Episode], params: dict[str, Any], rng: np.ra
     record.update(table.to_dict())
     tau = {tscf_name(i): 0.0 for i in range(tscfs.n_tscf)}
     tau.update({k: v for k, v in table.total.items() if k in tau})
+    for i, (j, sign) in aliases.items():
+        if sign:  # an exact copy (+1) or complement (-1) of a kept TSCF shares its effect
+            tau[tscf_name(i)] = sign * tau[tscf_name(j)]
     if not all(np.isfinite(v) for v in tau.values()):
         return fail("non-finite causal strengths", tscf_strength=tau)
     record["tscf_strength"] = tau
