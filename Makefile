@@ -10,7 +10,7 @@ SEEDS_quick := 0,1
 SEEDS_paper := 0,1,2,3,4
 SEEDS   ?= $(SEEDS_$(PROFILE))
 
-.PHONY: install test test-slow lint demo bench reproduce-table1 tables plots clean-venv
+.PHONY: install test test-slow lint demo bench reproduce-table1 tables plots figure4 clean-venv
 
 $(STAMP): pyproject.toml requirements.lock
 	python3.11 -m venv .venv || python3 -m venv .venv
@@ -55,3 +55,7 @@ bench: $(STAMP)
 
 clean-venv:
 	rm -rf .venv
+
+## The overtaking study (paper RQ1, Figures 3-4): 300 highway-env instances -> causal module -> figures.
+figure4: $(STAMP)
+	$(PY) scripts/overtaking.py --n 300 --seed 0 --out results/figures/overtaking

@@ -170,10 +170,16 @@ def extract_tscfs(series: list[np.ndarray], *, window: int = 1, clusters: int = 
                                    dtw_max_fit, dtw_radius, rng)
     t2 = time.perf_counter()
     k = len(centroids)
-    # Number TSCFs by their mean normalised start position (temporal order).
-    starts = np.array([segs[i].start / max(len(series[segs[i].episode]) - 1, 1) for i in range(len(segs))])
-    mean_start = np.array([starts[assign == c].mean() if np.any(assign == c) else np.inf for c in range(k)])
-    order = np.argsort(mean_start, kind="stable")
+    # Number TSCFs in temporal order: by the mean (over the episodes where a TSCF occurs)
+    # of the normalised position of its first step in the episode.
+    first: list[list[float]] = [[] for _ in range(k)]
+    seen: set[tuple[int, int]] = set()
+    for seg, a in zip(segs, assign, strict=True):  # segments are in episode, then time order
+        if (seg.episode, int(a)) not in seen:
+            seen.add((seg.episode, int(a)))
+            first[int(a)].append(seg.start / max(len(series[seg.episode]) - 1, 1))
+    mean_first = np.array([np.mean(f) if f else np.inf for f in first])
+    order = np.argsort(mean_first, kind="stable")
     rank = np.empty(k, dtype=np.int64)
     rank[order] = np.arange(k)
     used = sorted({int(rank[a]) for a in assign})

@@ -1,0 +1,202 @@
+"""Why did the causal module weight what it weighted? A report of one run's analyses.
+
+    python -m erci.explain RUN_DIR [--out DIR]
+
+Reads ``RUN_DIR/causal_records.jsonl`` (one record per refresh of an ERCI/PERCI run) and
+writes ``DIR/explain.md`` (default DIR = RUN_DIR/explain) with figures: the causal
+strength of each TSCF over training, the share of the causal replay weight each TSCF
+received at each refresh, the PAG and resolved DAG of every refresh, and the time spent
+per stage. A plain-text summary is printed. Reads files only; imports no torch.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+RECORDS = "causal_records.jsonl"
+
+
+class ExplainError(RuntimeError):
+    """The run directory cannot be explained; the message says why."""
+
+
+def load_records(run_dir: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir() or not (run_dir / "episodes.csv").exists():
+        raise ExplainError(f"{run_dir} is not a run directory (no episodes.csv)")
+    config: dict[str, Any] = {}
+    if (run_dir / "config.yaml").exists():
+        import yaml
+
+        config = (yaml.safe_load((run_dir / "config.yaml").read_text()) or {}).get("config", {})
+    path = run_dir / RECORDS
+    if not path.exists():
+        buffer = config.get("buffer", {}).get("name", "?")
+        raise ExplainError(f"{run_dir} has no causal records ({RECORDS}): it uses buffer={buffer}; "
+                           "only ERCI and PERCI runs run the causal module")
+    records = []
+    for n, line in enumerate(path.read_text().splitlines(), start=1):
+        if not line.strip():
+            continue
+        try:
+            rec = json.loads(line)
+        except json.JSONDecodeError as exc:
+            raise ExplainError(f"{path}:{n}: corrupt record ({exc.msg})") from exc
+        if not isinstance(rec, dict) or "refresh" not in rec or "fallback" not in rec:
+            raise ExplainError(f"{path}:{n}: corrupt record (missing 'refresh' or 'fallback')")
+        records.append(rec)
+    if not records:
+        raise ExplainError(f"{path} is empty: the temporary buffer never filled in this run")
+    return records, config
+
+
+def weight_shares(rec: dict[str, Any], temperature: float, signed: bool) -> dict[str, float]:
+    """Share of the causal replay weight (softmax(tau / T) over transitions) per TSCF,
+    among the transitions this refresh analysed."""
+    tscfs = rec.get("tscfs") or []
+    tau = rec.get("tscf_strength") or {}
+    if not tscfs or not tau:
+        return {}
+    counts = np.array([t["n_segments"] * t["mean_length"] for t in tscfs])
+    t = np.array([tau[s["name"]] for s in tscfs], dtype=float)
+    t = t if signed else np.abs(t)
+    w = counts * np.exp((t - t.max()) / temperature)
+    return {s["name"]: float(v) for s, v in zip(tscfs, w / w.sum(), strict=True)}
+
+
+def summary_text(records: list[dict[str, Any]], config: dict[str, Any]) -> str:
+    ok = [r for r in records if r["fallback"] is None]
+    lines = [f"{len(records)} causal analyses, {len(ok)} complete, {len(records) - len(ok)} fell back."]
+    for r in records:
+        if r["fallback"] is not None:
+            lines.append(f"  refresh {r['refresh']}: fell back: {r['fallback']}")
+    if ok:
+        last = ok[-1]
+        tau = last.get("tscf_strength", {})
+        lines.append(f"Latest complete analysis (refresh {last['refresh']}, {last['n_episodes']} episodes, "
+                     f"{last.get('segments_per_episode', 0):.1f} segments per episode):")
+        for e in last.get("pag", []):
+            lines.append(f"  PAG  {e['text']}")
+        for e in last.get("dag", []):
+            lines.append(f"  DAG  {e['source']} -> {e['target']}  {e['strength']:+.3f}  ({e['rule']})")
+        nonzero = {k: v for k, v in tau.items() if v}
+        if nonzero:
+            top = max(nonzero, key=lambda k: abs(nonzero[k]))
+            paths = last.get("paths", {}).get(top, [])
+            via = " + ".join(" -> ".join(p["path"]) + f" ({p['strength']:+.3f})" for p in paths)
+            direction = "raises" if nonzero[top] > 0 else "lowers"
+            lines.append(f"  {top} {direction} the return most: tau({top} -> R) = {nonzero[top]:+.3f} via {via}")
+        else:
+            lines.append("  No TSCF has a directed path to the return: all transitions keep equal weight.")
+        for lat in last.get("latent", []):
+            lines.append(f"  latent confounder: {lat} (no strength)")
+    return "\n".join(lines)
+
+
+def _figures(records: list[dict[str, Any]], out: Path, temperature: float, signed: bool) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    made = []
+    refresh = [r["refresh"] for r in records]
+    names = sorted({k for r in records for k in (r.get("tscf_strength") or {})}, key=lambda s: int(s[1:]))
+    if names:
+        fig, axes = plt.subplots(1, 2, figsize=(12, 4))
+        for name in names:
+            axes[0].plot(refresh, [(r.get("tscf_strength") or {}).get(name, np.nan) for r in records], "o-",
+                         label=name)
+        axes[0].axhline(0, color="black", lw=0.7)
+        axes[0].set(xlabel="refresh", ylabel="tau(F -> R)", title="Causal strength of each TSCF")
+        axes[0].legend(fontsize=8)
+        shares = [weight_shares(r, temperature, signed) for r in records]
+        bottom = np.zeros(len(records))
+        for name in names:
+            v = np.array([s.get(name, 0.0) for s in shares])
+            axes[1].bar(refresh, v, bottom=bottom, label=name)
+            bottom += v
+        axes[1].set(xlabel="refresh", ylabel="share", ylim=(0, 1),
+                    title="Share of the causal replay weight per TSCF")
+        fig.tight_layout()
+        fig.savefig(out / "strengths.png", dpi=120)
+        plt.close(fig)
+        made.append("strengths.png")
+    stages = ["ticc_s", "dtw_kmeans_s", "gfci_s", "strengths_s"]
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    bottom = np.zeros(len(records))
+    for st in stages:
+        v = np.array([r.get("timings", {}).get(st, 0.0) for r in records])
+        ax.bar(refresh, v, bottom=bottom, label=st.removesuffix("_s"))
+        bottom += v
+    ax.set(xlabel="refresh", ylabel="seconds", title="Time per stage")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "timings.png", dpi=120)
+    plt.close(fig)
+    made.append("timings.png")
+    return made
+
+
+def write_report(run_dir: Path, out: Path | None = None) -> Path:
+    records, config = load_records(run_dir)
+    out = Path(out) if out is not None else Path(run_dir) / "explain"
+    out.mkdir(parents=True, exist_ok=True)
+    buffer = config.get("buffer", {})
+    temperature = float(buffer.get("temperature", 1.0))
+    signed = bool(buffer.get("signed_strength", False))
+    figs = _figures(records, out, temperature, signed)
+    md = [f"# Causal analysis of `{run_dir}`", "", "```", summary_text(records, config), "```", ""]
+    md += [f"![{f}]({f})" for f in figs]
+    md += ["", "## Every refresh", ""]
+    for r in records:
+        md.append(f"### Refresh {r['refresh']} (episodes {r['episode_ids'][0]}–{r['episode_ids'][1]}, "
+                  f"{r['n_episodes']} episodes)")
+        if r["fallback"] is not None:
+            md += [f"Fell back: {r['fallback']}", ""]
+            continue
+        md.append("| TSCF | segments | presence | mean length | mean start | tau(F -> R) |")
+        md.append("|---|---|---|---|---|---|")
+        for t in r.get("tscfs", []):
+            pos = t.get("mean_first_position")
+            md.append(f"| {t['name']} | {t['n_segments']} | {t['presence_rate']:.2f} | {t['mean_length']:.1f} | "
+                      f"{pos if pos is None else round(pos, 2)} | {r['tscf_strength'].get(t['name'], 0):+.3f} |")
+        md.append("")
+        md.append("PAG: " + (", ".join(f"`{e['text']}`" for e in r.get("pag", [])) or "no edges"))
+        md.append("")
+        md.append("DAG: " + (", ".join(f"`{e['source']} -> {e['target']}` {e['strength']:+.3f} ({e['rule']})"
+                                       for e in r.get("dag", [])) or "no edges"))
+        md.append("")
+        tm = r.get("timings", {})
+        md.append("Time: " + ", ".join(f"{k.removesuffix('_s')} {v:.2f} s" for k, v in tm.items()))
+        md.append("")
+    path = out / "explain.md"
+    path.write_text("\n".join(md))
+    return path
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m erci.explain", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("run_dir", type=Path)
+    ap.add_argument("--out", type=Path, default=None)
+    args = ap.parse_args(argv)
+    try:
+        records, config = load_records(args.run_dir)
+        print(summary_text(records, config))
+        path = write_report(args.run_dir, args.out)
+    except ExplainError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(f"report: {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

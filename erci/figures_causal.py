@@ -1,0 +1,115 @@
+"""Drawing PAGs (with endpoint marks), resolved DAGs and TSCF-coloured trajectories.
+
+Used by the overtaking study (the paper's Figures 3 and 4) and usable for any analysis
+record of the causal module.
+"""
+
+from __future__ import annotations
+
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+TSCF_COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf"]
+NODE_R = 0.09
+
+
+def layout(names: list[str], outcome: str) -> dict[str, np.ndarray]:
+    """TSCFs on an arc in temporal order, the outcome below its centre."""
+    factors = [n for n in names if n != outcome]
+    k = len(factors)
+    pos = {}
+    for i, n in enumerate(factors):
+        ang = math.pi * (0.9 - 0.8 * i / max(k - 1, 1))
+        pos[n] = np.array([math.cos(ang), 0.55 * math.sin(ang) + 0.35])
+    pos[outcome] = np.array([0.0, -0.45])
+    return pos
+
+
+def _node(ax, p: np.ndarray, name: str, color: str) -> None:  # noqa: ANN001
+    ax.add_patch(plt.Circle(p, NODE_R, facecolor=color, edgecolor="black", lw=1.2, zorder=3, alpha=0.9))
+    ax.text(p[0], p[1], name, ha="center", va="center", fontsize=11, fontweight="bold", zorder=4, color="white")
+
+
+def _mark(ax, tip: np.ndarray, u: np.ndarray, mark: str) -> None:  # noqa: ANN001
+    """Draw an endpoint mark at ``tip``; ``u`` points from the edge into the node."""
+    if mark == "arrow":
+        ax.annotate("", xy=tip, xytext=tip - 0.07 * u,
+                    arrowprops={"arrowstyle": "-|>,head_length=0.6,head_width=0.3", "color": "black", "lw": 1.4},
+                    zorder=2)
+    elif mark == "circle":
+        c = tip - 0.022 * u
+        ax.add_patch(plt.Circle(c, 0.02, facecolor="white", edgecolor="black", lw=1.3, zorder=2.5))
+
+
+def draw_pag(ax, pag: list[dict], names: list[str], outcome: str, title: str, colors: dict[str, str]) -> None:  # noqa: ANN001
+    pos = layout(names, outcome)
+    for e in pag:
+        pa, pb = pos[e["a"]], pos[e["b"]]
+        u = (pb - pa) / np.linalg.norm(pb - pa)
+        a_end, b_end = pa + NODE_R * u, pb - NODE_R * u
+        style = "--" if e["mark_a"] == "arrow" and e["mark_b"] == "arrow" else "-"
+        ax.plot([a_end[0], b_end[0]], [a_end[1], b_end[1]], style, color="black", lw=1.4, zorder=1)
+        _mark(ax, b_end, u, e["mark_b"])
+        _mark(ax, a_end, -u, e["mark_a"])
+    for n, p in pos.items():
+        _node(ax, p, n, colors.get(n, "#444444"))
+    _finish(ax, title)
+    ax.text(0, -0.78, "marks: o circle (undetermined), > arrowhead, plain end = tail; dashed = <-> (latent)",
+            ha="center", fontsize=7.5, color="#333333")
+
+
+def draw_dag(ax, dag: list[dict], names: list[str], outcome: str, title: str, colors: dict[str, str],
+             show_rules: bool = False) -> None:  # noqa: ANN001
+    pos = layout(names, outcome)
+    for e in dag:
+        pa, pb = pos[e["source"]], pos[e["target"]]
+        u = (pb - pa) / np.linalg.norm(pb - pa)
+        a_end, b_end = pa + NODE_R * u, pb - NODE_R * u
+        ax.annotate("", xy=b_end, xytext=a_end,
+                    arrowprops={"arrowstyle": "-|>,head_length=0.6,head_width=0.3", "color": "#222222",
+                                "lw": 1.2 + 2.0 * min(abs(e["strength"]), 2.0) / 2.0}, zorder=1)
+        mid = (a_end + b_end) / 2 + 0.05 * np.array([-u[1], u[0]])
+        label = f"{e['strength']:+.2f}" + (f"\n{e['rule']}" if show_rules else "")
+        ax.text(mid[0], mid[1], label, fontsize=7.5 if show_rules else 9, ha="center", va="center",
+                bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "#bbbbbb", "alpha": 0.95}, zorder=2)
+    for n, p in pos.items():
+        _node(ax, p, n, colors.get(n, "#444444"))
+    _finish(ax, title)
+
+
+def _finish(ax, title: str) -> None:  # noqa: ANN001
+    ax.set_xlim(-1.25, 1.25)
+    ax.set_ylim(-0.85, 1.05)
+    ax.set_aspect("equal")
+    ax.axis("off")
+    ax.set_title(title, fontsize=11)
+
+
+def draw_trajectory(ax, positions: np.ndarray, labels: np.ndarray, names: list[str],  # noqa: ANN001
+                    descriptions: dict[str, str]) -> None:
+    """Ego trajectory (x vs y) coloured by TSCF; TSCFs labelled in temporal order."""
+    xy = positions[1:]
+    for i, name in enumerate(names):
+        m = labels == i
+        if m.any():
+            ax.scatter(xy[m, 0], xy[m, 1], s=14, color=TSCF_COLORS[i % len(TSCF_COLORS)],
+                       label=f"{name}: {descriptions.get(name, '')}", zorder=2)
+    ax.plot(xy[:, 0], xy[:, 1], color="#999999", lw=0.8, zorder=1)
+    seen = []
+    for t, lab in enumerate(labels):
+        if lab not in seen:
+            seen.append(lab)
+            ax.annotate(names[lab], xy[t], xytext=(0, 12), textcoords="offset points", ha="center", fontsize=10,
+                        fontweight="bold", color=TSCF_COLORS[lab % len(TSCF_COLORS)])
+    for y in (-2, 2, 6):
+        ax.axhline(y, color="#cccccc", lw=1, ls="--" if y == 2 else "-", zorder=0)
+    ax.set_xlabel("x (m, along the road)")
+    ax.set_ylabel("y (m); left lane at 0, ego lane at 4")
+    ax.invert_yaxis()
+    ax.legend(fontsize=8, loc="lower right")
+    ax.grid(alpha=0.2)

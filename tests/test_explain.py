@@ -1,0 +1,64 @@
+"""`python -m erci.explain RUN_DIR` on real runs, and its errors."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from erci.explain import ExplainError, load_records, write_report
+from erci.train import train
+from tests.conftest import ROOT, smoke_cfg
+
+REACHER = ["env=reacher", "profile.episodes=26", "buffer.temp_capacity=600", "env.learning_starts=200"]
+
+
+@pytest.fixture(scope="module")
+def erci_run(tmp_path_factory):
+    return train(smoke_cfg("buffer=erci", *REACHER, tmp=tmp_path_factory.mktemp("erci")))
+
+
+def _explain(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "erci.explain", *args], cwd=ROOT, capture_output=True,
+                          text=True, timeout=120)
+
+
+def test_report_for_an_erci_run(erci_run, tmp_path):
+    proc = _explain(str(erci_run), "--out", str(tmp_path))
+    assert proc.returncode == 0, proc.stderr
+    assert "causal analyses" in proc.stdout and "report:" in proc.stdout
+    md = (tmp_path / "explain.md").read_text()
+    assert "## Every refresh" in md and "### Refresh 0" in md and "### Refresh 1" in md
+    for fig in ("strengths.png", "timings.png"):
+        data = (tmp_path / fig).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
+
+
+def test_uniform_run_has_no_causal_records(tmp_path):
+    run = train(smoke_cfg("buffer=uniform", "env.max_episode_steps=50", tmp=tmp_path))
+    proc = _explain(str(run))
+    assert proc.returncode == 2
+    assert "no causal records" in proc.stderr and "buffer=uniform" in proc.stderr
+
+
+def test_not_a_run_directory(tmp_path):
+    proc = _explain(str(tmp_path))
+    assert proc.returncode == 2 and "is not a run directory" in proc.stderr
+
+
+def test_damaged_record_names_file_and_line(erci_run, tmp_path):
+    import shutil
+
+    copy = tmp_path / "run"
+    shutil.copytree(erci_run, copy)
+    path = copy / "causal_records.jsonl"
+    lines = path.read_text().splitlines()
+    lines[1] = lines[1][: len(lines[1]) // 2]
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ExplainError, match=r"causal_records.jsonl:2: corrupt record"):
+        load_records(copy)
+    proc = _explain(str(copy))
+    assert proc.returncode == 2 and ":2: corrupt record" in proc.stderr
+    with pytest.raises(ExplainError):
+        write_report(copy)

@@ -1,0 +1,47 @@
+"""The overtaking study: seeded generation, all outcome kinds, analysis and figures."""
+
+from __future__ import annotations
+
+import collections
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from erci.overtaking import analyse, generate
+from erci.overtaking_report import write_study
+
+
+@pytest.fixture(scope="module")
+def instances():
+    return generate(300, seed=0)
+
+
+def test_300_seeded_instances_with_all_outcomes(instances):
+    assert len(instances) == 300
+    kinds = collections.Counter(i.kind for i in instances)
+    assert set(kinds) == {"overtake", "abort", "collision"}, kinds
+    assert all(i.actions.shape[1] == 2 and np.abs(i.actions).max() <= 1 for i in instances)
+    crashed = [i.outcome for i in instances if i.kind == "collision"]
+    clean = [i.outcome for i in instances if i.kind == "overtake"]
+    assert max(crashed) < min(clean), "the collision penalty must separate outcomes"
+    again = generate(4, seed=0)
+    for a, b in zip(again, instances[:4], strict=True):
+        assert np.array_equal(a.actions, b.actions) and a.outcome == b.outcome
+
+
+def test_small_set_analysis_and_figures(instances, tmp_path):
+    small = instances[:80]
+    a = analyse(small)
+    assert a.ok, a.record["fallback"]
+    assert any(v != 0 for v in a.tscf_strength.values()), "some TSCF must have a path to the outcome"
+    rec = write_study(small, tmp_path)
+    assert rec["n_episodes"] == 80
+    for name, min_w in (("figure4a_trajectory", 1000), ("figure4b_pag_dag", 1200), ("figure3_resolution", 1200)):
+        path = tmp_path / f"{name}.png"
+        assert path.stat().st_size > 20_000
+        with Image.open(path) as im:
+            assert im.format == "PNG" and im.size[0] >= min_w and im.size[1] >= 400
+        assert (tmp_path / f"{name}.pdf").stat().st_size > 5_000
+    text = (tmp_path / "explanation.md").read_text()
+    assert "| TSCF |" in text and "the outcome most" in text
