@@ -14,6 +14,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+SHORT_RULES = {
+    "o-> taken as ->": "o-> as ->",
+    "o-o oriented by temporal order": "o-o: temporal",
+    "--- oriented by temporal order": "---: temporal",
+    "points into the outcome": "into R",
+    "directed in the PAG": "-->",
+    "--o: tail at the cause": "--o",
+}
 TSCF_COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf"]
 NODE_R = 0.09
 
@@ -73,8 +81,9 @@ def draw_dag(ax, dag: list[dict], names: list[str], outcome: str, title: str, co
         ax.annotate("", xy=b_end, xytext=a_end,
                     arrowprops={"arrowstyle": "-|>,head_length=0.6,head_width=0.3", "color": "#222222",
                                 "lw": 1.2 + 2.0 * min(abs(e["strength"]), 2.0) / 2.0}, zorder=1)
-        mid = (a_end + b_end) / 2 + 0.05 * np.array([-u[1], u[0]])
-        label = f"{e['strength']:+.2f}" + (f"\n{e['rule']}" if show_rules else "")
+        # Labels sit 40 % along the edge, beside it: clear of the crossings at midpoints.
+        mid = a_end + 0.3 * (b_end - a_end) + 0.06 * np.array([-u[1], u[0]])
+        label = f"{e['strength']:+.2f}" + (f"\n{SHORT_RULES.get(e['rule'], e['rule'])}" if show_rules else "")
         ax.text(mid[0], mid[1], label, fontsize=7.5 if show_rules else 9, ha="center", va="center",
                 bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "#bbbbbb", "alpha": 0.95}, zorder=2)
     for n, p in pos.items():

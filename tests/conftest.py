@@ -6,6 +6,7 @@ import csv
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -43,6 +44,21 @@ def read_episodes(path: Path, drop: tuple[str, ...] = ("wall_time",)) -> list[di
     """Rows of an episodes.csv without the columns that legitimately differ between runs."""
     with open(path, newline="") as f:
         return [{k: v for k, v in row.items() if k not in drop} for row in csv.DictReader(f)]
+
+
+def signal_after_rows(args: list[str], csv_path: Path, rows: int, signum: int, timeout: float = 300,
+                      stderr: int | None = subprocess.DEVNULL) -> subprocess.Popen:
+    """Start ``python -m erci.train ARGS`` and send ``signum`` once ``csv_path`` holds
+    ``rows`` episodes; returns the process (still to be waited for)."""
+    proc = subprocess.Popen([sys.executable, "-m", "erci.train", *args], cwd=ROOT, stdout=subprocess.DEVNULL,
+                            stderr=stderr, text=True)
+    deadline = time.time() + timeout
+    while time.time() < deadline and proc.poll() is None:
+        if csv_path.exists() and len(read_episodes(csv_path)) >= rows:
+            proc.send_signal(signum)
+            break
+        time.sleep(0.02)
+    return proc
 
 
 @pytest.fixture

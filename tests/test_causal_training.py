@@ -4,16 +4,13 @@ from __future__ import annotations
 
 import json
 import signal
-import subprocess
-import sys
-import time
 
 import pandas as pd
 import pytest
 
 from erci.causal.provider import RECORDS
 from erci.train import train
-from tests.conftest import ROOT, read_episodes, run_cli, smoke_cfg
+from tests.conftest import read_episodes, run_cli, signal_after_rows, smoke_cfg
 
 # Reacher: 50-step episodes; a 600-transition temporary buffer holds 12 episodes, so
 # 26 episodes give two full analyses per run.
@@ -46,15 +43,8 @@ def test_erci_kill_and_resume_equals_uninterrupted(tmp_path):
     rel = "smoke/reacher/td3-erci/seed_0"
     out = tmp_path / "killed"
     csv_path = out / rel / "episodes.csv"
-    proc = subprocess.Popen([sys.executable, "-m", "erci.train", *args, f"results_dir={out}"], cwd=ROOT,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 300
     # past the first analysis (episode 12) and between checkpoints
-    while time.time() < deadline and proc.poll() is None:
-        if csv_path.exists() and len(read_episodes(csv_path)) >= 17:
-            proc.send_signal(signal.SIGKILL)
-            break
-        time.sleep(0.05)
+    proc = signal_after_rows(args + [f"results_dir={out}"], csv_path, 17, signal.SIGKILL)
     proc.wait(timeout=30)
     assert proc.returncode == -signal.SIGKILL
     resumed = run_cli(args + [f"results_dir={out}"], timeout=400)

@@ -13,7 +13,7 @@ import pytest
 
 from erci.checkpoint import CheckpointError
 from erci.train import CHECKPOINT, SUMMARY, train
-from tests.conftest import ROOT, read_episodes, run_cli, smoke_cfg
+from tests.conftest import ROOT, read_episodes, run_cli, signal_after_rows, smoke_cfg
 
 # Short Pendulum episodes keep these end-to-end runs to a few seconds.
 FAST = ["env=pendulum", "profile=smoke", "profile.episodes=8", "profile.checkpoint_every=2",
@@ -37,15 +37,8 @@ def test_sigkill_then_resume_equals_uninterrupted(tmp_path):
 
     out = tmp_path / "killed"
     csv_path = out / RUN / "episodes.csv"
-    proc = subprocess.Popen([sys.executable, "-m", "erci.train", *FAST, f"results_dir={out}"],
-                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 240
     # Kill after an odd number of episodes, i.e. after rows the last checkpoint lacks.
-    while time.time() < deadline and proc.poll() is None:
-        if csv_path.exists() and len(read_episodes(csv_path)) >= 5:
-            proc.send_signal(signal.SIGKILL)
-            break
-        time.sleep(0.02)
+    proc = signal_after_rows(FAST + [f"results_dir={out}"], csv_path, 5, signal.SIGKILL)
     proc.wait(timeout=30)
     assert proc.returncode == -signal.SIGKILL, "run finished before it could be killed"
     partial = read_episodes(csv_path)
@@ -61,15 +54,8 @@ def test_sigkill_then_resume_equals_uninterrupted(tmp_path):
 def test_sigterm_checkpoints_and_resumes(tmp_path):
     out = tmp_path / "term"
     csv_path = out / RUN / "episodes.csv"
-    proc = subprocess.Popen([sys.executable, "-m", "erci.train", *FAST, "profile.checkpoint_every=100",
-                             f"results_dir={out}"], cwd=ROOT, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True)
-    deadline = time.time() + 240
-    while time.time() < deadline and proc.poll() is None:
-        if csv_path.exists() and len(read_episodes(csv_path)) >= 3:
-            proc.send_signal(signal.SIGTERM)
-            break
-        time.sleep(0.02)
+    proc = signal_after_rows(FAST + ["profile.checkpoint_every=100", f"results_dir={out}"], csv_path, 3,
+                             signal.SIGTERM, stderr=subprocess.PIPE)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 128 + signal.SIGTERM, err
     assert "checkpoint saved" in err
