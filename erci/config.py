@@ -40,6 +40,8 @@ class AlgoConfig:
     target_noise_clip: float = 0.5
     gradient_steps: int = 1
     td_priority: str = "max"
+    batched_critics: bool = True
+    fused_adam: bool = True
 
 
 @dataclass

@@ -1,6 +1,8 @@
 """Env steps per second during updates: our TD3 against stable-baselines3's TD3.
 
-Same settings for both (Reacher-v5, 256-256 MLPs, batch 256, learning starts 1000, one
+"ours" is the default fast path (stacked twin critics, fused Adam); "ours-textbook" the
+straightforward update (algo.batched_critics=false algo.fused_adam=false), which computes
+the same update. Same settings for all (Reacher-v5, 256-256 MLPs, batch 256, learning starts 1000, one
 gradient step per env step, Gaussian action noise 0.1, lr 3e-4, same torch thread count),
 run back to back in this process, alternating, several repetitions. Only the steps after
 learning starts are timed. Prints each repetition, the medians and the ratio ours / SB3.
@@ -26,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 LEARNING_STARTS = 1000
 
 
-def ours(steps: int, threads: int, seed: int) -> float:
+def ours(steps: int, threads: int, seed: int, extra: tuple[str, ...] = ()) -> float:
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
@@ -41,7 +43,7 @@ def ours(steps: int, threads: int, seed: int) -> float:
             "algo=td3", "buffer=uniform", "env=reacher", f"profile.episodes={episodes}",
 f"env.learning_starts={LEARNING_STARTS}",
             f"torch_threads={threads}", f"seed={seed}", "logging.progress_bar=false",
-            "profile.checkpoint_every=100000", f"results_dir={tmp}", "device=cpu"]))
+            "profile.checkpoint_every=100000", f"results_dir={tmp}", "device=cpu", *extra]))
         run_dir = train(cfg)
         df = pd.read_csv(run_dir / "episodes.csv")
     start = df[df["env_steps"] == LEARNING_STARTS].iloc[0]
@@ -80,24 +82,53 @@ def sb3(steps: int, threads: int, seed: int) -> float:
     return (steps - LEARNING_STARTS) / (clock.t1 - clock.t0)
 
 
+def compute_limit_ms(threads: int) -> tuple[float, float]:
+    """(GFLOP/s of a 256^3 float32 matmul, the implied ms per TD3 step).
+
+    One TD3 env step with one gradient step costs about 12 matmul-equivalents of 256^3
+    (critic forward/backward for two critics, target actor and critics, and the delayed
+    actor step, amortised), so 12 * 2 * 256^3 flops at the measured rate is the floor.
+    """
+    torch.set_num_threads(threads)
+    a, b = torch.randn(256, 256), torch.randn(256, 256)
+    for _ in range(50):
+        a @ b
+    times = []
+    for _ in range(7):
+        t = time.perf_counter()
+        for _ in range(200):
+            a @ b
+        times.append((time.perf_counter() - t) / 200)
+    gflops = 2 * 256**3 / statistics.median(times) / 1e9
+    return gflops, 12 * 2 * 256**3 / (gflops * 1e9) * 1e3
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--steps", type=int, default=3000)
     ap.add_argument("--reps", type=int, default=3)
     ap.add_argument("--threads", type=int, default=1, help="torch threads for both (default 1)")
     args = ap.parse_args()
-    res: dict[str, list[float]] = {"ours": [], "sb3": []}
+    textbook = ("algo.batched_critics=false", "algo.fused_adam=false")
+    runners = {"ours": lambda st, th, sd: ours(st, th, sd),
+               "ours-textbook": lambda st, th, sd: ours(st, th, sd, textbook),
+               "sb3": sb3}
+    res: dict[str, list[float]] = {k: [] for k in runners}
     for rep in range(args.reps):
-        for name, fn in (("ours", ours), ("sb3", sb3)):
+        for name, fn in runners.items():
             sps = fn(args.steps, args.threads, rep)
             res[name].append(sps)
-            print(f"rep {rep}  {name:4s}  {sps:7.1f} env steps/s (during updates)", flush=True)
-    m_ours, m_sb3 = statistics.median(res["ours"]), statistics.median(res["sb3"])
+            print(f"rep {rep}  {name:13s}  {sps:7.1f} env steps/s (during updates)", flush=True)
+    med = {k: statistics.median(v) for k, v in res.items()}
+    m_ours, m_sb3 = med["ours"], med["sb3"]
     print(f"\nmedian over {args.reps} reps, torch threads {args.threads}, "
           f"{args.steps - LEARNING_STARTS} update steps each:")
-    print(f"  ours  {m_ours:7.1f} steps/s   ({1000 / m_ours:.2f} ms/step)")
-    print(f"  sb3   {m_sb3:7.1f} steps/s   ({1000 / m_sb3:.2f} ms/step)")
-    print(f"  ratio ours / sb3 = {m_ours / m_sb3:.2f}")
+    for k, v in med.items():
+        print(f"  {k:13s} {v:7.1f} steps/s   ({1000 / v:.2f} ms/step)")
+    print(f"  ratio ours / sb3 = {m_ours / m_sb3:.2f}   (textbook path / sb3 = {med['ours-textbook'] / m_sb3:.2f})")
+    gflops, limit = compute_limit_ms(args.threads)
+    print(f"  256^3 matmul: {gflops:.0f} GFLOP/s -> compute limit {limit:.2f} ms/step ({1000 / limit:.0f} steps/s); "
+          f"ours reaches {limit / (1000 / m_ours):.2f} of it")
 
 
 if __name__ == "__main__":

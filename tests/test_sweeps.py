@@ -39,7 +39,7 @@ def test_every_cell_composes_and_validates(profile: str):
         else:
             assert n_episodes(cfg) < 1000
             # the causal module must run several times per run: budget / temp capacity
-            assert cfg.buffer.temp_capacity <= 1000
+            assert cfg.buffer.temp_capacity <= 2000
 
 
 def _multirun(launcher_args: list[str], tmp_path) -> subprocess.CompletedProcess:

@@ -18,3 +18,5 @@ target_noise: 0.0
 target_noise_clip: 0.5
 gradient_steps: 1
 td_priority: max
+batched_critics: true  # the critics as one stacked network (same function, fewer kernels)
+fused_adam: true       # torch's fused Adam kernel (same update, ~3x faster step on CPU)

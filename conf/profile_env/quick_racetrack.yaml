@@ -1,9 +1,11 @@
 # @package _global_
-# quick x racetrack: 30 episodes capped at 150 steps (the full task allows 1500, which
-# alone would take longer than the whole quick grid); refresh every 600 transitions.
+# quick x racetrack: 100 episodes capped at 100 steps (the full task allows 1500, which
+# alone would take longer than the whole quick grid; random steering leaves the track
+# within ~11 steps); learning starts after 200 steps; refresh every 500 transitions.
 profile:
-  episodes: 30
+  episodes: 100
 env:
-  max_episode_steps: 150
+  max_episode_steps: 100
+  learning_starts: 200
 buffer:
-  temp_capacity: 600
+  temp_capacity: 500

@@ -1,6 +1,6 @@
 # @package _global_
-# quick x reacher: 100 episodes of 50 steps (5,000 steps); 5 causal refreshes.
+# quick x reacher: 150 episodes of 50 steps (7,500 steps); 5 causal refreshes of 30 episodes.
 profile:
-  episodes: 100
+  episodes: 150
 buffer:
-  temp_capacity: 1000
+  temp_capacity: 1500

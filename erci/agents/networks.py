@@ -1,8 +1,18 @@
-"""Actor and critic MLPs shared by DDPG and TD3."""
+"""Actor and critic MLPs shared by DDPG and TD3.
+
+Two critic implementations compute the same function: ``CriticList`` (``n`` separate
+MLPs, the textbook form) and ``EnsembleCritics`` (the ``n`` critics' layers stacked into
+one batched matmul per layer, ``torch.baddbmm``), which is faster on small networks
+because it issues one kernel per layer instead of ``n``. ``algo.batched_critics`` picks
+one; a test checks that one update of both gives the same result to float tolerance.
+"""
 
 from __future__ import annotations
 
+import math
+
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 
@@ -27,7 +37,7 @@ class Actor(nn.Module):
         return torch.tanh(self.net(obs))
 
 
-class Critics(nn.Module):
+class CriticList(nn.Module):
     """``n`` independent Q(s, a) networks; forward returns a tensor of shape (n, batch)."""
 
     def __init__(self, obs_dim: int, act_dim: int, hidden: list[int], n: int) -> None:
@@ -38,6 +48,79 @@ class Critics(nn.Module):
         x = torch.cat([obs, act], dim=-1)
         return torch.stack([q(x).squeeze(-1) for q in self.qs])
 
-    def q1(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
-        """The first critic alone: the one the actor ascends (Fujimoto et al. 2018)."""
-        return self.qs[0](torch.cat([obs, act], dim=-1)).squeeze(-1)
+    def q1(self, obs: torch.Tensor, act: torch.Tensor, detach_params: bool = False) -> torch.Tensor:
+        """The first critic alone: the one the actor ascends (Fujimoto et al. 2018).
+        ``detach_params``: gradients flow to the inputs only (the actor step needs no
+        critic weight gradients)."""
+        x = torch.cat([obs, act], dim=-1)
+        layers = [m for m in self.qs[0] if isinstance(m, nn.Linear)]
+        for i, lin in enumerate(layers):
+            w, b = (lin.weight.detach(), lin.bias.detach()) if detach_params else (lin.weight, lin.bias)
+            x = F.linear(x, w, b)
+            if i < len(layers) - 1:
+                x = F.relu(x)
+        return x.squeeze(-1)
+
+    def stacked_state(self) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        """Per layer: weights (n, in, out) and biases (n, 1, out), for EnsembleCritics."""
+        layers = [[m for m in q if isinstance(m, nn.Linear)] for q in self.qs]
+        return [(torch.stack([ls[k].weight.detach().T for ls in layers]),
+                 torch.stack([ls[k].bias.detach()[None, :] for ls in layers])) for k in range(len(layers[0]))]
+
+
+class EnsembleLinear(nn.Module):
+    """``n`` linear layers applied to ``n`` inputs at once: y_i = x_i W_i + b_i."""
+
+    def __init__(self, n: int, in_features: int, out_features: int) -> None:
+        super().__init__()
+        self.weight = nn.Parameter(torch.empty(n, in_features, out_features))
+        self.bias = nn.Parameter(torch.empty(n, 1, out_features))
+        # nn.Linear's default initialisation, member by member: U(-1/sqrt(in), 1/sqrt(in)).
+        bound = 1.0 / math.sqrt(in_features)
+        with torch.no_grad():
+            for i in range(n):
+                w = torch.empty(out_features, in_features)
+                nn.init.kaiming_uniform_(w, a=math.sqrt(5))
+                self.weight[i].copy_(w.T)
+                self.bias[i].uniform_(-bound, bound)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.baddbmm(self.bias, x, self.weight)
+
+
+class EnsembleCritics(nn.Module):
+    """The ``n`` critics as one stacked network; same interface as CriticList."""
+
+    def __init__(self, obs_dim: int, act_dim: int, hidden: list[int], n: int) -> None:
+        super().__init__()
+        sizes = [obs_dim + act_dim, *hidden, 1]
+        self.n = n
+        self.layers = nn.ModuleList(EnsembleLinear(n, a, b) for a, b in zip(sizes, sizes[1:], strict=False))
+
+    def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+        x = torch.cat([obs, act], dim=-1).unsqueeze(0).expand(self.n, -1, -1)
+        for i, layer in enumerate(self.layers):
+            x = layer(x)
+            if i < len(self.layers) - 1:
+                x = F.relu(x)
+        return x.squeeze(-1)
+
+    def q1(self, obs: torch.Tensor, act: torch.Tensor, detach_params: bool = False) -> torch.Tensor:
+        x = torch.cat([obs, act], dim=-1)
+        for i, layer in enumerate(self.layers):
+            w, b = layer.weight[0], layer.bias[0]
+            if detach_params:
+                w, b = w.detach(), b.detach()
+            x = torch.addmm(b, x, w)
+            if i < len(self.layers) - 1:
+                x = F.relu(x)
+        return x.squeeze(-1)
+
+    @torch.no_grad()
+    def load_stacked(self, stacked: list[tuple[torch.Tensor, torch.Tensor]]) -> None:
+        for layer, (w, b) in zip(self.layers, stacked, strict=True):
+            layer.weight.copy_(w)
+            layer.bias.copy_(b)
+
+
+Critics = CriticList  # the textbook form, kept as the reference

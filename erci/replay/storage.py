@@ -83,9 +83,12 @@ class TransitionStorage:
                               self.actions[idx].copy(), self.rewards[idx].copy())
 
     def state_dict(self) -> dict:
-        """Only the filled slots, as tensors (safe for ``torch.load(weights_only=True)``)."""
+        """Only the filled slots, as tensors (safe for ``torch.load(weights_only=True)``).
+
+        The tensors share memory with the arrays (no copy): a checkpoint of a 10^6-slot
+        Humanoid buffer would otherwise need a second 2.7 GiB while it is written."""
         n = self.size
-        state = {k: torch.from_numpy(getattr(self, k)[:n].copy()) for k in self._FIELDS}
+        state = {k: torch.from_numpy(getattr(self, k)[:n]) for k in self._FIELDS}
         state.update(ptr=self.ptr, size=self.size, capacity=self.capacity)
         return state
 

@@ -1,0 +1,68 @@
+"""Peak memory of a paper-profile Humanoid replay buffer (10^6 transitions).
+
+Fills the real storage (and the ERCI/PERCI sampler state) with 10^6 transitions of
+Humanoid-v5's sizes (348-D observations, 17-D actions) and reports resident memory
+(VmRSS / VmHWM from /proc) before and after, next to the bytes the arrays need.
+
+    .venv/bin/python scripts/bench_memory.py [--n 1000000] [--buffer perci]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from erci.replay import make_sampler  # noqa: E402
+from erci.replay.storage import TransitionStorage  # noqa: E402
+
+
+def rss_mb() -> tuple[float, float]:
+    fields = {}
+    for line in Path("/proc/self/status").read_text().splitlines():
+        k, _, v = line.partition(":")
+        if k in ("VmRSS", "VmHWM"):
+            fields[k] = int(v.split()[0]) / 1024
+    return fields["VmRSS"], fields["VmHWM"]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--n", type=int, default=1_000_000)
+    ap.add_argument("--buffer", default="perci", choices=["uniform", "per", "erci", "perci"])
+    args = ap.parse_args()
+    obs_dim, act_dim, n = 348, 17, args.n
+    before, _ = rss_mb()
+    storage = TransitionStorage(n, obs_dim, act_dim)
+    sampler = make_sampler(args.buffer, n, temp_capacity=min(100_000, n), provider=lambda idx: np.zeros(len(idx)))
+    allocated, _ = rss_mb()
+    rng = np.random.default_rng(0)
+    chunk = 10_000
+    o = rng.standard_normal((chunk, obs_dim), dtype=np.float32)
+    a = rng.standard_normal((chunk, act_dim), dtype=np.float32)
+    for start in range(0, n, chunk):
+        sl = slice(start, start + chunk)
+        # bulk writes of the same arrays the per-step add() fills
+        storage.obs[sl], storage.next_obs[sl], storage.actions[sl] = o, o, a
+        storage.rewards[sl], storage.terminated[sl] = 1.0, 0.0
+        storage.episode[sl], storage.step[sl] = start // 100, np.arange(chunk) % 100
+    storage.size = n
+    sampler.on_add(0, n)  # one real add on the full pool
+    if hasattr(sampler, "causal"):
+        sampler.causal.refresh(np.arange(n), np.zeros(n), n)
+    after, peak = rss_mb()
+    need = sum(getattr(storage, k).nbytes for k in ("obs", "next_obs", "actions", "rewards", "terminated",
+                                                     "episode", "step")) / 2**20
+    print(f"Humanoid-sized replay, {n:,} transitions, sampler {args.buffer}:")
+    print(f"  storage arrays need        {need:9.1f} MiB ({need * 2**20 / n:.0f} bytes per transition)")
+    print(f"  RSS before / allocated     {before:9.1f} / {allocated:.1f} MiB (np.zeros maps pages lazily)")
+    print(f"  RSS filled / peak          {after:9.1f} / {peak:.1f} MiB")
+    print(f"  overhead beyond the arrays {after - before - need:9.1f} MiB (sampler trees, strengths)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,67 @@
+"""The optimised update paths compute the straightforward update, to float tolerance."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+from erci.agents.td3 import TD3Agent
+from erci.config import AlgoConfig
+from erci.replay.storage import Batch
+
+
+def _batch(obs_dim: int, act_dim: int, n: int = 256, seed: int = 0) -> Batch:
+    g = torch.Generator().manual_seed(seed)
+    return Batch(torch.randn(n, obs_dim, generator=g), torch.rand(n, act_dim, generator=g) * 2 - 1,
+                 torch.randn(n, generator=g), torch.randn(n, obs_dim, generator=g),
+                 (torch.rand(n, generator=g) < 0.1).float(), torch.rand(n, generator=g) + 0.5, np.arange(n))
+
+
+def _pair(name: str, batched: bool, fused: bool) -> tuple[TD3Agent, TD3Agent]:
+    obs_dim, act_dim = 11, 3
+    base = AlgoConfig(name=name, n_critics=2 if name == "td3" else 1, policy_delay=2 if name == "td3" else 1,
+                      target_noise=0.2 if name == "td3" else 0.0)
+    torch.manual_seed(0)
+    ref = TD3Agent(obs_dim, act_dim, dataclasses.replace(base, batched_critics=False, fused_adam=False), torch.device("cpu"))
+    fast = TD3Agent(obs_dim, act_dim, dataclasses.replace(base, batched_critics=batched, fused_adam=fused),
+                    torch.device("cpu"))
+    fast.actor.load_state_dict(ref.actor.state_dict())
+    fast.actor_target.load_state_dict(ref.actor_target.state_dict())
+    if batched:
+        fast.critics.load_stacked(ref.critics.stacked_state())
+        fast.critics_target.load_stacked(ref.critics_target.stacked_state())
+    else:
+        fast.critics.load_state_dict(ref.critics.state_dict())
+        fast.critics_target.load_state_dict(ref.critics_target.state_dict())
+    return ref, fast
+
+
+def _critic_params(agent: TD3Agent) -> list[torch.Tensor]:
+    c = agent.critics
+    if hasattr(c, "stacked_state"):
+        return [t for pair in c.stacked_state() for t in pair]
+    return [t.detach() for layer in c.layers for t in (layer.weight, layer.bias)]
+
+
+@pytest.mark.parametrize("name", ["td3", "ddpg"])
+@pytest.mark.parametrize("batched,fused", [(True, True), (True, False), (False, True)])
+def test_fast_paths_match_the_textbook_update(name: str, batched: bool, fused: bool):
+    ref, fast = _pair(name, batched, fused)
+    for step in range(4):  # covers delayed actor steps and target updates
+        batch = _batch(11, 3, seed=step)
+        torch.manual_seed(100 + step)  # same target-smoothing noise for both
+        a = ref.update(batch)
+        torch.manual_seed(100 + step)
+        b = fast.update(batch)
+        assert a.critic_loss == pytest.approx(b.critic_loss, rel=1e-5, abs=1e-6)
+        assert (a.actor_loss is None) == (b.actor_loss is None)
+        if a.actor_loss is not None:
+            assert a.actor_loss == pytest.approx(b.actor_loss, rel=1e-5, abs=1e-6)
+        np.testing.assert_allclose(a.td_abs, b.td_abs, rtol=1e-4, atol=1e-5)
+    for p, q in zip(ref.actor.parameters(), fast.actor.parameters(), strict=True):
+        torch.testing.assert_close(p, q, rtol=1e-4, atol=1e-6)
+    for p, q in zip(_critic_params(ref), _critic_params(fast), strict=True):
+        torch.testing.assert_close(p, q, rtol=1e-4, atol=1e-6)
