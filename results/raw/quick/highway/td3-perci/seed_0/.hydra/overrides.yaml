@@ -1,0 +1,6 @@
+- env=highway
+- algo=td3
+- buffer=perci
+- seed=0
+- +experiment=table1
+- profile=quick

@@ -1,0 +1,6 @@
+- env=humanoid
+- algo=ddpg
+- buffer=uniform
+- seed=0
+- +experiment=table1
+- profile=quick

@@ -1,0 +1,6 @@
+- env=humanoid
+- algo=td3
+- buffer=per
+- seed=0
+- +experiment=table1
+- profile=quick

@@ -1,0 +1,6 @@
+- env=intersection
+- algo=ddpg
+- buffer=uniform
+- seed=1
+- +experiment=table1
+- profile=quick

@@ -1,0 +1,6 @@
+- env=intersection
+- algo=td3
+- buffer=per
+- seed=1
+- +experiment=table1
+- profile=quick

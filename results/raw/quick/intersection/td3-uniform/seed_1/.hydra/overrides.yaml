@@ -1,0 +1,6 @@
+- env=intersection
+- algo=td3
+- buffer=uniform
+- seed=1
+- +experiment=table1
+- profile=quick

@@ -1,0 +1,6 @@
+- env=racetrack
+- algo=ddpg
+- buffer=erci
+- seed=0
+- +experiment=table1
+- profile=quick

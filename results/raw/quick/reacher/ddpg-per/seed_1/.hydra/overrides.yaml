@@ -1,0 +1,6 @@
+- env=reacher
+- algo=ddpg
+- buffer=per
+- seed=1
+- +experiment=table1
+- profile=quick

@@ -1,0 +1,6 @@
+- env=reacher
+- algo=td3
+- buffer=per
+- seed=1
+- +experiment=table1
+- profile=quick
