@@ -13,7 +13,7 @@ defaults:
 
 seed: 0
 device: auto          # auto | cpu | cuda | cuda:N
-torch_threads: 1      # 0 = torch's default; 1 suits parallel sweeps on small CPUs
+torch_threads: 0      # 0 = torch's default (all cores); the Table 1 sweep uses 1 per parallel job
 results_dir: results/raw
 run_dir: null         # default: <results_dir>/<profile>/<env>/<algo>-<buffer>/seed_<seed>
 

@@ -13,3 +13,5 @@ hydra:
       seed: 0,1
 logging:
   progress_bar: false
+# one torch thread per cell: the joblib/SLURM workers run cells side by side
+torch_threads: 1
