@@ -82,7 +82,6 @@ def run_instance(env, rng: np.random.Generator, seed: int) -> Instance:  # noqa:
     phase, t_phase = "prepare", 0.0
     actions, positions, phases = [], [ego.position.copy()], []
     passed = False
-    done = False
     steps = int(DURATION_S / DT)
     for _ in range(steps):
         x, y, h = float(ego.position[0]), float(ego.position[1]), float(ego.heading)
@@ -125,9 +124,7 @@ def run_instance(env, rng: np.random.Generator, seed: int) -> Instance:  # noqa:
         phases.append(phase)
         t_phase += DT
         if terminated or truncated:
-            done = True
             break
-    del done
     crashed = bool(ego.crashed)
     progress = float(np.clip((ego.position[0] - x0) / DESTINATION_M, 0.0, 1.0))
     outcome = 2.0 * progress - (1.0 if crashed else 0.0)

@@ -93,7 +93,7 @@ def write_study(inst: list[Instance], out: Path, seed: int = 0) -> dict:
     fig.tight_layout()
     _save(fig, out, "figure4a_trajectory")
 
-    variables = [n for n in rec["variables"]]
+    variables = list(rec["variables"])
     fig, axes = plt.subplots(1, 2, figsize=(13, 5.2))
     draw_pag(axes[0], rec["pag"], variables, "R", "(b) PAG (GFCI) over the TSCFs and the outcome R", colors)
     draw_dag(axes[1], rec["dag"], variables, "R", "resolved DAG with edge strengths (direct effects)", colors)

@@ -122,5 +122,3 @@ class EnsembleCritics(nn.Module):
             layer.weight.copy_(w)
             layer.bias.copy_(b)
 
-
-Critics = CriticList  # the textbook form, kept as the reference
