@@ -242,17 +242,19 @@ class CausalWeights:
 
 
 class _CausalMixture:
-    """Shared machinery of ERCI and PERCI: causal weights, curriculum mu, temporary buffer."""
+    """Shared machinery of ERCI and PERCI: causal weights, curriculum mu, IS exponent beta,
+    temporary buffer."""
 
     name = "causal"
 
     def __init__(self, capacity: int, provider: StrengthProvider, eta: float, temperature: float,
-                 temp_capacity: int, signed: bool) -> None:
+                 temp_capacity: int, signed: bool, beta_start: float, beta_end: float) -> None:
         self.causal = CausalWeights(capacity, temperature, signed)
         self.temp = TemporaryIndexBuffer(temp_capacity)
         self.provider = provider
         self.eta = eta
         self.mu = eta
+        self.beta_start, self.beta_end, self.beta = beta_start, beta_end, beta_start
         self.failed_refreshes = 0
 
     @property
@@ -283,6 +285,7 @@ class _CausalMixture:
 
     def set_progress(self, episode: int, max_episodes: int) -> None:
         self.mu = curriculum_mu(self.eta, episode, max_episodes)
+        self.beta = linear_schedule(self.beta_start, self.beta_end, episode, max_episodes)
 
     def _stats(self, size: int) -> dict[str, float]:
         return {"mu": self.mu, **self.causal.stats(size), "failed_refreshes": float(self.failed_refreshes)}
@@ -290,12 +293,14 @@ class _CausalMixture:
     def _state(self) -> dict:
         import torch
 
-        return {"causal": self.causal.state_dict(), "mu": self.mu, "failed": self.failed_refreshes,
+        return {"causal": self.causal.state_dict(), "mu": self.mu, "beta": self.beta,
+                "failed": self.failed_refreshes,
                 "temp_indices": torch.from_numpy(self.temp.indices[:self.temp.count].copy())}
 
     def _load(self, state: dict) -> None:
         self.causal.load_state_dict(state["causal"])
         self.mu = float(state["mu"])
+        self.beta = float(state["beta"])
         self.failed_refreshes = int(state["failed"])
         t = state["temp_indices"].numpy()
         self.temp.count = len(t)
@@ -310,9 +315,8 @@ class ERCISampler(_CausalMixture):
     def __init__(self, capacity: int, provider: StrengthProvider, eta: float, temperature: float,
                  temp_capacity: int, signed: bool = False, importance_sampling: bool = False,
                  beta_start: float = 0.4, beta_end: float = 1.0) -> None:
-        super().__init__(capacity, provider, eta, temperature, temp_capacity, signed)
+        super().__init__(capacity, provider, eta, temperature, temp_capacity, signed, beta_start, beta_end)
         self.importance_sampling = importance_sampling
-        self.beta_start, self.beta_end, self.beta = beta_start, beta_end, beta_start
 
     def on_add(self, index: int, size: int) -> None:
         self._on_add_causal(index, size)
@@ -329,19 +333,14 @@ class ERCISampler(_CausalMixture):
     def update_priorities(self, indices: np.ndarray, td_abs: np.ndarray) -> None:
         pass
 
-    def set_progress(self, episode: int, max_episodes: int) -> None:
-        super().set_progress(episode, max_episodes)
-        self.beta = linear_schedule(self.beta_start, self.beta_end, episode, max_episodes)
-
     def stats(self, size: int) -> dict[str, float]:
         return self._stats(size)
 
     def state_dict(self) -> dict:
-        return {**self._state(), "beta": self.beta}
+        return self._state()
 
     def load_state_dict(self, state: dict) -> None:
         self._load(state)
-        self.beta = float(state["beta"])
 
 
 class PERCISampler(_CausalMixture):
@@ -352,9 +351,8 @@ class PERCISampler(_CausalMixture):
     def __init__(self, capacity: int, provider: StrengthProvider, eta: float, temperature: float,
                  temp_capacity: int, alpha: float, beta_start: float, beta_end: float, eps: float,
                  signed: bool = False) -> None:
-        super().__init__(capacity, provider, eta, temperature, temp_capacity, signed)
+        super().__init__(capacity, provider, eta, temperature, temp_capacity, signed, beta_start, beta_end)
         self.td = TDPriorities(capacity, alpha, eps)
-        self.beta_start, self.beta_end, self.beta = beta_start, beta_end, beta_start
 
     def on_add(self, index: int, size: int) -> None:
         self.td.on_add(index)
@@ -370,17 +368,12 @@ class PERCISampler(_CausalMixture):
     def update_priorities(self, indices: np.ndarray, td_abs: np.ndarray) -> None:
         self.td.update(indices, td_abs)
 
-    def set_progress(self, episode: int, max_episodes: int) -> None:
-        super().set_progress(episode, max_episodes)
-        self.beta = linear_schedule(self.beta_start, self.beta_end, episode, max_episodes)
-
     def stats(self, size: int) -> dict[str, float]:
         return {**self._stats(size), "beta": self.beta, "mean_priority": self.td.tree.total / max(size, 1)}
 
     def state_dict(self) -> dict:
-        return {**self._state(), "td": self.td.state_dict(), "beta": self.beta}
+        return {**self._state(), "td": self.td.state_dict()}
 
     def load_state_dict(self, state: dict) -> None:
         self._load(state)
         self.td.load_state_dict(state["td"])
-        self.beta = float(state["beta"])
