@@ -102,6 +102,7 @@ class CausalConfig:
     dtw_max_iter: int = 10
     dtw_max_fit: int = 200
     dtw_radius: int | None = None
+    dtw_impl: str = "numba"
     alpha: float = 0.05
     penalty_discount: float = 1.0
     min_episodes: int = 10
@@ -240,6 +241,7 @@ def validate(c: RunConfig) -> None:
     _check(k.dtw_max_iter >= 1, "causal.dtw_max_iter", f"must be >= 1, got {k.dtw_max_iter}")
     _check(k.dtw_max_fit >= k.n_tscf, "causal.dtw_max_fit", f"must be >= causal.n_tscf ({k.n_tscf}), got {k.dtw_max_fit}")
     _check(k.dtw_radius is None or k.dtw_radius >= 1, "causal.dtw_radius", f"must be >= 1 or null, got {k.dtw_radius}")
+    _check(k.dtw_impl in ("numba", "tslearn"), "causal.dtw_impl", f"must be numba or tslearn, got {k.dtw_impl!r}")
     _check(0 < k.alpha < 1, "causal.alpha", f"must lie in (0, 1), got {k.alpha}")
     _check(k.penalty_discount > 0, "causal.penalty_discount", f"must be > 0, got {k.penalty_discount}")
     _check(k.min_episodes >= 3, "causal.min_episodes", f"must be >= 3, got {k.min_episodes}")

@@ -146,7 +146,7 @@ def generate(n: int = 300, seed: int = 0) -> list[Instance]:
 
 ANALYSIS_PARAMS = {"ticc_window": 1, "ticc_clusters": 4, "ticc_sparsity": 0.11, "ticc_switch_cost": 8.0,
                    "ticc_max_iter": 100, "n_tscf": 4, "dtw_max_iter": 10, "dtw_max_fit": 300,
-                   "dtw_radius": None, "alpha": 0.05, "penalty_discount": 1.0, "min_episodes": 10}
+                   "dtw_radius": None, "dtw_impl": "tslearn", "alpha": 0.05, "penalty_discount": 1.0, "min_episodes": 10}
 
 
 def analyse(instances: list[Instance], params: dict | None = None, seed: int = 0):  # noqa: ANN201

@@ -6,17 +6,21 @@
    returns look like a training run's. The first analysis in a process pays numba's JIT
    compilation; it is run once beforehand and reported separately.
 2. Wall-time ratio of a TD3-ERCI run to a TD3-uniform run over the same steps in the
-   quick profile (Reacher, 200 episodes, temporary buffer 2000: five refreshes), back to
-   back, several repetitions; the median ratio is the figure of merit (goal <= 1.10).
+   quick profile (Reacher, temporary buffer 2000: five refreshes), each run a fresh
+   ``python -m erci.train`` process as a user starts it, back to back, several
+   repetitions; the median ratio is the figure of merit (goal <= 1.10).
 
     .venv/bin/python scripts/bench_causal.py [--sizes 50,200,1000] [--reps 3] [--skip-ratio]
+    .venv/bin/python scripts/bench_causal.py --sizes "" --root /tmp/old-checkout   # ratio of another commit
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -73,44 +77,46 @@ def stage_times(sizes: list[int]) -> None:
               f"{tm.get('gfci_s', 0):>8.2f} {tm.get('strengths_s', 0):>10.3f} {tm['total_s']:>8.2f}  {outcome}")
 
 
-def run_wall(buffer: str, seed: int) -> float:
-    from hydra import compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
-
-    from erci.config import load_config
-    from erci.train import train
-
-    GlobalHydra.instance().clear()
-    with tempfile.TemporaryDirectory() as tmp, initialize_config_dir(config_dir=str(ROOT / "conf"),
-                                                                      version_base="1.3"):
-        cfg = load_config(compose(config_name="config", overrides=[
-            "algo=td3", f"buffer={buffer}", "env=reacher", "profile=quick", f"seed={seed}",
-            "logging.progress_bar=false", "profile.checkpoint_every=100000", f"results_dir={tmp}"]))
+def run_wall(buffer: str, seed: int, python: str, root: Path) -> tuple[float, float]:
+    """Wall time of one quick-profile training run in a fresh process, as a user runs it
+    (imports, numba's cache load or JIT, every refresh), from the checkout at ``root``;
+    and the seconds its causal records say the analyses took (0 for uniform)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [python, "-m", "erci.train", "algo=td3", f"buffer={buffer}", "env=reacher", "profile=quick",
+               f"seed={seed}", "logging.progress_bar=false", "profile.checkpoint_every=100000",
+               f"results_dir={tmp}", f"hydra.run.dir={tmp}/hydra"]
         t = time.perf_counter()
-        train(cfg)
-        return time.perf_counter() - t
+        subprocess.run(cmd, cwd=root, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        wall = time.perf_counter() - t
+        analysed = sum(json.loads(line)["timings"].get("total_s", 0.0)
+                       for f in Path(tmp).rglob("causal_records.jsonl") for line in f.read_text().splitlines())
+        return wall, analysed
 
 
-def ratio(reps: int) -> None:
+def ratio(reps: int, root: Path) -> None:
     ratios = []
     for rep in range(reps):
-        tu = run_wall("uniform", rep)
-        te = run_wall("erci", rep)
+        tu, _ = run_wall("uniform", rep, sys.executable, root)
+        te, analysed = run_wall("erci", rep, sys.executable, root)
         ratios.append(te / tu)
-        print(f"rep {rep}: uniform {tu:.1f} s, erci {te:.1f} s, ratio {te / tu:.3f}", flush=True)
+        print(f"rep {rep}: uniform {tu:.1f} s, erci {te:.1f} s (of which causal analyses {analysed:.1f} s), "
+              f"ratio {te / tu:.3f}", flush=True)
     print(f"median TD3-ERCI / TD3-uniform wall time (quick profile, Reacher): {statistics.median(ratios):.3f}")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", default="50,200,1000")
-    ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--reps", type=int, default=5)
     ap.add_argument("--skip-ratio", action="store_true")
+    ap.add_argument("--root", type=Path, default=ROOT,
+                    help="checkout whose erci.train the ratio runs (e.g. a worktree of an older commit)")
     args = ap.parse_args()
-    stage_times([int(s) for s in args.sizes.split(",")])
+    if args.sizes:
+        stage_times([int(s) for s in args.sizes.split(",")])
     if not args.skip_ratio:
         print()
-        ratio(args.reps)
+        ratio(args.reps, args.root)
 
 
 if __name__ == "__main__":

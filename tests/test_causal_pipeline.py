@@ -40,11 +40,11 @@ def test_fill_unlabelled_and_segments():
     assert [(s.start, s.stop, s.ticc_label) for s in segs] == [(0, 2, 1), (2, 5, 0), (5, 6, 1)]
 
 
-@pytest.mark.parametrize("n_regimes", [3, 4])
-def test_tscfs_recover_planted_regimes(n_regimes: int):
+@pytest.mark.parametrize(("n_regimes", "impl"), [(3, "numba"), (4, "numba"), (3, "tslearn")])
+def test_tscfs_recover_planted_regimes(n_regimes: int, impl: str):
     rng = np.random.default_rng(n_regimes)
     series, truth = planted(50, rng, n_regimes)
-    res = extract_tscfs(series, clusters=n_regimes, n_tscf=n_regimes, rng=np.random.default_rng(1))
+    res = extract_tscfs(series, clusters=n_regimes, n_tscf=n_regimes, dtw_impl=impl, rng=np.random.default_rng(1))
     ari = adjusted_rand_score(np.concatenate(truth), np.concatenate(res.labels))
     assert ari >= 0.9
     assert res.presence().shape == (50, res.n_tscf)

@@ -17,6 +17,9 @@ n_tscf: 6
 dtw_max_iter: 10
 dtw_max_fit: 200
 dtw_radius: null
+# numba: tslearn's DTW k-means algorithm on compiled, cached kernels (erci/causal/dtw.py);
+# tslearn: tslearn's TimeSeriesKMeans itself (~60x slower; the committed quick results).
+dtw_impl: numba
 # GFCI: Fisher-z test level and BIC penalty discount.
 alpha: 0.05
 penalty_discount: 1.0

@@ -118,7 +118,7 @@ def analyse_episodes(episodes: list[Episode], params: dict[str, Any], rng: np.ra
             sparsity=params["ticc_sparsity"], switch_cost=params["ticc_switch_cost"],
             ticc_max_iter=params["ticc_max_iter"], n_tscf=params["n_tscf"],
             dtw_max_iter=params["dtw_max_iter"], dtw_max_fit=params["dtw_max_fit"],
-            dtw_radius=params.get("dtw_radius"), rng=rng)
+            dtw_radius=params.get("dtw_radius"), dtw_impl=params.get("dtw_impl", "numba"), rng=rng)
     except Exception as exc:  # TICC/k-means failures on degenerate data must not stop training
         return fail(f"TSCF extraction failed: {type(exc).__name__}: {exc}")
     record["timings"] = dict(tscfs.timings)

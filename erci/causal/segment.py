@@ -2,7 +2,8 @@
 
 Stage 1 (TICC, Hallac et al. 2017, via fast-ticc) clusters every action of every episode
 into K clusters with one shared vocabulary; segments are maximal runs of one label inside
-an episode. Stage 2 (DTW k-means, tslearn) clusters the variable-length segments into K'
+an episode. Stage 2 (DTW k-means: tslearn's algorithm, on the compiled kernels of
+:mod:`erci.causal.dtw` by default) clusters the variable-length segments into K'
 time-series causal factors (TSCFs). A transition's TSCF is its segment's TSCF. TSCFs are
 numbered F1..FK' in the order they tend to occur within episodes.
 """
@@ -10,6 +11,7 @@ numbered F1..FK' in the order they tend to occur within episodes.
 from __future__ import annotations
 
 import contextlib
+import functools
 import io
 import logging
 import random
@@ -104,12 +106,35 @@ def seeded_global_rngs(seed: int) -> Iterator[None]:
         random.setstate(py_state)
 
 
+@functools.cache
+def cache_fast_ticc_kernels() -> int:
+    """Turn on numba's on-disk cache for fast-ticc's jitted kernels (it does not ask for one).
+
+    Without it every process recompiles them on its first refresh (~3.5 s, more beside a
+    busy core); with it later processes load the machine code (~0.1 s). ``enable_caching``
+    is numba's own switch behind ``@njit(cache=True)``; it must run before the first call
+    (hence once per process). Returns how many kernels were switched.
+    """
+    import fast_ticc.cluster_label_assignment
+    import fast_ticc.likelihood
+    from numba.core.registry import CPUDispatcher
+
+    n = 0
+    for mod in (fast_ticc.likelihood, fast_ticc.cluster_label_assignment):
+        for obj in vars(mod).values():
+            if isinstance(obj, CPUDispatcher):
+                obj.enable_caching()
+                n += 1
+    return n
+
+
 def ticc_labels(series: list[np.ndarray], window: int, clusters: int, sparsity: float, switch_cost: float,
                 max_iter: int, seed: int = 0) -> list[np.ndarray]:
     """Stage 1: joint TICC labels (one shared vocabulary) for every step of every series."""
     import fast_ticc
 
     quiet_libraries()
+    cache_fast_ticc_kernels()
     total = sum(len(s) for s in series)
     # fast-ticc prints its arguments to stdout; keep the caller's output clean.
     with contextlib.redirect_stdout(io.StringIO()), seeded_global_rngs(seed):
@@ -121,23 +146,29 @@ def ticc_labels(series: list[np.ndarray], window: int, clusters: int, sparsity: 
 
 
 def dtw_kmeans(segs: list[np.ndarray], k: int, max_iter: int, max_fit: int, radius: int | None,
-               rng: np.random.Generator) -> tuple[np.ndarray, list[np.ndarray]]:
+               rng: np.random.Generator, impl: str = "numba") -> tuple[np.ndarray, list[np.ndarray]]:
     """Stage 2: DTW k-means over variable-length segments.
 
-    Centroids are fitted on at most ``max_fit`` randomly chosen segments (DTW k-means
-    cost grows with the number of segments), then every segment is assigned to its
-    nearest centroid. ``radius`` bands the DTW (Sakoe-Chiba) when set.
+    Centroids are fitted on at most ``max_fit`` randomly chosen segments, then every
+    segment is assigned to its nearest centroid. ``radius`` bands the DTW (Sakoe-Chiba)
+    when set. ``impl="numba"`` runs tslearn's algorithm on compiled kernels
+    (:mod:`erci.causal.dtw`); ``impl="tslearn"`` runs tslearn's estimator.
     """
+    k = min(k, len(segs))
+    fit_idx = np.arange(len(segs))
+    if len(segs) > max_fit:
+        fit_idx = np.sort(rng.choice(len(segs), size=max_fit, replace=False))
+    if impl == "numba":
+        from erci.causal import dtw
+
+        centres = dtw.fit([segs[i] for i in fit_idx], k, max_iter, radius, rng)
+        return np.asarray(dtw.predict(segs, centres, radius), dtype=np.int64), list(centres)
     with warnings.catch_warnings():  # tslearn warns at import that optional h5py is absent
         warnings.filterwarnings("ignore", message="h5py not installed")
         from tslearn.clustering import TimeSeriesKMeans
         from tslearn.utils import to_time_series_dataset
 
-    k = min(k, len(segs))
     params = {"global_constraint": "sakoe_chiba", "sakoe_chiba_radius": radius} if radius else None
-    fit_idx = np.arange(len(segs))
-    if len(segs) > max_fit:
-        fit_idx = np.sort(rng.choice(len(segs), size=max_fit, replace=False))
     model = TimeSeriesKMeans(n_clusters=k, metric="dtw", max_iter=max_iter, metric_params=params,
                              random_state=int(rng.integers(2**31 - 1)), n_init=1)
     model.fit(to_time_series_dataset([segs[i] for i in fit_idx]))
@@ -151,8 +182,8 @@ def dtw_kmeans(segs: list[np.ndarray], k: int, max_iter: int, max_fit: int, radi
 
 def extract_tscfs(series: list[np.ndarray], *, window: int = 1, clusters: int = 4, sparsity: float = 0.11,
                   switch_cost: float = 2.0, ticc_max_iter: int = 100, n_tscf: int = 6, dtw_max_iter: int = 10,
-                  dtw_max_fit: int = 200, dtw_radius: int | None = None, standardise: bool = True,
-                  rng: np.random.Generator | None = None) -> TSCFs:
+                  dtw_max_fit: int = 200, dtw_radius: int | None = None, dtw_impl: str = "numba",
+                  standardise: bool = True, rng: np.random.Generator | None = None) -> TSCFs:
     """Both stages over a list of (n_e, d) action arrays; TSCFs in temporal order."""
     rng = rng if rng is not None else np.random.default_rng(0)
     series = [np.asarray(s, dtype=np.float64).reshape(len(s), -1) for s in series]
@@ -167,7 +198,7 @@ def extract_tscfs(series: list[np.ndarray], *, window: int = 1, clusters: int = 
     t1 = time.perf_counter()
     segs = segments_of(ticc)
     assign, centroids = dtw_kmeans([series[s.episode][s.start:s.stop] for s in segs], n_tscf, dtw_max_iter,
-                                   dtw_max_fit, dtw_radius, rng)
+                                   dtw_max_fit, dtw_radius, rng, dtw_impl)
     t2 = time.perf_counter()
     k = len(centroids)
     # Number TSCFs in temporal order: by the mean (over the episodes where a TSCF occurs)
