@@ -1,8 +1,9 @@
 """Peak memory of a paper-profile Humanoid replay buffer (10^6 transitions).
 
-Fills the real storage (and the ERCI/PERCI sampler state) with 10^6 transitions of
-Humanoid-v5's sizes (348-D observations, 17-D actions) and reports resident memory
-(VmRSS / VmHWM from /proc) before and after, next to the bytes the arrays need.
+Fills the real storage through its own ``add`` (and the ERCI/PERCI sampler state) with
+10^6 transitions of Humanoid-v5's sizes (348-D observations, 17-D actions) and reports
+resident memory (VmRSS / VmHWM from /proc) before and after, next to the bytes the
+storage needs and what a storage with a second next_obs array would need.
 
     .venv/bin/python scripts/bench_memory.py [--n 1000000] [--buffer perci]
 """
@@ -34,6 +35,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--n", type=int, default=1_000_000)
     ap.add_argument("--buffer", default="perci", choices=["uniform", "per", "erci", "perci"])
+    ap.add_argument("--episode-len", type=int, default=1000, help="Humanoid-v5's time limit")
     args = ap.parse_args()
     obs_dim, act_dim, n = 348, 17, args.n
     before, _ = rss_mb()
@@ -41,24 +43,21 @@ def main() -> None:
     sampler = make_sampler(args.buffer, n, temp_capacity=min(100_000, n), provider=lambda idx: np.zeros(len(idx)))
     allocated, _ = rss_mb()
     rng = np.random.default_rng(0)
-    chunk = 10_000
-    o = rng.standard_normal((chunk, obs_dim), dtype=np.float32)
-    a = rng.standard_normal((chunk, act_dim), dtype=np.float32)
-    for start in range(0, n, chunk):
-        sl = slice(start, start + chunk)
-        # bulk writes of the same arrays the per-step add() fills
-        storage.obs[sl], storage.next_obs[sl], storage.actions[sl] = o, o, a
-        storage.rewards[sl], storage.terminated[sl] = 1.0, 0.0
-        storage.episode[sl], storage.step[sl] = start // 100, np.arange(chunk) % 100
-    storage.size = n
+    pool = rng.standard_normal((args.episode_len + 1, obs_dim), dtype=np.float32)
+    a = rng.standard_normal(act_dim, dtype=np.float32)
+    step = 0
+    for t in range(n):  # the training loop's own add(): episodes of --episode-len steps
+        storage.add(pool[step], a, 1.0, pool[step + 1], False, t // args.episode_len, step)
+        step = (step + 1) % args.episode_len
     sampler.on_add(0, n)  # one real add on the full pool
     if hasattr(sampler, "causal"):
         sampler.causal.refresh(np.arange(n), np.zeros(n), n)
     after, peak = rss_mb()
-    need = sum(getattr(storage, k).nbytes for k in ("obs", "next_obs", "actions", "rewards", "terminated",
-                                                     "episode", "step")) / 2**20
+    need = storage.nbytes() / 2**20
+    naive = (storage.nbytes() - storage.final_count * obs_dim * 4 + storage.obs.nbytes) / 2**20
     print(f"Humanoid-sized replay, {n:,} transitions, sampler {args.buffer}:")
-    print(f"  storage arrays need        {need:9.1f} MiB ({need * 2**20 / n:.0f} bytes per transition)")
+    print(f"  storage needs              {need:9.1f} MiB ({need * 2**20 / n:.0f} bytes per transition; "
+          f"{naive:.1f} MiB with a second next_obs array)")
     print(f"  RSS before / allocated     {before:9.1f} / {allocated:.1f} MiB (np.zeros maps pages lazily)")
     print(f"  RSS filled / peak          {after:9.1f} / {peak:.1f} MiB")
     print(f"  overhead beyond the arrays {after - before - need:9.1f} MiB (sampler trees, strengths)")
