@@ -75,6 +75,7 @@ class EnvConfig:
     max_episode_steps: int | None = None
     fast: bool = False
     fast_id: str | None = None
+    async_step: bool = False
     kwargs: dict[str, Any] = field(default_factory=dict)
     highway_config: dict[str, Any] = field(default_factory=dict)
 

@@ -4,7 +4,9 @@ actions rescaled to [-1, 1], so agents and replay never see environment specific
 from __future__ import annotations
 
 import copy
+import functools
 import logging
+import signal
 import warnings
 from dataclasses import dataclass
 from typing import Any
@@ -68,6 +70,49 @@ def make_env(cfg: EnvConfig) -> gym.Env:
             gym.spaces.Box(box.low.astype(np.float32), box.high.astype(np.float32), dtype=np.float32),
         )
     return env
+
+
+def _worker_env(cfg: EnvConfig) -> gym.Env:
+    """The worker's environment. Ctrl-C and a scheduler's SIGTERM/SIGUSR1 reach the whole
+    process group; the worker ignores them so the learner can finish its episode, write the
+    checkpoint and close the worker itself (it is a daemon: it dies with the learner)."""
+    for s in (signal.SIGINT, signal.SIGTERM, signal.SIGUSR1):
+        signal.signal(s, signal.SIG_IGN)
+    return make_env(cfg)
+
+
+class SubprocessEnv:
+    """One environment in a worker process (gymnasium's AsyncVectorEnv of one), so that a
+    step can be computed while the learner runs its gradient steps (``env.async_step``).
+
+    Same interface as the in-process environment for what the training loop uses, plus
+    ``step_async``/``step_wait``. The worker builds its environment with ``make_env`` from
+    the same config and is reset with the same seeds, so its steps are the same.
+    """
+
+    def __init__(self, cfg: EnvConfig) -> None:
+        # spawn, not fork: the learner process holds torch's thread pools
+        self.vec = gym.vector.AsyncVectorEnv([functools.partial(_worker_env, cfg)], context="spawn")
+        self.observation_space = self.vec.single_observation_space
+        self.action_space = self.vec.single_action_space
+
+    def reset(self, seed: int) -> tuple[np.ndarray, dict]:
+        obs, info = self.vec.reset(seed=[seed])
+        return obs[0], info
+
+    def step_async(self, action: np.ndarray) -> None:
+        self.vec.step_async(np.asarray(action)[None])
+
+    def step_wait(self) -> tuple[np.ndarray, float, bool, bool, dict]:
+        obs, reward, terminated, truncated, info = self.vec.step_wait()
+        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), info
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        self.step_async(action)
+        return self.step_wait()
+
+    def close(self) -> None:
+        self.vec.close()
 
 
 def env_spec(env: gym.Env, env_id: str) -> EnvSpec:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import json
 import logging
+import os
 import platform
 import random
 import signal
@@ -35,7 +36,7 @@ from erci.config import (
     n_episodes,
     semantic_dict,
 )
-from erci.envs import env_spec, episode_seed, make_env
+from erci.envs import SubprocessEnv, env_spec, episode_seed, make_env
 from erci.replay import ReplayBuffer, StrengthProvider, TransitionStorage, make_sampler
 from erci.results import EpisodeLog, read_rows
 
@@ -137,6 +138,11 @@ def train(cfg: RunConfig, run_dir: Path | None = None,
     device = resolve_device(cfg.device)
     if cfg.torch_threads > 0:
         torch.set_num_threads(cfg.torch_threads)
+    elif cfg.env.async_step:
+        # the environment worker needs a core of its own (2 threads beside it ran 0.86x)
+        torch.set_num_threads(max(1, (os.cpu_count() or 2) - 1))
+        log.info("env.async_step: torch uses %d threads, one core is left to the environment worker",
+                 torch.get_num_threads())
     random.seed(cfg.seed)
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
@@ -144,6 +150,10 @@ def train(cfg: RunConfig, run_dir: Path | None = None,
     env = make_env(cfg.env)
     env_id = env.spec.id if env.spec is not None else cfg.env.id
     spec = env_spec(env, env_id)
+    stepper: SubprocessEnv | None = None
+    if cfg.env.async_step:
+        env.close()
+        env = stepper = SubprocessEnv(cfg.env)
     agent = TD3Agent(spec.obs_dim, spec.act_dim, cfg.algo, device)
     storage = TransitionStorage(cfg.buffer.capacity, spec.obs_dim, spec.act_dim)
     provider = None
@@ -188,21 +198,36 @@ def train(cfg: RunConfig, run_dir: Path | None = None,
                     else:
                         action = agent.act(obs)
                         action = np.clip(action + noise * rng.standard_normal(spec.act_dim), -1.0, 1.0).astype(np.float32)
-                    next_obs, reward, terminated, truncated, _ = env.step(action)
-                    buffer.add(obs, action, float(reward), next_obs, bool(terminated), ep, ep_len)
-                    obs = next_obs
-                    ep_return += float(reward)
-                    ep_len += 1
+                    # With env.async_step the worker computes the step while this process
+                    # runs the gradient steps; a batch that draws the step's own slot waits
+                    # for it first, so the result equals the sequential order (tested).
+                    learn = counters.total_steps + 1 >= starts
+                    slot = buffer.begin_add() if stepper is not None and learn else None
+                    result = None
+                    if slot is None:
+                        result = env.step(action)
+                        buffer.add(obs, action, float(result[1]), result[0], bool(result[2]), ep, ep_len)
+                    else:
+                        stepper.step_async(action)
                     counters.total_steps += 1
-                    done = bool(terminated or truncated)
-                    if counters.total_steps >= starts:
+                    if learn:
                         for _ in range(cfg.algo.gradient_steps):
-                            batch = buffer.sample(cfg.algo.batch_size, rng)
+                            indices, weights = buffer.draw(cfg.algo.batch_size, rng)
+                            if result is None and slot in indices:
+                                result = _finish_step(stepper, buffer, obs, action, ep, ep_len)
+                            batch = buffer.batch(indices, weights)
                             info = agent.update(batch)
                             buffer.update_priorities(batch.indices, info.td_abs)
                             critic_losses.append(info.critic_loss)
                             if info.actor_loss is not None:
                                 actor_losses.append(info.actor_loss)
+                    if result is None:
+                        result = _finish_step(stepper, buffer, obs, action, ep, ep_len)
+                    next_obs, reward, terminated, truncated = result[:4]
+                    obs = next_obs
+                    ep_return += float(reward)
+                    ep_len += 1
+                    done = bool(terminated or truncated)
                 counters.episode += 1
                 counters.elapsed = time.perf_counter() - start
                 recent.append(ep_return)
@@ -236,6 +261,14 @@ def train(cfg: RunConfig, run_dir: Path | None = None,
     (run_dir / CHECKPOINT).unlink(missing_ok=True)
     log.info("finished %s: %s", run_dir, summary)
     return run_dir
+
+
+def _finish_step(stepper: SubprocessEnv, buffer: ReplayBuffer, obs: np.ndarray, action: np.ndarray,
+                 ep: int, ep_len: int) -> tuple:
+    """Wait for the worker's step and store it in the slot announced for it."""
+    result = stepper.step_wait()
+    buffer.finish_add(obs, action, float(result[1]), result[0], bool(result[2]), ep, ep_len)
+    return result
 
 
 def _save(run_dir: Path, semantic: dict, agent: TD3Agent, buffer: ReplayBuffer,

@@ -52,6 +52,7 @@ class ReplayBuffer:
 
     def __init__(self, storage: TransitionStorage, sampler: Sampler, device: torch.device) -> None:
         self.storage, self.sampler, self.device = storage, sampler, device
+        self.pending: int | None = None  # slot announced by begin_add, data not yet stored
 
     def __len__(self) -> int:
         return self.storage.size
@@ -62,9 +63,45 @@ class ReplayBuffer:
         self.sampler.on_add(index, self.storage.size)
         return index
 
-    def sample(self, batch_size: int, rng: np.random.Generator) -> Batch:
-        indices, weights = self.sampler.sample(batch_size, self.storage.size, rng)
+    def begin_add(self) -> int | None:
+        """Announce the next transition before its data exists, so that batches can be drawn
+        while the environment computes it (``env.async_step``).
+
+        The sampler's state after ``on_add`` depends on the slot only, not on the data, so
+        drawing now draws exactly what drawing after ``add`` would. Returns the slot, or
+        None when the sampler needs the data at once (a causal refresh is due): use ``add``.
+        """
+        if self.sampler.needs_data_on_add():
+            return None
+        self.pending = self.storage.ptr
+        self.sampler.on_add(self.pending, self._size())
+        return self.pending
+
+    def finish_add(self, obs: np.ndarray, action: np.ndarray, reward: float, next_obs: np.ndarray,
+                   terminated: bool, episode: int, step: int) -> int:
+        """Store the data of the slot that ``begin_add`` announced."""
+        index = self.storage.add(obs, action, reward, next_obs, terminated, episode, step)
+        if index != self.pending:
+            raise RuntimeError(f"finish_add stored slot {index}, but slot {self.pending} was announced")
+        self.pending = None
+        return index
+
+    def _size(self) -> int:
+        """Stored transitions, counting an announced one."""
+        n = self.storage.size
+        return n if self.pending is None else min(n + 1, self.storage.capacity)
+
+    def draw(self, batch_size: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """Slots and IS weights of a batch (an announced slot may be among them)."""
+        return self.sampler.sample(batch_size, self._size(), rng)
+
+    def batch(self, indices: np.ndarray, weights: np.ndarray) -> Batch:
+        if self.pending is not None and np.any(indices == self.pending):
+            raise RuntimeError(f"slot {self.pending} was drawn before its data was stored (finish_add first)")
         return self.storage.batch(indices, weights, self.device)
+
+    def sample(self, batch_size: int, rng: np.random.Generator) -> Batch:
+        return self.batch(*self.draw(batch_size, rng))
 
     def update_priorities(self, indices: np.ndarray, td_abs: np.ndarray) -> None:
         self.sampler.update_priorities(indices, td_abs)

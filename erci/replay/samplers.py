@@ -51,6 +51,7 @@ class Sampler(Protocol):
     name: str
 
     def on_add(self, index: int, size: int) -> None: ...
+    def needs_data_on_add(self) -> bool: ...
     def sample(self, batch_size: int, size: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]: ...
     def update_priorities(self, indices: np.ndarray, td_abs: np.ndarray) -> None: ...
     def set_progress(self, episode: int, max_episodes: int) -> None: ...
@@ -66,6 +67,9 @@ class UniformSampler:
 
     def on_add(self, index: int, size: int) -> None:
         pass
+
+    def needs_data_on_add(self) -> bool:
+        return False
 
     def sample(self, batch_size: int, size: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         return rng.integers(0, size, batch_size), np.ones(batch_size, dtype=np.float32)
@@ -128,6 +132,9 @@ class PERSampler:
 
     def on_add(self, index: int, size: int) -> None:
         self.td.on_add(index)
+
+    def needs_data_on_add(self) -> bool:
+        return False
 
     def sample(self, batch_size: int, size: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         idx = self.td.tree.sample(batch_size, rng)
@@ -261,6 +268,10 @@ class _CausalMixture:
     def n_analyses(self) -> int:
         """How many times the provider has been called (successful or not)."""
         return self.causal.n_refreshes + self.failed_refreshes
+
+    def needs_data_on_add(self) -> bool:
+        """True when the next add fills the temporary buffer: the provider then reads it."""
+        return self.temp.count + 1 == self.temp.capacity
 
     def _on_add_causal(self, index: int, size: int) -> None:
         self.causal.on_add(index)
