@@ -94,14 +94,19 @@ def run_wall(buffer: str, seed: int, python: str, root: Path) -> tuple[float, fl
 
 
 def ratio(reps: int, root: Path) -> None:
-    ratios = []
+    ratios, walls = [], {"uniform": [], "erci": []}
     for rep in range(reps):
-        tu, _ = run_wall("uniform", rep, sys.executable, root)
-        te, analysed = run_wall("erci", rep, sys.executable, root)
+        order = ("uniform", "erci") if rep % 2 == 0 else ("erci", "uniform")  # alternate: drift hits both
+        res = {b: run_wall(b, rep, sys.executable, root) for b in order}
+        (tu, _), (te, analysed) = res["uniform"], res["erci"]
+        walls["uniform"].append(tu)
+        walls["erci"].append(te)
         ratios.append(te / tu)
         print(f"rep {rep}: uniform {tu:.1f} s, erci {te:.1f} s (of which causal analyses {analysed:.1f} s), "
               f"ratio {te / tu:.3f}", flush=True)
-    print(f"median TD3-ERCI / TD3-uniform wall time (quick profile, Reacher): {statistics.median(ratios):.3f}")
+    med_u, med_e = statistics.median(walls["uniform"]), statistics.median(walls["erci"])
+    print(f"median TD3-ERCI / TD3-uniform wall time (quick profile, Reacher): {statistics.median(ratios):.3f} "
+          f"(ratio of the median times: {med_e:.1f} / {med_u:.1f} s = {med_e / med_u:.3f})")
 
 
 def main() -> None:

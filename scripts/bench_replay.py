@@ -104,10 +104,14 @@ def bench_samplers(reps: int) -> None:
     rng = np.random.default_rng(1)
     table = rng.normal(size=cap)
     per_step: dict[str, float] = {}
+    per_add: dict[str, float] = {}
     for name in ("uniform", "per", "erci", "perci"):
         s = make_sampler(name, cap, temp_capacity=size, provider=lambda idx: table[idx])
-        for i in range(size):
+        t0 = time.perf_counter()
+        for i in range(size - 1):  # every env step adds one transition
             s.on_add(i, i + 1)
+        per_add[name] = (time.perf_counter() - t0) / (size - 1)
+        s.on_add(size - 1, size)  # fills the temporary buffer: one refresh for ERCI/PERCI
         s.set_progress(10, 100)
 
         def step(s=s) -> None:  # noqa: ANN001
@@ -119,6 +123,9 @@ def bench_samplers(reps: int) -> None:
     print(f"\nsampler cost per gradient step (sample + update, 256 of {size} stored, median of {reps}):")
     for name, t in per_step.items():
         print(f"  {name:8s} {t * 1e3:7.3f} ms  ({t / base:5.1f}x uniform's sampling cost)")
+    print("sampler cost per env step (on_add of one transition):")
+    for name, t in per_add.items():
+        print(f"  {name:8s} {t * 1e6:7.1f} us")
 
 
 def main() -> None:

@@ -17,17 +17,20 @@ def reference_find(leaves: np.ndarray, prefix: np.ndarray) -> np.ndarray:
 def test_interleaved_add_update_sample_matches_reference(capacity: int):
     rng = np.random.default_rng(capacity)
     tree, ref = SumTree(capacity), np.zeros(capacity)
+    twin = SumTree(capacity)  # the same writes, single leaves through the batch path
     for _ in range(300):
         op = rng.integers(3)
         if op == 0:  # one add (as the replay does on every env step)
             i = int(rng.integers(capacity))
             v = float(rng.exponential())
-            tree.set([i], v)
+            tree.set_one(i, v)
+            twin.set([i], v)
             ref[i] = v
         elif op == 1:  # batch update with duplicate indices: the last write wins
             idx = rng.integers(capacity, size=int(rng.integers(1, 40)))
             vals = rng.exponential(size=idx.size) * (rng.random(idx.size) > 0.2)
             tree.set(idx, vals)
+            twin.set(idx, vals)
             for i, v in zip(idx, vals, strict=True):
                 ref[i] = v
         elif ref.sum() > 0:
@@ -41,6 +44,7 @@ def test_interleaved_add_update_sample_matches_reference(capacity: int):
             assert np.array_equal(got[safe], want[safe])
         assert tree.total == pytest.approx(ref.sum(), rel=1e-12, abs=1e-12)
         assert np.array_equal(tree.leaves, ref)
+    assert np.array_equal(tree.tree, twin.tree)
     # every internal node is exactly the sum of its children
     n = tree.n_leaves
     assert np.array_equal(tree.tree[1:n], tree.tree[2:2 * n:2] + tree.tree[3:2 * n:2])
@@ -85,5 +89,10 @@ def test_bad_values_are_rejected():
         tree.set([0], np.nan)
     with pytest.raises(IndexError):
         tree.set([4], 1.0)
+    for bad in (-1.0, np.nan, np.inf):
+        with pytest.raises(ValueError):
+            tree.set_one(0, bad)
+    with pytest.raises(IndexError):
+        tree.set_one(4, 1.0)
     with pytest.raises(ValueError):
         tree.sample(3, np.random.default_rng(0))

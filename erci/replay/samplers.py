@@ -100,7 +100,7 @@ class TDPriorities:
         self.max_priority = 1.0
 
     def on_add(self, index: int) -> None:
-        self.tree.set([index], self.max_priority**self.alpha)
+        self.tree.set_one(index, self.max_priority**self.alpha)
 
     def update(self, indices: np.ndarray, td_abs: np.ndarray) -> None:
         p = np.abs(np.asarray(td_abs, dtype=np.float64)) + self.eps
@@ -195,7 +195,7 @@ class CausalWeights:
 
     def on_add(self, index: int) -> None:
         self.strength[index] = np.nan
-        self.tree.set([index], self.fill)
+        self.tree.set_one(index, self.fill)
 
     def refresh(self, indices: np.ndarray, strengths: np.ndarray, size: int) -> None:
         s = np.asarray(strengths, dtype=np.float64)

@@ -8,6 +8,8 @@ works. Parents are recomputed from their children on every write, so sums never 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -55,6 +57,22 @@ class SumTree:
             nodes >>= 1
             left = nodes << 1
             tree[nodes] = tree[left] + tree[left + 1]
+
+    def set_one(self, index: int, value: float) -> None:
+        """Write one leaf: the per-step add. A plain walk up the tree; the batch ``set``
+        pays ~0.2 ms of numpy set-up for a single leaf, which is most of an ERCI run's
+        replay overhead. Same sums as ``set`` (each parent = left + right)."""
+        if not 0 <= index < self.capacity:
+            raise IndexError(f"SumTree index {index} out of range [0, {self.capacity})")
+        if not (math.isfinite(value) and value >= 0):
+            raise ValueError("SumTree values must be finite and >= 0")
+        tree = self.tree
+        node = int(index) + self.n_leaves
+        tree[node] = value
+        node >>= 1
+        while node:
+            tree[node] = tree[2 * node] + tree[2 * node + 1]
+            node >>= 1
 
     def rebuild(self, values: np.ndarray) -> None:
         """Replace every leaf at once (O(n)); used after a causal refresh."""
