@@ -144,6 +144,8 @@ def generate(n: int = 300, seed: int = 0) -> list[Instance]:
         env.close()
 
 
+# dtw_impl "tslearn": the committed Figure 4 files were made with tslearn's estimator; the
+# compiled kernels compute the same algorithm but seed it from another generator.
 ANALYSIS_PARAMS = {"ticc_window": 1, "ticc_clusters": 4, "ticc_sparsity": 0.11, "ticc_switch_cost": 8.0,
                    "ticc_max_iter": 100, "n_tscf": 4, "dtw_max_iter": 10, "dtw_max_fit": 300,
                    "dtw_radius": None, "dtw_impl": "tslearn", "alpha": 0.05, "penalty_discount": 1.0, "min_episodes": 10}
