@@ -2,7 +2,7 @@ hydra:
   run:
     dir: ${results_dir}/${profile.name}/${env.name}/${algo.name}-${buffer.name}/seed_${seed}
   sweep:
-    dir: ${results_dir}
+    dir: /tmp/sweep_after/multirun
     subdir: ${profile.name}/${env.name}/${algo.name}-${buffer.name}/seed_${seed}
   launcher:
     _target_: hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher
@@ -127,15 +127,17 @@ hydra:
     hydra:
     - hydra/launcher=joblib
     - hydra.launcher.n_jobs=2
+    - hydra.sweep.dir=/tmp/sweep_after/multirun
     - hydra.mode=MULTIRUN
     task:
     - +experiment=table1
     - profile=quick
     - seed=0,1
+    - results_dir=/tmp/sweep_after/raw
   job:
     name: train
     chdir: false
-    override_dirname: +experiment=table1,profile=quick,seed=0,1
+    override_dirname: +experiment=table1,profile=quick,results_dir=/tmp/sweep_after/raw,seed=0,1
     id: ???
     num: ???
     config_name: config
@@ -218,6 +220,7 @@ env:
   max_episode_steps: null
   fast: true
   fast_id: null
+  async_step: false
   kwargs: {}
   highway_config: {}
 causal:
@@ -230,6 +233,7 @@ causal:
   dtw_max_iter: 10
   dtw_max_fit: 200
   dtw_radius: null
+  dtw_impl: numba
   alpha: 0.05
   penalty_discount: 1.0
   min_episodes: 10
@@ -243,7 +247,7 @@ profile:
 seed: 0
 device: auto
 torch_threads: 1
-results_dir: results/raw
+results_dir: /tmp/sweep_after/raw
 run_dir: null
 logging:
   progress_bar: false

@@ -38,6 +38,7 @@ config:
     max_episode_steps: null
     fast: true
     fast_id: null
+    async_step: false
     kwargs: {}
     highway_config:
       action:
@@ -65,6 +66,7 @@ config:
     dtw_max_iter: 10
     dtw_max_fit: 200
     dtw_radius: null
+    dtw_impl: numba
     alpha: 0.05
     penalty_discount: 1.0
     min_episodes: 10
