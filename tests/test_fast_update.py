@@ -65,3 +65,27 @@ def test_fast_paths_match_the_textbook_update(name: str, batched: bool, fused: b
         torch.testing.assert_close(p, q, rtol=1e-4, atol=1e-6)
     for p, q in zip(_critic_params(ref), _critic_params(fast), strict=True):
         torch.testing.assert_close(p, q, rtol=1e-4, atol=1e-6)
+
+
+def test_lean_adam_steps_equal_torch_adam_bit_for_bit():
+    from erci.agents.networks import EnsembleCritics
+    from erci.agents.optim import LeanAdam
+
+    torch.manual_seed(0)
+    a = EnsembleCritics(5, 2, [16, 16], 2)
+    b = EnsembleCritics(5, 2, [16, 16], 2)
+    b.load_state_dict(a.state_dict())
+    ref, lean = torch.optim.Adam(a.parameters(), lr=1e-2, fused=True), LeanAdam(b.parameters(), lr=1e-2)
+    for step in range(6):
+        grads = [torch.randn_like(p) for p in a.parameters()]
+        for pa, pb, g in zip(a.parameters(), b.parameters(), grads, strict=True):
+            pa.grad, pb.grad = g.clone(), g.clone()
+        ref.step()
+        lean.step()
+        if step == 2:  # a checkpoint round trip in the middle
+            state = lean.state_dict()
+            lean = LeanAdam(b.parameters(), lr=1e-2)
+            lean.load_state_dict(state)
+        for pa, pb in zip(a.parameters(), b.parameters(), strict=True):
+            assert torch.equal(pa, pb)
+    assert float(ref.state[next(a.parameters())]["step"]) == 6

@@ -15,6 +15,7 @@ import torch
 from torch import nn
 
 from erci.agents.networks import Actor, CriticList, EnsembleCritics
+from erci.agents.optim import LeanAdam
 from erci.config import AlgoConfig
 from erci.replay.storage import Batch
 
@@ -48,10 +49,14 @@ class TD3Agent:
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
         self.critics_target = copy.deepcopy(self.critics).requires_grad_(False)
         # The fused Adam kernel (one pass over all parameters) is ~3x faster than the
-        # per-tensor loop on CPU and computes the same update.
-        fused = self.cfg.fused_adam
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=self.cfg.actor_lr, fused=fused)
-        self.critic_opt = torch.optim.Adam(self.critics.parameters(), lr=self.cfg.critic_lr, fused=fused)
+        # per-tensor loop on CPU and computes the same update; LeanAdam also skips the
+        # optimizer's per-call Python set-up, which costs as much as the kernel here.
+        if self.cfg.fused_adam:
+            self.actor_opt = LeanAdam(self.actor.parameters(), lr=self.cfg.actor_lr)
+            self.critic_opt = LeanAdam(self.critics.parameters(), lr=self.cfg.critic_lr)
+        else:
+            self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=self.cfg.actor_lr)
+            self.critic_opt = torch.optim.Adam(self.critics.parameters(), lr=self.cfg.critic_lr)
         self.n_updates = 0
 
     @torch.inference_mode()
