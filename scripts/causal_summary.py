@@ -9,28 +9,36 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from collections import Counter
 from pathlib import Path
 
 import pandas as pd
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from erci.analysis.runs import find_runs, parse_run_dir  # noqa: E402
+
 
 def records(root: Path) -> pd.DataFrame:
     rows = []
-    for f in sorted(root.glob("*/*/seed_*/causal_records.jsonl")):
-        env, model = f.parts[-4], f.parts[-3]
+    for run in find_runs(root):
+        f = run / "causal_records.jsonl"
+        if not f.exists():
+            continue
+        where = parse_run_dir(run)
         for n, line in enumerate(f.read_text().splitlines(), 1):
             try:
                 r = json.loads(line)
             except json.JSONDecodeError as exc:
                 raise SystemExit(f"error: {f}:{n}: not a JSON record ({exc})") from exc
             strengths = r.get("tscf_strength") or {}
-            rows.append({"env": env, "model": model, "fallback": r.get("fallback"),
+            rows.append({"env": where["env"], "buffer": where["buffer"], "fallback": r.get("fallback"),
                          "path_to_R": any(abs(v) > 0 for v in strengths.values()),
                          "episodes": r.get("n_episodes", 0),
                          "seconds": (r.get("timings") or {}).get("total_s", 0.0)})
     if not rows:
-        raise SystemExit(f"error: no <env>/<model>/seed_*/causal_records.jsonl under {root}")
+        raise SystemExit(f"error: no run with a causal_records.jsonl under {root}")
     return pd.DataFrame(rows)
 
 

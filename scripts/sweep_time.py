@@ -8,21 +8,22 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 import pandas as pd
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from erci.analysis.runs import find_runs, parse_run_dir  # noqa: E402
+
 
 def run_times(root: Path) -> pd.DataFrame:
     """One row per finished run: env, algo, buffer, seed, wall_time (s, training loop)."""
-    rows = []
-    for f in sorted(root.glob("*/*/seed_*/summary.json")):
-        env, model, seed = f.parts[-4], f.parts[-3], f.parts[-2]
-        algo, _, buffer = model.partition("-")
-        rows.append({"env": env, "algo": algo, "buffer": buffer, "seed": int(seed.removeprefix("seed_")),
-                     "wall_time": float(json.loads(f.read_text())["wall_time"])})
+    rows = [{**parse_run_dir(d), "wall_time": float(json.loads((d / "summary.json").read_text())["wall_time"])}
+            for d in find_runs(root) if (d / "summary.json").exists()]
     if not rows:
-        raise SystemExit(f"error: no <env>/<algo>-<buffer>/seed_*/summary.json under {root}")
+        raise SystemExit(f"error: no finished run (summary.json) under {root}")
     return pd.DataFrame(rows)
 
 
