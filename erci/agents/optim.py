@@ -22,29 +22,31 @@ class LeanAdam:
 
     def __init__(self, params: Iterable[nn.Parameter], lr: float) -> None:
         self.opt = torch.optim.Adam(params, lr=lr, fused=True)
-        self._state: tuple[list[torch.Tensor], list[torch.Tensor], list[torch.Tensor], list[torch.Tensor]] | None = None
+        self._state: tuple[list[torch.Tensor], list[torch.Tensor], list[torch.Tensor]] | None = None
 
     def zero_grad(self, set_to_none: bool = True) -> None:
         self.opt.zero_grad(set_to_none=set_to_none)
 
     def step(self) -> None:
-        params = self.opt.param_groups[0]["params"]
-        grads = [p.grad for p in params]
-        if self._state is None or any(g is None for g in grads):
-            self.opt.step()  # the first step creates the state; Adam skips params without grads
-            self._state = None if any(g is None for g in grads) else self._gather(params)
-            return
-        _, exp_avgs, exp_avg_sqs, steps = self._state
         group = self.opt.param_groups[0]
+        params = group["params"]
+        grads = [p.grad for p in params]
+        missing = any(g is None for g in grads)
+        if self._state is None or missing:
+            self.opt.step()  # the first step creates the state; Adam skips params without grads
+            self._state = None if missing else self._gather(params)
+            return
+        exp_avgs, exp_avg_sqs, steps = self._state
         beta1, beta2 = group["betas"]
         torch._foreach_add_(steps, 1)
         torch._fused_adam_(params, grads, exp_avgs, exp_avg_sqs, [], steps, amsgrad=False, lr=group["lr"],
                            beta1=beta1, beta2=beta2, weight_decay=group["weight_decay"], eps=group["eps"],
                            maximize=False, grad_scale=None, found_inf=None)
 
-    def _gather(self, params: list[torch.Tensor]):  # noqa: ANN202
+    def _gather(self, params: list[torch.Tensor]) -> tuple[list[torch.Tensor], list[torch.Tensor], list[torch.Tensor]]:
+        """The optimizer's state tensors, in parameter order."""
         state = [self.opt.state[p] for p in params]
-        return (params, [s["exp_avg"] for s in state], [s["exp_avg_sq"] for s in state], [s["step"] for s in state])
+        return [s["exp_avg"] for s in state], [s["exp_avg_sq"] for s in state], [s["step"] for s in state]
 
     def state_dict(self) -> dict:
         return self.opt.state_dict()
