@@ -81,7 +81,7 @@ def draw_dag(ax, dag: list[dict], names: list[str], outcome: str, title: str, co
         ax.annotate("", xy=b_end, xytext=a_end,
                     arrowprops={"arrowstyle": "-|>,head_length=0.6,head_width=0.3", "color": "#222222",
                                 "lw": 1.2 + 2.0 * min(abs(e["strength"]), 2.0) / 2.0}, zorder=1)
-        # Labels sit 40 % along the edge, beside it: clear of the crossings at midpoints.
+        # Labels sit 30 % along the edge, beside it: clear of the crossings at midpoints.
         mid = a_end + 0.3 * (b_end - a_end) + 0.06 * np.array([-u[1], u[0]])
         label = f"{e['strength']:+.2f}" + (f"\n{SHORT_RULES.get(e['rule'], e['rule'])}" if show_rules else "")
         ax.text(mid[0], mid[1], label, fontsize=7.5 if show_rules else 9, ha="center", va="center",
