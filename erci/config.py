@@ -99,6 +99,7 @@ class CausalConfig:
     ticc_sparsity: float = 0.11
     ticc_switch_cost: float = 2.0
     ticc_max_iter: int = 100
+    ticc_admm: str = "vectorised"
     n_tscf: int = 6
     dtw_max_iter: int = 10
     dtw_max_fit: int = 200
@@ -238,6 +239,8 @@ def validate(c: RunConfig) -> None:
     _check(k.ticc_sparsity >= 0, "causal.ticc_sparsity", f"must be >= 0, got {k.ticc_sparsity}")
     _check(k.ticc_switch_cost >= 0, "causal.ticc_switch_cost", f"must be >= 0, got {k.ticc_switch_cost}")
     _check(k.ticc_max_iter >= 1, "causal.ticc_max_iter", f"must be >= 1, got {k.ticc_max_iter}")
+    _check(k.ticc_admm in ("vectorised", "fast_ticc"), "causal.ticc_admm",
+           f"must be vectorised or fast_ticc, got {k.ticc_admm!r}")
     _check(k.n_tscf >= 2, "causal.n_tscf", f"must be >= 2, got {k.n_tscf}")
     _check(k.dtw_max_iter >= 1, "causal.dtw_max_iter", f"must be >= 1, got {k.dtw_max_iter}")
     _check(k.dtw_max_fit >= k.n_tscf, "causal.dtw_max_fit", f"must be >= causal.n_tscf ({k.n_tscf}), got {k.dtw_max_fit}")

@@ -50,6 +50,8 @@ def test_invalid_values_name_their_key(override: str, key: str):
     ("buffer=per buffer.alpha=-1", "buffer.alpha"),
     ("buffer=erci buffer.eta=2", "buffer.eta"),
     ("buffer=erci buffer.temperature=0", "buffer.temperature"),
+    ("buffer=erci causal.ticc_admm=cvxpy", "causal.ticc_admm"),
+    ("buffer=erci causal.dtw_impl=scipy", "causal.dtw_impl"),
 ])
 def test_invalid_buffer_values(override: str, key: str):
     with pytest.raises(ConfigError) as err:

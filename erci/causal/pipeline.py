@@ -116,7 +116,8 @@ def analyse_episodes(episodes: list[Episode], params: dict[str, Any], rng: np.ra
         tscfs = extract_tscfs(
             actions, window=params["ticc_window"], clusters=params["ticc_clusters"],
             sparsity=params["ticc_sparsity"], switch_cost=params["ticc_switch_cost"],
-            ticc_max_iter=params["ticc_max_iter"], n_tscf=params["n_tscf"],
+            ticc_max_iter=params["ticc_max_iter"], ticc_admm=params.get("ticc_admm", "vectorised"),
+            n_tscf=params["n_tscf"],
             dtw_max_iter=params["dtw_max_iter"], dtw_max_fit=params["dtw_max_fit"],
             dtw_radius=params.get("dtw_radius"), dtw_impl=params.get("dtw_impl", "numba"), rng=rng)
     except Exception as exc:  # TICC/k-means failures on degenerate data must not stop training

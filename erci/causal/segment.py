@@ -129,15 +129,23 @@ def cache_fast_ticc_kernels() -> int:
 
 
 def ticc_labels(series: list[np.ndarray], window: int, clusters: int, sparsity: float, switch_cost: float,
-                max_iter: int, seed: int = 0) -> list[np.ndarray]:
-    """Stage 1: joint TICC labels (one shared vocabulary) for every step of every series."""
+                max_iter: int, seed: int = 0, admm: str = "vectorised") -> list[np.ndarray]:
+    """Stage 1: joint TICC labels (one shared vocabulary) for every step of every series.
+
+    ``admm="vectorised"`` runs fast-ticc with the solver of :mod:`erci.causal.ticc_admm`
+    (same iterates, no per-element Python loop, no process pool); ``"fast_ticc"`` runs
+    the library untouched.
+    """
     import fast_ticc
+
+    from erci.causal.ticc_admm import fast_admm
 
     quiet_libraries()
     cache_fast_ticc_kernels()
     total = sum(len(s) for s in series)
+    solver = fast_admm() if admm == "vectorised" else contextlib.nullcontext()
     # fast-ticc prints its arguments to stdout; keep the caller's output clean.
-    with contextlib.redirect_stdout(io.StringIO()), seeded_global_rngs(seed):
+    with contextlib.redirect_stdout(io.StringIO()), seeded_global_rngs(seed), solver:
         result = fast_ticc.ticc_joint_labels(
             series, window_size=window, num_clusters=clusters, sparsity_weight=sparsity,
             label_switching_cost=switch_cost, iteration_limit=max_iter,
@@ -181,7 +189,8 @@ def dtw_kmeans(segs: list[np.ndarray], k: int, max_iter: int, max_fit: int, radi
 
 
 def extract_tscfs(series: list[np.ndarray], *, window: int = 1, clusters: int = 4, sparsity: float = 0.11,
-                  switch_cost: float = 2.0, ticc_max_iter: int = 100, n_tscf: int = 6, dtw_max_iter: int = 10,
+                  switch_cost: float = 2.0, ticc_max_iter: int = 100, ticc_admm: str = "vectorised",
+                  n_tscf: int = 6, dtw_max_iter: int = 10,
                   dtw_max_fit: int = 200, dtw_radius: int | None = None, dtw_impl: str = "numba",
                   standardise: bool = True, rng: np.random.Generator | None = None) -> TSCFs:
     """Both stages over a list of (n_e, d) action arrays; TSCFs in temporal order."""
@@ -194,7 +203,7 @@ def extract_tscfs(series: list[np.ndarray], *, window: int = 1, clusters: int = 
         series = [(s - mu) / sd for s in series]
     t0 = time.perf_counter()
     ticc = ticc_labels(series, window, clusters, sparsity, switch_cost, ticc_max_iter,
-                       seed=int(rng.integers(2**31 - 1)))
+                       seed=int(rng.integers(2**31 - 1)), admm=ticc_admm)
     t1 = time.perf_counter()
     segs = segments_of(ticc)
     assign, centroids = dtw_kmeans([series[s.episode][s.start:s.stop] for s in segs], n_tscf, dtw_max_iter,
