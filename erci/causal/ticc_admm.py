@@ -49,20 +49,19 @@ def _toeplitz_groups(window: int, n_series: int) -> tuple[tuple[np.ndarray, ...]
 
 
 def _reinflate(compressed: np.ndarray, iu: tuple[np.ndarray, np.ndarray], size: int) -> np.ndarray:
-    upper = np.zeros((size, size))
-    upper[iu] = compressed
-    # (U + U^T) - diag(U) as the library does; every entry is exact, so the matrix is too.
-    return (upper + upper.T) - np.diag(upper.diagonal())
+    # The library builds (U + U^T) - diag(U); every entry of that is exactly an entry of
+    # the compressed vector, so placing it twice gives the same matrix.
+    full = np.empty((size, size))
+    full[iu] = compressed
+    full[iu[1], iu[0]] = compressed
+    return full
 
 
 def _soft_threshold(point_sums: np.ndarray, lambda_sum: float, rho_times_r: float) -> np.ndarray:
-    """Eq. (9) of the TICC paper for a vector of unique values (fast-ticc's branches)."""
-    out = np.zeros_like(point_sums)
-    hi = point_sums > lambda_sum
-    lo = point_sums < -1 * lambda_sum
-    out[hi] = np.maximum((point_sums[hi] - lambda_sum) / rho_times_r, 0)
-    out[lo] = np.minimum((point_sums[lo] + lambda_sum) / rho_times_r, 0)
-    return out
+    """Eq. (9) of the TICC paper for a vector of unique values: fast-ticc's three branches
+    in one expression ((s + l) / r = -((|s| - l) / r) exactly for s < -l; only the sign of
+    a zero can differ, which no later step can see)."""
+    return np.copysign(np.maximum(np.abs(point_sums) - lambda_sum, 0.0) / rho_times_r, point_sums)
 
 
 def solve(empirical_covariance: np.ndarray, sparsity_weight: float, window_size: int, num_data_series: int,
@@ -74,13 +73,18 @@ def solve(empirical_covariance: np.ndarray, sparsity_weight: float, window_size:
     m = iu[0].size
     x, z, u = np.zeros(m), np.zeros(m), np.zeros(m)
     absolute_term = math.sqrt(m) * absolute_tolerance + 0.0001
-    norm = np.linalg.norm
+
+    def norm(v: np.ndarray) -> float:  # np.linalg.norm of a 1-D array, without its dispatch
+        return math.sqrt(v.dot(v))
+
     for iteration in range(max_iterations):
         z_old = z
         # X step: fast-ticc's proximal operator, same expression order.
         d, q = np.linalg.eigh(rho * _reinflate(z - u, iu, size) - empirical_covariance)
         determinant = np.square(d) + (4 * rho) * np.ones(d.shape)
-        theta = (1 / (2 * rho)) * (q @ np.diag(d + np.sqrt(determinant)) @ q.T)
+        # q @ diag(v) @ q.T in the library; q * v is the same product (the other terms are
+        # exact zeros) without a matmul.
+        theta = (1 / (2 * rho)) * ((q * (d + np.sqrt(determinant))) @ q.T)
         x = theta[iu]
         # Z step: all unique values of block offset b at once.
         theta_plus_u = x + u
