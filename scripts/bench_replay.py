@@ -1,8 +1,8 @@
 """Replay benchmark.
 
-1. Batch sample + priority update of 256 items at capacity 10^6: our vectorised sum tree
-   against a per-item Python segment tree in the style of openai/baselines (written here,
-   one Python loop iteration per tree level per item). Prints both times and the ratio.
+1. Batch sample + priority update of 256 items at capacity 10^6: our sum tree (compiled
+   level-by-level walks) against a per-item Python segment tree in the style of
+   openai/baselines (written here, one Python loop iteration per tree level per item). Prints both times and the ratio.
 2. Per-update cost of each sampler relative to uniform inside the training loop: the time
    of `sample` + `update_priorities` per gradient step on a full buffer, and the wall time
    of a short Reacher training run per sampler. ERCI/PERCI get a provider that returns
@@ -87,7 +87,7 @@ def bench_tree(reps: int) -> None:
         t_ref.append(_time(run_ref, 5))
     mo, mr = statistics.median(t_ours), statistics.median(t_ref)
     print(f"sum tree, capacity 1e6, sample + update of 256 (median of {reps}):")
-    print(f"  ours (vectorised numpy)     {mo * 1e3:8.3f} ms")
+    print(f"  ours (compiled level walks) {mo * 1e3:8.3f} ms")
     print(f"  per-item Python (baselines) {mr * 1e3:8.3f} ms")
     print(f"  speed-up                    {mr / mo:8.1f}x")
 

@@ -1,4 +1,4 @@
-"""The vectorised sum tree agrees with a plain numpy reference under random use."""
+"""The sum tree agrees with plain numpy references under random use."""
 
 from __future__ import annotations
 
@@ -48,6 +48,50 @@ def test_interleaved_add_update_sample_matches_reference(capacity: int):
     # every internal node is exactly the sum of its children
     n = tree.n_leaves
     assert np.array_equal(tree.tree[1:n], tree.tree[2:2 * n:2] + tree.tree[3:2 * n:2])
+
+
+def level_walk_set(tree: np.ndarray, n_leaves: int, depth: int, idx: np.ndarray, vals: np.ndarray) -> None:
+    """The numpy writer the compiled loops replaced: leaves (last write wins), then whole
+    levels of parents at once."""
+    uniq, first = np.unique(idx[::-1], return_index=True)
+    nodes = uniq + n_leaves
+    tree[nodes] = vals[::-1][first]
+    for _ in range(depth):
+        nodes >>= 1
+        tree[nodes] = tree[nodes << 1] + tree[(nodes << 1) + 1]
+
+
+def level_walk_find(tree: np.ndarray, n_leaves: int, depth: int, prefix: np.ndarray) -> np.ndarray:
+    value, node = prefix.copy(), np.ones(prefix.shape, dtype=np.int64)
+    for _ in range(depth):
+        node <<= 1
+        left = tree[node]
+        go_right = value >= left
+        value -= left * go_right
+        node += go_right
+    return node - n_leaves
+
+
+@pytest.mark.parametrize("capacity", [1, 5, 1000, 1 << 16])
+def test_compiled_walks_equal_the_numpy_level_walks_bit_for_bit(capacity: int):
+    # Same arithmetic in another order of loops: trees and sampled leaves must be identical,
+    # so runs reproduce those made before the loops were compiled.
+    rng = np.random.default_rng(capacity + 1)
+    tree = SumTree(capacity)
+    ref = np.zeros_like(tree.tree)
+    for _ in range(50):
+        idx = rng.integers(capacity, size=int(rng.integers(1, 300)))
+        vals = rng.exponential(size=idx.size) * (rng.random(idx.size) > 0.3)
+        tree.set(idx, vals)
+        level_walk_set(ref, tree.n_leaves, tree.depth, idx, vals)
+        assert np.array_equal(tree.tree, ref)
+        if tree.total > 0:
+            prefix = np.minimum(rng.random(256) * tree.total, np.nextafter(tree.total, 0.0))
+            want = level_walk_find(ref, tree.n_leaves, tree.depth, prefix)
+            got = tree.find(prefix)
+            landed = ref[want + tree.n_leaves] > 0  # find moves only rounding strays off empty leaves
+            assert landed.mean() > 0.99
+            assert np.array_equal(got[landed], want[landed])
 
 
 def test_rebuild_equals_incremental_sets():

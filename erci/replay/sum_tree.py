@@ -1,16 +1,27 @@
-"""Vectorised sum tree: O(log n) batch update and batch prefix-sum search in numpy.
+"""Sum tree: O(log n) batch update and batch prefix-sum search.
 
 This is the paper's "causal replay weight tree" and PER's priority tree. Leaves live at
 ``tree[n_leaves + i]``; node ``k`` holds ``tree[2k] + tree[2k + 1]``. The leaf count is
 padded to a power of two with zero leaves, which are never sampled, so any capacity
 works. Parents are recomputed from their children on every write, so sums never drift.
+Checks and bookkeeping are numpy; the per-item tree walks are compiled loops
+(:mod:`erci.replay.tree_kernels`).
 """
 
 from __future__ import annotations
 
+import functools
 import math
+from types import ModuleType
 
 import numpy as np
+
+
+@functools.cache
+def _kernels() -> ModuleType:
+    from erci.replay import tree_kernels
+
+    return tree_kernels
 
 
 class SumTree:
@@ -45,34 +56,15 @@ class SumTree:
             raise IndexError(f"SumTree index out of range [0, {self.capacity})")
         if not np.all(np.isfinite(vals)) or np.any(vals < 0):
             raise ValueError("SumTree values must be finite and >= 0")
-        # np.unique on the reversed array keeps each index's *last* occurrence.
-        rev_idx, rev_vals = idx[::-1], vals[::-1]
-        uniq, first = np.unique(rev_idx, return_index=True)
-        nodes = uniq + self.n_leaves
-        self.tree[nodes] = rev_vals[first]
-        # Parents are recomputed from children that are already final, so duplicate
-        # parent indices all write the same value and need no de-duplication.
-        tree = self.tree
-        for _ in range(self.depth):
-            nodes >>= 1
-            left = nodes << 1
-            tree[nodes] = tree[left] + tree[left + 1]
+        _kernels().write(self.tree, idx + self.n_leaves, np.ascontiguousarray(vals), self.depth)
 
     def set_one(self, index: int, value: float) -> None:
-        """Write one leaf: the per-step add. A plain walk up the tree; the batch ``set``
-        pays ~0.2 ms of numpy set-up for a single leaf, which is most of an ERCI run's
-        replay overhead. Same sums as ``set`` (each parent = left + right)."""
+        """Write one leaf: the per-step add, without the batch path's array set-up."""
         if not 0 <= index < self.capacity:
             raise IndexError(f"SumTree index {index} out of range [0, {self.capacity})")
         if not (math.isfinite(value) and value >= 0):
             raise ValueError("SumTree values must be finite and >= 0")
-        tree = self.tree
-        node = int(index) + self.n_leaves
-        tree[node] = value
-        node >>= 1
-        while node:
-            tree[node] = tree[2 * node] + tree[2 * node + 1]
-            node >>= 1
+        _kernels().write_one(self.tree, int(index) + self.n_leaves, float(value))
 
     def rebuild(self, values: np.ndarray) -> None:
         """Replace every leaf at once (O(n)); used after a causal refresh."""
@@ -90,15 +82,9 @@ class SumTree:
 
     def find(self, prefix: np.ndarray) -> np.ndarray:
         """Leaf index whose cumulative interval contains each prefix sum (batch descent)."""
-        value = np.array(prefix, dtype=np.float64)
-        node = np.ones(value.shape, dtype=np.int64)
+        value = np.ascontiguousarray(prefix, dtype=np.float64).reshape(-1)
+        node = _kernels().descend(self.tree, value, self.depth).reshape(np.shape(prefix))
         tree = self.tree
-        for _ in range(self.depth):
-            node <<= 1
-            left = tree[node]
-            go_right = value >= left
-            value -= left * go_right
-            node += go_right
         leaf = node - self.n_leaves
         # Rounding can carry a prefix at the very end of the total into an empty (zero
         # or padding) leaf; move those few to the last positive leaf before them.
