@@ -2,7 +2,7 @@ hydra:
   run:
     dir: ${results_dir}/${profile.name}/${env.name}/${algo.name}-${buffer.name}/seed_${seed}
   sweep:
-    dir: /tmp/sweep_after/multirun
+    dir: /tmp/sweep_new/multirun
     subdir: ${profile.name}/${env.name}/${algo.name}-${buffer.name}/seed_${seed}
   launcher:
     _target_: hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher
@@ -127,17 +127,17 @@ hydra:
     hydra:
     - hydra/launcher=joblib
     - hydra.launcher.n_jobs=2
-    - hydra.sweep.dir=/tmp/sweep_after/multirun
+    - hydra.sweep.dir=/tmp/sweep_new/multirun
     - hydra.mode=MULTIRUN
     task:
     - +experiment=table1
     - profile=quick
     - seed=0,1
-    - results_dir=/tmp/sweep_after/raw
+    - results_dir=/tmp/sweep_new/raw
   job:
     name: train
     chdir: false
-    override_dirname: +experiment=table1,profile=quick,results_dir=/tmp/sweep_after/raw,seed=0,1
+    override_dirname: +experiment=table1,profile=quick,results_dir=/tmp/sweep_new/raw,seed=0,1
     id: ???
     num: ???
     config_name: config
@@ -229,6 +229,7 @@ causal:
   ticc_sparsity: 0.11
   ticc_switch_cost: 2.0
   ticc_max_iter: 100
+  ticc_admm: vectorised
   n_tscf: 6
   dtw_max_iter: 10
   dtw_max_fit: 200
@@ -247,7 +248,7 @@ profile:
 seed: 0
 device: auto
 torch_threads: 1
-results_dir: /tmp/sweep_after/raw
+results_dir: /tmp/sweep_new/raw
 run_dir: null
 logging:
   progress_bar: false

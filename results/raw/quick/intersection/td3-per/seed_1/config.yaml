@@ -62,6 +62,7 @@ config:
     ticc_sparsity: 0.11
     ticc_switch_cost: 2.0
     ticc_max_iter: 100
+    ticc_admm: vectorised
     n_tscf: 6
     dtw_max_iter: 10
     dtw_max_fit: 200
