@@ -5,9 +5,12 @@ straightforward update (algo.batched_critics=false algo.fused_adam=false), which
 the same update. Same settings for all (Reacher-v5, 256-256 MLPs, batch 256, learning starts 1000, one
 gradient step per env step, Gaussian action noise 0.1, lr 3e-4, same torch thread count),
 run back to back in this process, alternating, several repetitions. Only the steps after
-learning starts are timed. Prints each repetition, the medians and the ratio ours / SB3.
+learning starts are timed. Prints each repetition, the medians and the ratio ours / SB3,
+then a torch.profiler breakdown of one update (matmul kernels vs everything else) against
+the compute limit.
 
     .venv/bin/python scripts/bench_throughput.py [--steps 3000] [--reps 3] [--threads 1]
+    .venv/bin/python scripts/bench_throughput.py --breakdown-only [--threads 2]   # profile of one update
 """
 
 from __future__ import annotations
@@ -103,12 +106,60 @@ def compute_limit_ms(threads: int) -> tuple[float, float]:
     return gflops, 12 * 2 * 256**3 / (gflops * 1e9) * 1e3
 
 
+MATMUL_OPS = ("aten::mm", "aten::addmm", "aten::bmm", "aten::baddbmm")
+
+
+def update_breakdown(threads: int, n: int = 100, reps: int = 5) -> dict[str, float]:
+    """Where one update's time goes, in ms per update (medians over ``reps``): ``wall``
+    without the profiler; under torch.profiler, ``matmul`` (self time of the matmul
+    kernels), ``other`` (all other aten ops) and ``rest`` (Python, the autograd engine and
+    the profiler itself). The default agent on a Reacher-sized random batch. The matmul
+    time bounds the reachable fraction of the compute limit with every other cost removed."""
+    from torch.profiler import ProfilerActivity, profile
+
+    from erci.agents.td3 import TD3Agent
+    from erci.config import AlgoConfig
+    from erci.replay.storage import Batch
+
+    torch.set_num_threads(threads)
+    torch.manual_seed(0)
+    b = 256
+    agent = TD3Agent(10, 2, AlgoConfig(), torch.device("cpu"))
+    batch = Batch(torch.randn(b, 10), torch.rand(b, 2) * 2 - 1, torch.randn(b), torch.randn(b, 10),
+                  torch.zeros(b), torch.ones(b), np.arange(b))
+    for _ in range(50):
+        agent.update(batch)
+    out: dict[str, list[float]] = {"wall": [], "matmul": [], "other": [], "rest": []}
+    for _ in range(reps):
+        t = time.perf_counter()
+        for _ in range(n):
+            agent.update(batch)
+        out["wall"].append((time.perf_counter() - t) / n * 1e3)
+        with profile(activities=[ProfilerActivity.CPU]) as prof:
+            t = time.perf_counter()
+            for _ in range(n):
+                agent.update(batch)
+            profiled = (time.perf_counter() - t) / n * 1e3
+        ops = [e for e in prof.key_averages() if e.key.startswith("aten::")]
+        mm = sum(e.self_cpu_time_total for e in ops if e.key in MATMUL_OPS) / n / 1e3
+        other = sum(e.self_cpu_time_total for e in ops if e.key not in MATMUL_OPS) / n / 1e3
+        out["matmul"].append(mm)
+        out["other"].append(other)
+        out["rest"].append(profiled - mm - other)
+    return {k: statistics.median(v) for k, v in out.items()}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--steps", type=int, default=3000)
     ap.add_argument("--reps", type=int, default=3)
     ap.add_argument("--threads", type=int, default=1, help="torch threads for both (default 1)")
+    ap.add_argument("--breakdown-only", action="store_true",
+                    help="only the profile of one update against the compute limit")
     args = ap.parse_args()
+    if args.breakdown_only:
+        print_breakdown(args.threads)
+        return
     textbook = ("algo.batched_critics=false", "algo.fused_adam=false")
     runners = {"ours": lambda st, th, sd: ours(st, th, sd),
                "ours-textbook": lambda st, th, sd: ours(st, th, sd, textbook),
@@ -129,6 +180,17 @@ def main() -> None:
     gflops, limit = compute_limit_ms(args.threads)
     print(f"  256^3 matmul: {gflops:.0f} GFLOP/s -> compute limit {limit:.2f} ms/step ({1000 / limit:.0f} steps/s); "
           f"ours reaches {limit / (1000 / m_ours):.2f} of it")
+    print_breakdown(args.threads)
+
+
+def print_breakdown(threads: int) -> None:
+    br = update_breakdown(threads)
+    _, limit = compute_limit_ms(threads)
+    print(f"  one update (no env, no replay), {threads} thread(s), medians of 5: {br['wall']:.2f} ms; under the "
+          f"profiler: matmul kernels {br['matmul']:.2f} ms, other aten ops {br['other']:.2f} ms, the rest "
+          f"(Python, autograd engine, profiler) {br['rest']:.2f} ms")
+    print(f"  compute limit {limit:.2f} ms: the matmul kernels alone reach {limit / br['matmul']:.2f} of it, "
+          f"the update {limit / br['wall']:.2f}")
 
 
 if __name__ == "__main__":
