@@ -49,9 +49,13 @@ tables: $(STAMP)
 plots: $(STAMP)
 	$(PY) -m erci.analysis.plots --runs results/raw/$(PROFILE) --tables results/tables/$(PROFILE) --out results/figures/$(PROFILE)
 
+## Every benchmark of the README's table, one after another (~30 min on 2 cores; run nothing beside it).
 bench: $(STAMP)
 	$(PY) scripts/bench_throughput.py
 	$(PY) scripts/bench_replay.py
+	$(PY) scripts/bench_causal.py
+	$(PY) scripts/bench_memory.py
+	$(PY) scripts/bench_collect.py
 
 clean-venv:
 	rm -rf .venv
