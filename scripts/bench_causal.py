@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import resource
 import statistics
 import subprocess
 import sys
@@ -120,36 +121,43 @@ def solver_times(env_ids: list[str], reps: int) -> None:
               f"{theirs / ours:>6.1f}  {'equal' if same else 'DIFFER'}", flush=True)
 
 
-def run_wall(buffer: str, seed: int, python: str, root: Path) -> tuple[float, float]:
+def run_wall(buffer: str, seed: int, python: str, root: Path) -> tuple[float, float, float]:
     """Wall time of one quick-profile training run in a fresh process, as a user runs it
-    (imports, numba's cache load or JIT, every refresh), from the checkout at ``root``;
-    and the seconds its causal records say the analyses took (0 for uniform)."""
+    (imports, numba's cache load or JIT, every refresh), from the checkout at ``root``; its
+    CPU time (user + system, less sensitive than wall time to other jobs on a shared
+    machine); and the seconds its causal records say the analyses took (0 for uniform)."""
     with tempfile.TemporaryDirectory() as tmp:
         cmd = [python, "-m", "erci.train", "algo=td3", f"buffer={buffer}", "env=reacher", "profile=quick",
                f"seed={seed}", "logging.progress_bar=false", "profile.checkpoint_every=100000",
                f"results_dir={tmp}", f"hydra.run.dir={tmp}/hydra"]
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t = time.perf_counter()
         subprocess.run(cmd, cwd=root, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         wall = time.perf_counter() - t
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
         analysed = sum(json.loads(line)["timings"].get("total_s", 0.0)
                        for f in Path(tmp).rglob("causal_records.jsonl") for line in f.read_text().splitlines())
-        return wall, analysed
+        return wall, cpu, analysed
 
 
 def ratio(reps: int, root: Path) -> None:
-    ratios, walls = [], {"uniform": [], "erci": []}
+    ratios, cpu_ratios = [], []
+    walls: dict[str, list[float]] = {"uniform": [], "erci": []}
     for rep in range(reps):
         order = ("uniform", "erci") if rep % 2 == 0 else ("erci", "uniform")  # alternate: drift hits both
         res = {b: run_wall(b, rep, sys.executable, root) for b in order}
-        (tu, _), (te, analysed) = res["uniform"], res["erci"]
+        (tu, cu, _), (te, ce, analysed) = res["uniform"], res["erci"]
         walls["uniform"].append(tu)
         walls["erci"].append(te)
         ratios.append(te / tu)
+        cpu_ratios.append(ce / cu)
         print(f"rep {rep}: uniform {tu:.1f} s, erci {te:.1f} s (of which causal analyses {analysed:.1f} s), "
-              f"ratio {te / tu:.3f}", flush=True)
+              f"ratio {te / tu:.3f}; CPU time {cu:.1f} vs {ce:.1f} s, ratio {ce / cu:.3f}", flush=True)
     med_u, med_e = statistics.median(walls["uniform"]), statistics.median(walls["erci"])
     print(f"median TD3-ERCI / TD3-uniform wall time (quick profile, Reacher): {statistics.median(ratios):.3f} "
-          f"(ratio of the median times: {med_e:.1f} / {med_u:.1f} s = {med_e / med_u:.3f})")
+          f"(ratio of the median times: {med_e:.1f} / {med_u:.1f} s = {med_e / med_u:.3f}); "
+          f"CPU time: {statistics.median(cpu_ratios):.3f}")
 
 
 def main() -> None:
