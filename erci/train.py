@@ -256,7 +256,9 @@ def train(cfg: RunConfig, run_dir: Path | None = None,
     torch.save({"actor": agent.actor.state_dict(), "critics": agent.critics.state_dict()},
                run_dir / "final_model.pt")
     summary = {"episodes": counters.episode, "env_steps": counters.total_steps,
-               "wall_time": round(counters.elapsed, 3), "last10_return": float(np.mean(recent))}
+               "wall_time": round(counters.elapsed, 3), "last10_return": float(np.mean(recent)),
+               # what the updates ran with at the end, to check that nothing changed torch_threads
+               "torch_threads": torch.get_num_threads()}
     (run_dir / SUMMARY).write_text(json.dumps(summary, indent=2))
     (run_dir / CHECKPOINT).unlink(missing_ok=True)
     log.info("finished %s: %s", run_dir, summary)

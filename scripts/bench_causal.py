@@ -121,7 +121,7 @@ def solver_times(env_ids: list[str], reps: int) -> None:
               f"{theirs / ours:>6.1f}  {'equal' if same else 'DIFFER'}", flush=True)
 
 
-def run_wall(buffer: str, seed: int, python: str, root: Path) -> tuple[float, float, float]:
+def run_wall(buffer: str, seed: int, python: str, root: Path, threads: int | None = None) -> tuple[float, float, float]:
     """Wall time of one quick-profile training run in a fresh process, as a user runs it
     (imports, numba's cache load or JIT, every refresh), from the checkout at ``root``; its
     CPU time (user + system, less sensitive than wall time to other jobs on a shared
@@ -130,6 +130,8 @@ def run_wall(buffer: str, seed: int, python: str, root: Path) -> tuple[float, fl
         cmd = [python, "-m", "erci.train", "algo=td3", f"buffer={buffer}", "env=reacher", "profile=quick",
                f"seed={seed}", "logging.progress_bar=false", "profile.checkpoint_every=100000",
                f"results_dir={tmp}", f"hydra.run.dir={tmp}/hydra"]
+        if threads is not None:
+            cmd.append(f"torch_threads={threads}")
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t = time.perf_counter()
         subprocess.run(cmd, cwd=root, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
@@ -141,12 +143,12 @@ def run_wall(buffer: str, seed: int, python: str, root: Path) -> tuple[float, fl
         return wall, cpu, analysed
 
 
-def ratio(reps: int, root: Path) -> None:
+def ratio(reps: int, root: Path, threads: int | None = None) -> None:
     ratios, cpu_ratios = [], []
     walls: dict[str, list[float]] = {"uniform": [], "erci": []}
     for rep in range(reps):
         order = ("uniform", "erci") if rep % 2 == 0 else ("erci", "uniform")  # alternate: drift hits both
-        res = {b: run_wall(b, rep, sys.executable, root) for b in order}
+        res = {b: run_wall(b, rep, sys.executable, root, threads) for b in order}
         (tu, cu, _), (te, ce, analysed) = res["uniform"], res["erci"]
         walls["uniform"].append(tu)
         walls["erci"].append(te)
@@ -167,6 +169,8 @@ def main() -> None:
     ap.add_argument("--skip-ratio", action="store_true")
     ap.add_argument("--solvers", default="Reacher-v5,Humanoid-v5",
                     help="envs on which to time TICC with our ADMM vs fast-ticc's ('' to skip)")
+    ap.add_argument("--threads", type=int, default=None,
+                    help="torch_threads for the ratio's runs (default: the run's own default; the sweep uses 1)")
     ap.add_argument("--root", type=Path, default=ROOT,
                     help="checkout whose erci.train the ratio runs (e.g. a worktree of an older commit)")
     args = ap.parse_args()
@@ -177,7 +181,7 @@ def main() -> None:
         solver_times(args.solvers.split(","), max(args.reps, 3))
     if not args.skip_ratio:
         print()
-        ratio(args.reps, args.root)
+        ratio(args.reps, args.root, args.threads)
 
 
 if __name__ == "__main__":

@@ -7,21 +7,50 @@ run after the fact.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import functools
 import json
 import logging
 import os
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 
 from erci.causal.pipeline import analyse_episodes, group_episodes
 from erci.replay.storage import TransitionStorage
 
 log = logging.getLogger(__name__)
 RECORDS = "causal_records.jsonl"
+
+
+@contextlib.contextmanager
+def keep_torch_threads() -> Iterator[None]:
+    """Restore torch's intra-op thread count after the block if something in it changed it.
+
+    The first TICC call in a process that has imported the causal module leaves torch's
+    OpenMP pool at every core (observed with torch 2.13, numba's OpenMP threading layer
+    and scikit-learn's and the system's libgomp loaded beside torch's), so a run with
+    ``torch_threads=1`` silently ran its updates on two threads after its first refresh,
+    competing with the other sweep worker. Logged once per process when it happens."""
+    threads = torch.get_num_threads()
+    try:
+        yield
+    finally:
+        now = torch.get_num_threads()
+        if now != threads:
+            torch.set_num_threads(threads)
+            _log_threads_reset(threads, now)
+
+
+@functools.cache  # once per process and pair of counts
+def _log_threads_reset(threads: int, changed_to: int) -> None:
+    log.info("the causal analysis changed torch's thread count from %d to %d; restored to %d",
+             threads, changed_to, threads)
 
 
 class CausalProvider:
@@ -48,7 +77,8 @@ class CausalProvider:
         episodes = group_episodes(view.indices, view.episode, view.step, view.actions, view.rewards)
         rng = np.random.default_rng([self.seed, self.n_calls])
         t0 = time.perf_counter()
-        analysis = analyse_episodes(episodes, self.params, rng)
+        with keep_torch_threads():
+            analysis = analyse_episodes(episodes, self.params, rng)
         record = {"refresh": self.n_calls, "episode_ids": [int(view.episode.min()), int(view.episode.max())],
                   "wall_s": round(time.perf_counter() - t0, 4), **analysis.record}
         self.n_calls += 1
