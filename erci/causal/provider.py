@@ -32,9 +32,9 @@ RECORDS = "causal_records.jsonl"
 def keep_torch_threads() -> Iterator[None]:
     """Restore torch's intra-op thread count after the block if something in it changed it.
 
-    The first TICC call in a process that has imported the causal module leaves torch's
-    OpenMP pool at every core (observed with torch 2.13, numba's OpenMP threading layer
-    and scikit-learn's and the system's libgomp loaded beside torch's), so a run with
+    The first TICC call of a training process left torch's OpenMP pool at every core
+    (observed with torch 2.13, numba's OpenMP threading layer and scikit-learn's and the
+    system's libgomp loaded beside torch's; it depends on import order), so a run with
     ``torch_threads=1`` silently ran its updates on two threads after its first refresh,
     competing with the other sweep worker. Logged once per process when it happens."""
     threads = torch.get_num_threads()
