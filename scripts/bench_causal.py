@@ -94,7 +94,7 @@ def stage_times(sizes: list[int]) -> None:
 def solver_times(env_ids: list[str], reps: int) -> None:
     """TICC (stage 1 with the default settings) on the same standardised episodes with our
     ADMM and with fast-ticc's own, alternating, in this process; labels must agree."""
-    from erci.causal.segment import ticc_labels
+    from erci.causal.segment import standardised, ticc_labels
 
     k = CausalConfig()
     warm = [e.actions for e in rollout_episodes(12, 99)]
@@ -106,9 +106,8 @@ def solver_times(env_ids: list[str], reps: int) -> None:
         same = True
         for rep in range(reps):
             eps = rollout_episodes(200, 1000 + rep, env_id, max_transitions=600)  # one refresh's buffer
-            series = [e.actions for e in eps]
+            series = standardised([e.actions for e in eps])  # as the pipeline feeds TICC
             stacked = np.concatenate(series)
-            series = [(x - stacked.mean(0)) / np.maximum(stacked.std(0), 1e-8) for x in series]
             labels = {}
             for solver in (("vectorised", "fast_ticc") if rep % 2 == 0 else ("fast_ticc", "vectorised")):
                 t = time.perf_counter()

@@ -188,6 +188,15 @@ def dtw_kmeans(segs: list[np.ndarray], k: int, max_iter: int, max_fit: int, radi
     return np.asarray(assign, dtype=np.int64), centroids
 
 
+def standardised(series: list[np.ndarray]) -> list[np.ndarray]:
+    """Each action dimension scaled to mean 0, std 1 over all series (constant ones left
+    unscaled), as TICC gets them."""
+    stacked = np.concatenate(series)
+    mu, sd = stacked.mean(0), stacked.std(0)
+    sd[sd < 1e-8] = 1.0
+    return [(s - mu) / sd for s in series]
+
+
 def extract_tscfs(series: list[np.ndarray], *, window: int = 1, clusters: int = 4, sparsity: float = 0.11,
                   switch_cost: float = 2.0, ticc_max_iter: int = 100, ticc_admm: str = "vectorised",
                   n_tscf: int = 6, dtw_max_iter: int = 10,
@@ -197,10 +206,7 @@ def extract_tscfs(series: list[np.ndarray], *, window: int = 1, clusters: int = 
     rng = rng if rng is not None else np.random.default_rng(0)
     series = [np.asarray(s, dtype=np.float64).reshape(len(s), -1) for s in series]
     if standardise:
-        stacked = np.concatenate(series)
-        mu, sd = stacked.mean(0), stacked.std(0)
-        sd[sd < 1e-8] = 1.0
-        series = [(s - mu) / sd for s in series]
+        series = standardised(series)
     t0 = time.perf_counter()
     ticc = ticc_labels(series, window, clusters, sparsity, switch_cost, ticc_max_iter,
                        seed=int(rng.integers(2**31 - 1)), admm=ticc_admm)
