@@ -9,6 +9,9 @@ SEEDS_smoke := 0
 SEEDS_quick := 0,1
 SEEDS_paper := 0,1,2,3,4
 SEEDS   ?= $(SEEDS_$(PROFILE))
+# Where a user's own runs, tables and figures go (git-ignored); the committed reference is results/reference.
+RESULTS ?= results
+REFERENCE := results/reference
 
 .PHONY: install test test-slow lint demo bench reproduce-table1 tables plots figure4 clean-venv
 
@@ -38,16 +41,16 @@ demo: $(STAMP)
 ## The paper's Table 1 grid at PROFILE (quick: ~1 h on 2 cores; paper: a cluster's job),
 ## JOBS parallel workers; finished cells are skipped, interrupted ones resume. Then tables + plots.
 reproduce-table1: $(STAMP)
-	$(PY) -m erci.train -m +experiment=table1 profile=$(PROFILE) seed=$(SEEDS) \
+	$(PY) -m erci.train -m +experiment=table1 profile=$(PROFILE) seed=$(SEEDS) results_dir=$(RESULTS)/raw \
 		hydra/launcher=joblib hydra.launcher.n_jobs=$(JOBS)
 	$(MAKE) tables plots PROFILE=$(PROFILE)
 
 ## Rebuild tables / figures from the runs on disk only.
 tables: $(STAMP)
-	$(PY) -m erci.analysis.tables --runs results/raw/$(PROFILE) --out results/tables/$(PROFILE) --seeds $(SEEDS)
+	$(PY) -m erci.analysis.tables --runs $(RESULTS)/raw/$(PROFILE) --out $(RESULTS)/tables/$(PROFILE) --seeds $(SEEDS)
 
 plots: $(STAMP)
-	$(PY) -m erci.analysis.plots --runs results/raw/$(PROFILE) --tables results/tables/$(PROFILE) --out results/figures/$(PROFILE)
+	$(PY) -m erci.analysis.plots --runs $(RESULTS)/raw/$(PROFILE) --tables $(RESULTS)/tables/$(PROFILE) --out $(RESULTS)/figures/$(PROFILE)
 
 ## Every benchmark of the README's table, one after another (~30 min on 2 cores; run nothing beside it).
 bench: $(STAMP)
@@ -62,4 +65,4 @@ clean-venv:
 
 ## The overtaking study (paper RQ1, Figures 3-4): 300 highway-env instances -> causal module -> figures.
 figure4: $(STAMP)
-	$(PY) scripts/overtaking.py --n 300 --seed 0 --out results/figures/overtaking
+	$(PY) scripts/overtaking.py --n 300 --seed 0 --out $(RESULTS)/figures/overtaking

@@ -2,7 +2,7 @@
 many fell back (and why), how many found at least one TSCF with a directed path to the
 return, and the time they took; read from every run's causal_records.jsonl.
 
-    .venv/bin/python scripts/causal_summary.py results/raw/quick
+    .venv/bin/python scripts/causal_summary.py results/reference/raw/quick
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Where a sweep's time went: summed per-run wall time (core time) by replay variant and
 environment, from the runs' summary.json files; with two run trees, their ratio.
 
-    .venv/bin/python scripts/sweep_time.py results/raw/quick [OTHER_RUNS_DIR]
+    .venv/bin/python scripts/sweep_time.py results/reference/raw/quick [OTHER_RUNS_DIR]
 """
 
 from __future__ import annotations

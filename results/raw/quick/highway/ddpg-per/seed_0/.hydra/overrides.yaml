@@ -1,6 +1,0 @@
-- env=highway
-- algo=ddpg
-- buffer=per
-- seed=0
-- +experiment=table1
-- profile=quick

@@ -1,6 +1,0 @@
-- env=highway
-- algo=td3
-- buffer=erci
-- seed=1
-- +experiment=table1
-- profile=quick

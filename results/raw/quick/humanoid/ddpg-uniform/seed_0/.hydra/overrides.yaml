@@ -1,6 +1,0 @@
-- env=humanoid
-- algo=ddpg
-- buffer=uniform
-- seed=0
-- +experiment=table1
-- profile=quick

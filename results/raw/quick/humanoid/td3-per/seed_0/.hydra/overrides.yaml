@@ -1,6 +1,0 @@
-- env=humanoid
-- algo=td3
-- buffer=per
-- seed=0
-- +experiment=table1
-- profile=quick

@@ -1,6 +1,0 @@
-- env=humanoid
-- algo=td3
-- buffer=perci
-- seed=0
-- +experiment=table1
-- profile=quick

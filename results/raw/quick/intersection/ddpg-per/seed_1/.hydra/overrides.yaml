@@ -1,6 +1,0 @@
-- env=intersection
-- algo=ddpg
-- buffer=per
-- seed=1
-- +experiment=table1
-- profile=quick

@@ -1,6 +1,0 @@
-- env=intersection
-- algo=td3
-- buffer=erci
-- seed=0
-- +experiment=table1
-- profile=quick

@@ -1,6 +1,0 @@
-- env=racetrack
-- algo=ddpg
-- buffer=perci
-- seed=1
-- +experiment=table1
-- profile=quick

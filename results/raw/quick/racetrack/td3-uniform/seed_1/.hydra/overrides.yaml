@@ -1,6 +1,0 @@
-- env=racetrack
-- algo=td3
-- buffer=uniform
-- seed=1
-- +experiment=table1
-- profile=quick

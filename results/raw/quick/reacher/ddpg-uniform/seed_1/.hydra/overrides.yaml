@@ -1,6 +1,0 @@
-- env=reacher
-- algo=ddpg
-- buffer=uniform
-- seed=1
-- +experiment=table1
-- profile=quick

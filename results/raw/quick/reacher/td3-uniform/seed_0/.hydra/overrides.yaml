@@ -1,6 +1,0 @@
-- env=reacher
-- algo=td3
-- buffer=uniform
-- seed=0
-- +experiment=table1
-- profile=quick
