@@ -10,10 +10,19 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from erci.analysis.tables import PAIRS_T2, PAIRS_T3, PAPER_T2, PAPER_T3, main, relative_changes
+from erci.analysis.tables import (
+    PAIRS_T2,
+    PAIRS_T3,
+    PAPER_T2,
+    PAPER_T3,
+    PAPER_TABLE1,
+    load_paper_table1,
+    main,
+    relative_changes,
+)
 from tests.conftest import ROOT
 
-PAPER_T1 = ROOT.parent / "shared" / "paper" / "table1.csv"
+PAPER_T1 = PAPER_TABLE1
 
 
 @pytest.mark.parametrize("pairs,printed", [(PAIRS_T2, PAPER_T2), (PAIRS_T3, PAPER_T3)])
@@ -28,6 +37,20 @@ def test_paper_tables_2_3_reproduced_from_paper_table1(pairs, printed):
         # The printed SAS signs contradict the paper's own Table 1: magnitude only.
         assert abs(ours.loc[model, "SAS"]) == pytest.approx(abs(vals["SAS"]), abs=2.5)
         assert ours.loc[model, "AS_n_envs"] == 5
+
+
+def test_paper_table1_ships_inside_the_package():
+    assert PAPER_T1.is_relative_to(ROOT / "erci")
+    t1 = load_paper_table1()
+    assert len(t1) == 160  # 8 models x 5 envs x 4 metrics
+    assert t1.set_index(["model", "env", "metric"]).loc[("DDPG", "highway", "ACS"), "value"] == 11835
+
+
+def test_missing_paper_table1_is_an_error(tmp_path):
+    with pytest.raises(FileNotFoundError, match="paper's Table 1 is missing"):
+        load_paper_table1(tmp_path / "absent.csv")
+    with pytest.raises(SystemExit, match="paper's Table 1 is missing"):
+        main(["--runs", str(tmp_path), "--out", str(tmp_path / "t"), "--paper", str(tmp_path / "absent.csv")])
 
 
 def test_cli_from_table1_writes_three_formats(tmp_path):

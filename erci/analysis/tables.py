@@ -1,7 +1,7 @@
 """Tables 1-3 of the paper, ours beside the paper's, as CSV, Markdown and LaTeX.
 
     python -m erci.analysis.tables --runs results/raw/quick --out results/tables/quick
-    python -m erci.analysis.tables --table1 ../shared/paper/table1.csv --out /tmp/paper_tables
+    python -m erci.analysis.tables --table1 erci/data/paper_table1.csv --out /tmp/paper_tables
 
 Table 1: each metric per model and environment, mean over seeds, with the standard
 deviation, the number of seeds, a 95 % bootstrap CI and the paper's value. Table 2: per
@@ -30,7 +30,20 @@ PAPER_T2 = {"DDPG-ERCI": {"AS": 20.70, "BS": 13.80, "SAS": -22.99, "ACS": 22.96}
             "TD3-ERCI": {"AS": 8.92, "BS": 14.96, "SAS": -7.28, "ACS": 7.85}}
 PAPER_T3 = {"DDPG-PERCI": {"AS": 24.52, "BS": 26.93, "SAS": -0.45, "ACS": 22.78},
             "TD3-PERCI": {"AS": 10.88, "BS": 6.52, "SAS": -1.83, "ACS": 9.54}}
-DEFAULT_PAPER = Path(__file__).resolve().parents[2].parent / "shared" / "paper" / "table1.csv"
+# The paper's Table 1 in long form, shipped inside the package (erci/data) so a clone
+# with nothing beside it still has the paper's column.
+PAPER_TABLE1 = Path(__file__).resolve().parents[1] / "data" / "paper_table1.csv"
+
+
+def load_paper_table1(path: Path = PAPER_TABLE1) -> pd.DataFrame:
+    """The paper's Table 1 (long form: model, env, metric, value); an error if the file is absent."""
+    if not path.is_file():
+        raise FileNotFoundError(f"the paper's Table 1 is missing: {path} (it ships as erci/data/paper_table1.csv)")
+    t = pd.read_csv(path)
+    need = {"model", "env", "metric", "value"}
+    if not need <= set(t.columns):
+        raise ValueError(f"{path}: needs columns {sorted(need)}, has {list(t.columns)}")
+    return t
 
 
 def bootstrap_ci(values: np.ndarray, rng: np.random.Generator, n_boot: int = 2000) -> tuple[float, float]:
@@ -196,7 +209,7 @@ def main(argv: list[str] | None = None) -> int:
     src.add_argument("--runs", type=Path, help="a profile's run root, e.g. results/raw/quick")
     src.add_argument("--table1", type=Path, help="a Table 1 in long form (model,algo,buffer,env,metric,value)")
     ap.add_argument("--out", type=Path, required=True)
-    ap.add_argument("--paper", type=Path, default=DEFAULT_PAPER, help="the paper's Table 1 (long form)")
+    ap.add_argument("--paper", type=Path, default=PAPER_TABLE1, help="the paper's Table 1 (long form)")
     ap.add_argument("--seeds", default=None, help="expected seeds, e.g. 0,1 (default: those found)")
     ap.add_argument("--window", type=int, default=10, help="moving-average window of BS/SAS")
     args = ap.parse_args(argv)
@@ -212,13 +225,16 @@ def main(argv: list[str] | None = None) -> int:
         print(to_markdown(changes_table(t2, PAPER_T2, None)))
         print(to_markdown(changes_table(t3, PAPER_T3, None)))
         return 0
+    try:
+        paper = load_paper_table1(args.paper)
+    except (FileNotFoundError, ValueError) as e:
+        raise SystemExit(f"error: {e}") from None
     if not args.runs.exists():
         raise SystemExit(f"error: {args.runs}: no such directory")
     per_run = run_metrics(args.runs, args.window)
     if per_run.empty:
         raise SystemExit(f"error: no runs (episodes.csv) under {args.runs}")
     seeds = [int(s) for s in args.seeds.split(",")] if args.seeds else sorted(per_run["seed"].unique().tolist())
-    paper = pd.read_csv(args.paper) if args.paper and args.paper.exists() else None
     t1, missing = table1_from_runs(per_run, seeds, paper, rng)
     if missing:
         print(f"warning: {len(missing)} of {len(MODELS) * len(ENVS) * len(seeds)} cells are missing or "
