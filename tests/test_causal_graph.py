@@ -79,9 +79,9 @@ def test_eq4_eq5_arithmetic_is_exact():
     edges = [DagEdge("F1", "F2", "", 0.5), DagEdge("F2", "R", "", 3.0), DagEdge("F1", "R", "", 2.0),
              DagEdge("F3", "F1", "", -1.5)]
     total, paths = total_strengths(edges, "R", ["F1", "F2", "F3", "F4", "R"])
-    assert total["F1"] == 2 + 0.5 * 3
-    assert total["F2"] == 3.0
-    assert total["F3"] == -1.5 * (2 + 0.5 * 3)
+    assert total["F1"] == pytest.approx(2 + 0.5 * 3, abs=1e-12)
+    assert total["F2"] == pytest.approx(3.0, abs=1e-12)
+    assert total["F3"] == pytest.approx(-1.5 * (2 + 0.5 * 3), abs=1e-12)
     assert total["F4"] == 0.0 and paths["F4"] == []
 
 

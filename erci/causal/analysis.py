@@ -28,6 +28,7 @@ class TableAnalysis:
     total: dict[str, float]
     paths: dict[str, list[tuple[list[str], float]]]
     notes: list[str]
+    n_paths: dict[str, int] = field(default_factory=dict)
     timings: dict[str, float] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
@@ -39,7 +40,10 @@ class TableAnalysis:
             "latent": [str(e) for e in self.latent],
             "dropped_for_cycles": [e.to_dict() for e in self.dropped_for_cycles],
             "total_strength": self.total,
+            # Only the strongest paths (effects.TOP_PATHS, plus a direct edge): the record
+            # stays bounded however many paths the DAG has; n_paths says how many there are.
             "paths": {k: [{"path": p, "strength": s} for p, s in v] for k, v in self.paths.items()},
+            "n_paths": self.n_paths,
             "notes": self.notes,
         }
 
@@ -56,4 +60,5 @@ def analyse_table(columns: dict[str, np.ndarray], outcome: str, precedence: Prec
     eff: Effects = estimate_effects(columns, res.edges, outcome, names)
     t2 = time.perf_counter()
     return TableAnalysis(names, outcome, result.edges, eff.edges, res.latent, eff.dropped_for_cycles,
-                         eff.total, eff.paths, res.notes, {"gfci_s": t1 - t0, "strengths_s": t2 - t1})
+                         eff.total, eff.paths, res.notes, eff.n_paths,
+                         {"gfci_s": t1 - t0, "strengths_s": t2 - t1})

@@ -5,8 +5,8 @@
   variable that more often occurs first is the cause (Granger: the future does not cause
   the past);
 - ``A <-> B`` (a latent confounder) carries no causal strength: it is dropped from the
-  DAG and kept in the explanation;
-- any edge that touches the outcome points into it.
+  DAG and kept in the explanation, ``F <-> R`` included (this rule comes first);
+- any other edge that touches the outcome points into it.
 
 Each resolved edge records the rule that produced it, for the explanation.
 """
@@ -53,13 +53,16 @@ def resolve_pag(pag: list[PagEdge], outcome: str | None, precedence: Precedence,
     for raw in pag:
         e = raw.canonical()
         kind = e.kind
+        # A hidden common cause carries no strength, at the outcome too: F <-> R says
+        # F's association with R is confounded, not that F acts on R.
+        if kind == "<->":
+            latent.append(e)
+            continue
         if outcome is not None and outcome in (e.a, e.b):
             other = e.b if e.a == outcome else e.a
             out.append(DagEdge(other, outcome, RULE_OUTCOME))
             continue
-        if kind == "<->":
-            latent.append(e)
-        elif kind == "-->":
+        if kind == "-->":
             out.append(DagEdge(e.a, e.b, RULE_DIRECTED))
         elif kind == "o->":
             out.append(DagEdge(e.a, e.b, RULE_CIRCLE_ARROW))
