@@ -2,6 +2,8 @@
 # algo/ -> erci/agents, buffer/ -> erci/replay, env/ -> erci/envs, causal/ -> erci/causal,
 # profile/ -> the run's budget. Every value is checked against erci/config.py.
 defaults:
+  # the schema (erci.config.RunConfig): type-checks every group option and override
+  - erci_schema
   - algo: td3
   - buffer: uniform
   - env: reacher
@@ -23,11 +25,17 @@ logging:
   wandb_project: erci
   wandb_mode: offline  # offline works with no network; `wandb sync` later
 
+# Hydra's own files (its composed config, overrides, log; a sweep's multirun.yaml) go under
+# <results_dir>/.hydra/, one directory per cell, never into the run directory: Hydra writes
+# them before erci.config validates the command, and a rejected command must leave a run
+# directory (e.g. a committed reference cell) untouched. erci.train creates the run
+# directory itself once the config is valid and the run's lock is held.
 hydra:
   run:
-    dir: ${results_dir}/${profile.name}/${env.name}/${algo.name}-${buffer.name}/seed_${seed}
+    dir: ${results_dir}/.hydra/${profile.name}/${env.name}/${algo.name}-${hydra:runtime.choices.buffer}/seed_${seed}
   sweep:
-    dir: ${results_dir}
-    subdir: ${profile.name}/${env.name}/${algo.name}-${buffer.name}/seed_${seed}
+    dir: ${results_dir}/.hydra
+    subdir: ${profile.name}/${env.name}/${algo.name}-${hydra:runtime.choices.buffer}/seed_${seed}
+  output_subdir: .
   job:
     chdir: false

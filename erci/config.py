@@ -273,16 +273,19 @@ def semantic_dict(c: RunConfig) -> dict[str, Any]:
     return d
 
 
+SCHEMA_NAME = "erci_schema"
+
+
 def register_schemas() -> None:
-    """Register the dataclasses as Hydra schemas, so every YAML option of a group is
-    type-checked at composition and every schema key can be overridden from the CLI."""
+    """Register :class:`RunConfig` as the schema of the primary config (the first entry of
+    conf/config.yaml's defaults), so every YAML option of a group is type-checked at
+    composition and every schema key can be overridden from the CLI.
+
+    It is stored outside any config group: a schema in a group (``env/base_env``) would be
+    offered by ``--help`` and could be selected as if it were an environment."""
     from hydra.core.config_store import ConfigStore
 
-    cs = ConfigStore.instance()
-    cs.store(group="algo", name="base_algo", node=AlgoConfig)
-    cs.store(group="buffer", name="base_buffer", node=BufferConfig)
-    cs.store(group="env", name="base_env", node=EnvConfig)
-    cs.store(group="causal", name="base_causal", node=CausalConfig)
+    ConfigStore.instance().store(name=SCHEMA_NAME, node=RunConfig)
 
 
 register_schemas()

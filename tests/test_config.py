@@ -76,3 +76,50 @@ def test_cli_rejects_unknown_env_id(tmp_path):
     proc = run_cli(["env=pendulum", "env.id=Nope-v9", "profile=smoke", f"results_dir={tmp_path}"], timeout=120)
     assert proc.returncode == 2
     assert "env.id" in proc.stderr and "Nope-v9" in proc.stderr
+
+
+def _snapshot(root) -> dict[str, bytes]:
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+def test_rejected_command_writes_nothing_into_run_directories(tmp_path):
+    # A finished cell (as the committed reference holds them) and a cell that does not exist yet.
+    cell = tmp_path / "smoke" / "pendulum" / "td3-uniform" / "seed_0"
+    cell.mkdir(parents=True)
+    (cell / "episodes.csv").write_text("episode,return\n0,-1.0\n")
+    (cell / "summary.json").write_text("{}")
+    before = _snapshot(cell)
+    for seed in (0, 1):
+        proc = run_cli(["env=pendulum", "profile=smoke", "algo.gamma=1.5", f"seed={seed}", f"results_dir={tmp_path}"],
+                       timeout=120)
+        assert proc.returncode == 2 and "algo.gamma" in proc.stderr
+    assert _snapshot(cell) == before
+    assert sorted(p.name for p in cell.iterdir()) == ["episodes.csv", "summary.json"]
+    assert not (cell.parent / "seed_1").exists()
+
+
+def test_help_lists_the_real_choices_only():
+    proc = run_cli(["--help"], timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    groups = {line.split(":")[0]: [o.strip() for o in line.split(":", 1)[1].split(",")]
+              for line in proc.stdout.split("== Config ==")[0].splitlines()
+              if ":" in line and not line.startswith(("Compose", "=="))}
+    assert groups["algo"] == ["ddpg", "td3"]
+    assert groups["env"] == ["highway", "humanoid", "intersection", "pendulum", "racetrack", "reacher"]
+    assert "uniform" in groups["buffer"] and not any(o.startswith("base_") for g in groups.values() for o in g)
+    assert groups["causal"] == ["default"]
+
+
+@pytest.mark.parametrize("override", ["env=base_env", "algo=base_algo", "buffer=base_buffer", "causal=base_causal"])
+def test_schema_entries_cannot_be_selected(override: str):
+    with pytest.raises(ConfigCompositionException) as err:
+        compose_cfg([override])
+    group, option = override.split("=")
+    assert f"Could not find '{group}/{option}'" in str(err.value)
+
+
+def test_cli_refuses_the_env_schema(tmp_path):
+    # env=base_env used to start a 100-episode Pendulum run
+    proc = run_cli(["env=base_env", "profile=smoke", f"results_dir={tmp_path}"], timeout=120)
+    assert proc.returncode != 0 and "env/base_env" in proc.stderr
+    assert not tmp_path.exists() or not any(tmp_path.rglob("episodes.csv"))

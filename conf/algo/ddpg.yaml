@@ -1,9 +1,5 @@
 # DDPG (Lillicrap et al. 2015) = TD3 with one critic, no target smoothing, policy delay 1.
 # erci/agents/td3.py enforces these three flags for name=ddpg.
-defaults:
-  - base_algo
-  - _self_
-
 name: ddpg
 hidden_sizes: [256, 256]
 actor_lr: 3.0e-4

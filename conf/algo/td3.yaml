@@ -1,8 +1,4 @@
 # TD3 (Fujimoto et al. 2018): twin critics, target policy smoothing, delayed actor.
-defaults:
-  - base_algo
-  - _self_
-
 name: td3
 hidden_sizes: [256, 256]
 actor_lr: 3.0e-4

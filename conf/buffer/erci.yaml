@@ -1,10 +1,6 @@
 # ERCI (paper Eq. 6): p_i = (1 - mu)/N + mu * w_i, w = softmax(tau / temperature) over the
 # stored transitions, mu = eta * sqrt(E_max^2 - E_cur^2) / E_max. The causal module runs
 # whenever temp_capacity new transitions have arrived (paper: 100,000; profiles shrink it).
-defaults:
-  - base_buffer
-  - _self_
-
 name: erci
 capacity: 1000000
 eta: 0.5

@@ -1,10 +1,6 @@
 # Proportional PER (Schaul et al. 2016): P(i) ~ (|delta_i| + eps)^alpha, new transitions
 # at the max priority, IS weights (N P(i))^-beta / max over the batch, beta annealed
 # linearly from beta_start to beta_end over the run's episodes.
-defaults:
-  - base_buffer
-  - _self_
-
 name: per
 capacity: 1000000
 alpha: 0.6

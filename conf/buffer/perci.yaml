@@ -1,9 +1,5 @@
 # PERCI (paper RQ3): TD priorities and causal weights in two arrays of equal size, each
 # normalised; p_i = (1 - mu) * p_td_i + mu * w_i; IS weights from p_i.
-defaults:
-  - base_buffer
-  - _self_
-
 name: perci
 capacity: 1000000
 alpha: 0.6

@@ -1,8 +1,4 @@
 # The causal module (erci/causal, DESIGN §4). Used by buffer=erci and buffer=perci.
-defaults:
-  - base_causal
-  - _self_
-
 # Stage 1, TICC (fast-ticc): window w, clusters K, sparsity lambda, switching cost beta.
 # w=1 recovers mean-shift regimes (w=3 merged them in tests); beta sets the granularity:
 # a few segments per episode keeps presence variables informative.

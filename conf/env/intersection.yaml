@@ -1,10 +1,6 @@
 # highway-env intersection-v2 (v0/v1 are marked out of date by highway-env 1.12).
 # v2 defaults to discrete meta-actions: the full continuous action dict is given here
 # (highway-env replaces a top-level key whole). At most 13 steps; collision -5.
-defaults:
-  - base_env
-  - _self_
-
 name: intersection
 id: intersection-v2
 family: highway

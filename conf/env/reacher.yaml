@@ -1,8 +1,4 @@
 # gymnasium MuJoCo Reacher-v5: 50 steps per episode, random policy about -43.
-defaults:
-  - base_env
-  - _self_
-
 name: reacher
 id: Reacher-v5
 family: gym
