@@ -1,0 +1,87 @@
+"""Learning curves of the verdict: per environment, one panel per algorithm, each arm's
+moving-average training return (the window of BS/SAS), mean over seeds with a 95 %
+bootstrap band over seeds (seeds resampled with replacement, the band is the 2.5-97.5
+percentile of the resampled mean at each episode). Runs of one arm are cut to the
+shortest of them so every point averages the same seeds."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from erci.analysis.runs import find_runs, load_episodes, parse_run_dir  # noqa: E402
+from erci.metrics import moving_average  # noqa: E402
+
+BUFFERS = ("uniform", "per", "erci", "perci")
+COLORS = {"uniform": "#1f77b4", "per": "#9467bd", "erci": "#d62728", "perci": "#ff7f0e", "placebo": "#7f7f7f"}
+
+
+def curve_band(curves: list[np.ndarray], rng: np.random.Generator, reps: int = 2000,
+               level: float = 0.95) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean over runs and the bootstrap band (over runs) at each point; the curves are cut
+    to the shortest. With one run the band is the curve itself."""
+    n = min(len(c) for c in curves)
+    mat = np.stack([np.asarray(c[:n], float) for c in curves])
+    mean = mat.mean(axis=0)
+    if len(curves) < 2:
+        return mean, mean, mean
+    idx = rng.integers(0, len(curves), size=(reps, len(curves)))
+    boot = mat[idx].mean(axis=1)
+    tail = 100 * (1 - level) / 2
+    return mean, np.percentile(boot, tail, axis=0), np.percentile(boot, 100 - tail, axis=0)
+
+
+def load(root: Path, window: int) -> dict[tuple[str, str, str], list[np.ndarray]]:
+    """(env, algo, buffer) -> the finished runs' moving-average return curves."""
+    out: dict[tuple[str, str, str], list[np.ndarray]] = {}
+    for run_dir in find_runs(root):
+        if not (run_dir / "summary.json").exists():
+            continue
+        ids = parse_run_dir(run_dir)
+        df = load_episodes(run_dir)
+        if df.empty:
+            continue
+        key = (str(ids["env"]), str(ids["algo"]), str(ids["buffer"]))
+        out.setdefault(key, []).append(moving_average(df["return"].to_numpy(), window))
+    return out
+
+
+def plot_curves(root: Path, out: Path, window: int = 10, placebo: str = "erci_placebo",
+                seed: int = 0) -> list[Path]:
+    """Write ``verdict_curves_<env>.png`` for every environment under ``root``; returns the paths."""
+    curves = load(root, window)
+    rng = np.random.default_rng(seed)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for env in sorted({k[0] for k in curves}):
+        algos = [a for a in ("ddpg", "td3") if any(k[0] == env and k[1] == a for k in curves)]
+        fig, axes = plt.subplots(1, len(algos), figsize=(6 * len(algos), 4), squeeze=False, sharey=True)
+        for ax, algo in zip(axes[0], algos, strict=True):
+            for buffer in (*BUFFERS, placebo):
+                runs = curves.get((env, algo, buffer))
+                if not runs:
+                    continue
+                mean, lo, hi = curve_band(runs, rng)
+                x = np.arange(mean.size) + window  # MA_t sits at the episode ending its window
+                color = COLORS["placebo" if buffer == placebo else buffer]
+                label = f"{algo.upper()}-{buffer} ({len(runs)} seeds)"
+                ax.plot(x, mean, color=color, lw=1.4, label=label,
+                        ls=":" if buffer == placebo else "-" if buffer in ("erci", "perci") else "--")
+                ax.fill_between(x, lo, hi, color=color, alpha=0.15, lw=0)
+            ax.set_title(algo.upper())
+            ax.set_xlabel("episode")
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7, loc="best")
+        axes[0][0].set_ylabel(f"return ({window}-episode moving average)")
+        fig.suptitle(f"{env}: mean over seeds, 95 % bootstrap band over seeds", fontsize=10)
+        fig.tight_layout()
+        path = out / f"verdict_curves_{env}.png"
+        fig.savefig(path, dpi=110, bbox_inches="tight")
+        plt.close(fig)
+        written.append(path)
+    return written
