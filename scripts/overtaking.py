@@ -19,8 +19,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from erci.overtaking import generate  # noqa: E402
-from erci.overtaking_report import write_study  # noqa: E402
+from erci.explain.overtaking import generate  # noqa: E402
+from erci.explain.overtaking_report import write_study  # noqa: E402
 
 
 def main() -> int:

@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from erci.explain import ExplainError, load_records, write_report
+from erci.explain.report import ExplainError, load_records, write_report
 from erci.train import train
 from tests.conftest import ROOT, smoke_cfg
 

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from erci.overtaking import analyse, generate
-from erci.overtaking_report import write_study
+from erci.explain.overtaking import analyse, generate
+from erci.explain.overtaking_report import write_study
 
 
 @pytest.fixture(scope="module")

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from erci.figures_causal import TSCF_COLORS, draw_dag, draw_pag, draw_trajectory
-from erci.overtaking import Instance, analyse
+from erci.explain.figures import TSCF_COLORS, draw_dag, draw_pag, draw_trajectory
+from erci.explain.overtaking import Instance, analyse
 
 
 def describe(actions: np.ndarray, dy: np.ndarray) -> str:
