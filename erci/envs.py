@@ -45,6 +45,8 @@ def make_env(cfg: EnvConfig) -> gym.Env:
     if cfg.family == "highway":
         import highway_env  # noqa: F401  (registers the ids)
 
+        import erci.intersection_env  # noqa: F401  (registers erci/intersection-v2)
+
         kwargs["config"] = copy.deepcopy(dict(cfg.highway_config))
     if env_id not in gym.registry:
         raise ConfigError(f"invalid config key 'env.id': unknown environment id {env_id!r} (env={cfg.name})")

@@ -18,7 +18,7 @@ EXPECTED = {
     "reacher": ("Reacher-v5", 2),
     "humanoid": ("Humanoid-v5", 17),
     "highway": ("highway-fast-v0", 2),
-    "intersection": ("intersection-v2", 2),
+    "intersection": ("erci/intersection-v2", 2),
     "racetrack": ("racetrack-v1", 1),
 }
 
@@ -61,3 +61,97 @@ def test_one_episode_in_the_training_loop(name: str, tmp_path):
     assert len(rows) == 1
     assert 1 <= int(rows[0]["length"]) <= 60
     assert np.isfinite(float(rows[0]["return"]))
+
+
+# ---------------------------------------------------------------- Intersection's arrival
+
+
+def _intersection(env_id: str = "erci/intersection-v2"):
+    return make_env(compose_cfg(["profile=smoke", "env=intersection", f"env.id={env_id}"]).env)
+
+
+def _steer_left(env, steps: int = 3) -> list[tuple[tuple[str, str], float, bool]]:
+    obs, _ = env.reset(seed=0)
+    out = []
+    for _ in range(steps):
+        _, r, term, trunc, _ = env.step(np.array([0.0, -1.0], dtype=np.float32))
+        out.append((env.unwrapped.vehicle.lane_index[:2], r, term))
+        if term or trunc:
+            break
+    return out
+
+
+def test_intersection_u_turn_is_not_an_arrival():
+    # highway-env's own arrival test: full left steer puts the ego on the exit lane of its
+    # own road (il0 -> o0) and ends the episode as arrived after one step
+    stock = _intersection("intersection-v2")
+    lane, _, terminated = _steer_left(stock)[0]
+    assert lane == ("il0", "o0") and terminated is True
+    assert stock.unwrapped.has_arrived(stock.unwrapped.vehicle)
+    stock.close()
+    env = _intersection()
+    steps = _steer_left(env)
+    assert steps[0][0] == ("il0", "o0") and not any(term for _, _, term in steps)
+    assert not env.unwrapped.has_arrived(env.unwrapped.vehicle)
+    env.close()
+
+
+def _place(env, lane: tuple[str, str], s: float) -> None:
+    u = env.unwrapped
+    v, ln = u.vehicle, u.road.network.get_lane((*lane, 0))
+    v.position, v.heading = ln.position(s, 0.0), ln.heading_at(s)
+    v.on_state_update()
+
+
+def test_intersection_arrival_means_the_destination_exit():
+    env = _intersection()
+    env.reset(seed=0)
+    u = env.unwrapped
+    assert u.config["destination"] == "o1"
+    for lane, s, want in [(("il1", "o1"), 30.0, True), (("il1", "o1"), 10.0, False), (("il0", "o0"), 30.0, False),
+                          (("il2", "o2"), 30.0, False), (("il3", "o3"), 30.0, False)]:
+        _place(env, lane, s)
+        assert u.vehicle.lane_index[:2] == lane
+        assert u.has_arrived(u.vehicle) is want, (lane, s)
+    # reaching it ends the episode with the arrival reward
+    u.road.vehicles = [u.vehicle]  # nothing to collide with
+    _place(env, ("il1", "o1"), 30.0)
+    _, r, term, trunc, _ = env.step(np.array([0.0, 0.0], dtype=np.float32))
+    assert term and not trunc and r == u.config["arrived_reward"]
+    env.close()
+
+
+def test_intersection_observes_lane_offsets():
+    env = _intersection()
+    features = env.unwrapped.config["observation"]["features"]
+    assert {"long_off", "lat_off", "ang_off"} <= set(features)
+    assert env.observation_space.shape == (5 * len(features),)
+    env.close()
+
+
+def test_intersection_needs_a_fixed_destination():
+    cfg = compose_cfg(["profile=smoke", "env=intersection", "env.highway_config.destination=null"])
+    with pytest.raises(ValueError, match="destination"):
+        make_env(cfg.env)
+
+
+@pytest.mark.slow
+def test_intersection_random_episodes_arrive_only_at_the_destination():
+    env = _intersection()
+    rng = np.random.default_rng(0)
+    ends = []
+    for ep in range(30):
+        env.reset(seed=ep)
+        length, term, trunc = 0, False, False
+        while not (term or trunc):
+            _, _, term, trunc, _ = env.step(rng.uniform(-1, 1, 2).astype(np.float32))
+            length += 1
+        v = env.unwrapped.vehicle
+        ends.append((length, term, v.crashed, v.lane_index[:2]))
+    env.close()
+    arrivals = [e for e in ends if e[1] and not e[2]]
+    assert all(lane == ("il1", "o1") for _, _, _, lane in arrivals)
+    # the exit lane of o1 is a left turn through the intersection away: not within 3 steps
+    assert all(t > 3 for t, *_ in arrivals)
+    assert all(t == 13 for t, term, _, _ in ends if not term)  # the rest run out of time
+
