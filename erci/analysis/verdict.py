@@ -30,8 +30,9 @@ The wording rule, applied to the score (default AS): a claim is *reproduced* whe
 0.5, and *not reproduced at this scale* otherwise, including whenever an arm has fewer
 than ``--min-seeds`` (default 5) seeds in an environment of the scope: with k seeds per
 arm a percentile bootstrap of P(A > B) is degenerate (at k = 2, two seeds of A above two
-of B give the interval [1, 1]), and no exact test can reject at the 5 % level below k = 4.
-No correction for the number of claims is made; the aggregate verdict is the primary one.
+of B give the interval [1, 1]), and a two-sided exact rank test cannot reach p < 0.05
+below k = 4 (at k = 3 its smallest p-value is 2/20). No correction for the number of
+claims is made; the aggregate verdict is the primary one.
 """
 
 from __future__ import annotations
