@@ -137,8 +137,9 @@ def test_outcome_rule(lo, hi, enough, want):
 # ---------------------------------------------------------------- the CLI on written runs
 
 
-def _write_run(root: Path, env: str, arm: str, seed: int, returns: list[float], starts: int, length: int = 10):
-    d = root / "paper" / env / arm / f"seed_{seed}"
+def _write_run(root: Path, env: str, arm: str, seed: int, returns: list[float], starts: int, length: int = 10,
+               profile: str = "paper"):
+    d = root / profile / env / arm / f"seed_{seed}"
     d.mkdir(parents=True)
     steps = np.arange(1, len(returns) + 1) * length
     pd.DataFrame({"episode": range(len(returns)), "env_steps": steps, "return": returns,
@@ -223,6 +224,10 @@ def test_cli_placebo_name_is_a_parameter(tmp_path):
 def test_cli_bad_input(tmp_path):
     with pytest.raises(SystemExit, match="no such directory"):
         V.main(["--runs", str(tmp_path / "nope"), "--out", str(tmp_path / "o")])
+    _synthetic(tmp_path / "two")
+    _write_run(tmp_path / "two", "reacher", "td3-erci", 0, [1.0] * 20, 20, profile="quick")
+    with pytest.raises(SystemExit, match="several profiles"):
+        V.main(["--runs", str(tmp_path / "two"), "--out", str(tmp_path / "o")])
     (tmp_path / "empty").mkdir()
     with pytest.raises(SystemExit, match="no finished runs"):
         V.main(["--runs", str(tmp_path / "empty"), "--out", str(tmp_path / "o")])

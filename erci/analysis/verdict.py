@@ -156,6 +156,7 @@ def load_runs(root: Path, window: int = 10) -> tuple[pd.DataFrame, pd.DataFrame]
     """Per finished run: env, arm (``<algo>-<buffer>``), seed and AS/BS/SAS/ACS; and per
     environment the normalisation's random floor (warm-up episodes) and its source."""
     rows, warm = [], []
+    profiles: set[str] = set()
     for run_dir in find_runs(root):
         if not (run_dir / "summary.json").exists():
             print(f"warning: {run_dir}: unfinished (no summary.json), left out", file=sys.stderr)
@@ -165,6 +166,7 @@ def load_runs(root: Path, window: int = 10) -> tuple[pd.DataFrame, pd.DataFrame]
         if df.empty:
             continue
         m = compute(df["return"].to_numpy(), df["env_steps"].to_numpy(), window)
+        profiles.add(str(ids["profile"]))
         rows.append({"env": ids["env"], "arm": f"{ids['algo']}-{ids['buffer']}", "seed": ids["seed"],
                      **{k: getattr(m, k) for k in METRICS}, "episodes": m.episodes, "run_dir": str(run_dir)})
         starts = _learning_starts(run_dir)
@@ -175,6 +177,9 @@ def load_runs(root: Path, window: int = 10) -> tuple[pd.DataFrame, pd.DataFrame]
     runs = pd.DataFrame(rows)
     if runs.empty:
         return runs, pd.DataFrame()
+    if len(profiles) > 1:
+        raise ValueError(f"{root}: runs of several profiles ({', '.join(sorted(profiles))}); "
+                         "point --runs at one profile's directory, e.g. results/raw/paper")
     warm_df = pd.concat(warm) if warm else pd.DataFrame(columns=["env", "return"])
     norms = []
     for env, cell in runs.groupby("env"):
@@ -378,7 +383,10 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(f"error: --reps {args.reps}: use at least 100 resamples")
     if args.min_seeds < 1:
         raise SystemExit(f"error: --min-seeds {args.min_seeds}: must be at least 1")
-    runs, norms = load_runs(args.runs, args.window)
+    try:
+        runs, norms = load_runs(args.runs, args.window)
+    except ValueError as e:
+        raise SystemExit(f"error: {e}") from None
     if runs.empty:
         raise SystemExit(f"error: no finished runs (episodes.csv + summary.json) under {args.runs}")
     cl = claims(args.placebo)
