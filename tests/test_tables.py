@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -16,6 +17,8 @@ from erci.analysis.tables import (
     PAPER_T2,
     PAPER_T3,
     PAPER_TABLE1,
+    build_from_table1,
+    fmt_num,
     load_paper_table1,
     main,
     relative_changes,
@@ -53,39 +56,54 @@ def test_missing_paper_table1_is_an_error(tmp_path):
         main(["--runs", str(tmp_path), "--out", str(tmp_path / "t"), "--paper", str(tmp_path / "absent.csv")])
 
 
-def test_cli_from_table1_writes_three_formats(tmp_path):
+def test_cli_from_table1_writes_three_formats_labelled_input(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "erci.analysis.tables", "--table1", str(PAPER_T1),
                            "--out", str(tmp_path)], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     for name in ("table2", "table3"):
         for ext in ("csv", "md", "tex"):
             assert (tmp_path / f"{name}.{ext}").stat().st_size > 100
-    assert "+7.85%" in (tmp_path / "table2.md").read_text()
+    md = (tmp_path / "table2.md").read_text()
+    assert "+7.85 %" in md
+    # the numbers are the input file's, not "ours"
+    assert "AS ↑ input" in md and "ours" not in md.lower().replace("our own", "")
+    assert "Input: relative change" in md
 
 
-def _fake_run(root: Path, env: str, algo: str, buffer: str, seed: int, level: float, complete: bool = True) -> None:
+def _fake_run(root: Path, env: str, algo: str, buffer: str, seed: int, level: float, complete: bool = True,
+              slope: float = 5.0) -> None:
     d = root / "quick" / env / f"{algo}-{buffer}" / f"seed_{seed}"
     d.mkdir(parents=True)
     rng = np.random.default_rng(seed)
-    ret = level + np.linspace(0, 5, 30) + rng.normal(size=30)
+    ret = level + np.linspace(0, slope, 30) + rng.normal(size=30)
     pd.DataFrame({"episode": range(30), "env_steps": np.arange(1, 31) * 40, "return": ret,
                   "length": 40, "wall_time": np.arange(30.0)}).to_csv(d / "episodes.csv", index=False)
     if complete:
         (d / "summary.json").write_text("{}")
 
 
-def test_partial_sweep_reports_missing_cells(tmp_path, capsys):
-    root = tmp_path / "raw"
-    for env in ("highway", "intersection", "racetrack", "reacher", "humanoid"):
+ALL_ENVS = ("highway", "intersection", "racetrack", "reacher", "humanoid")
+
+
+def _grid(root: Path, seeds=(0, 1), skip=frozenset(), incomplete=frozenset(), erci_gain: float = 3.0) -> None:
+    """A full fake grid; ERCI/PERCI runs sit `erci_gain` above their baselines; humanoid's
+    returns fall (so every humanoid run's SAS is at its floor, the window)."""
+    for env in ALL_ENVS:
         for algo in ("ddpg", "td3"):
             for buffer in ("uniform", "erci", "per", "perci"):
-                for seed in (0, 1):
-                    if (env, algo, buffer, seed) in {("reacher", "td3", "erci", 1), ("humanoid", "ddpg", "per", 0),
-                                                     ("humanoid", "ddpg", "per", 1)}:
+                for seed in seeds:
+                    if (env, algo, buffer, seed) in skip:
                         continue
-                    level = 10.0 + (3.0 if buffer in ("erci", "perci") else 0.0)
-                    _fake_run(root, env, algo, buffer, seed, level,
-                              complete=(env, algo, buffer, seed) != ("highway", "ddpg", "uniform", 1))
+                    level = 10.0 + (erci_gain if buffer in ("erci", "perci") else 0.0)
+                    level += 10.0 if env == "humanoid" else 0.0  # the same mean, falling
+                    _fake_run(root, env, algo, buffer, seed, level, complete=(env, algo, buffer, seed) not in incomplete,
+                              slope=-20.0 if env == "humanoid" else 5.0)
+
+
+def test_partial_sweep_reports_missing_cells(tmp_path, capsys):
+    root = tmp_path / "raw"
+    _grid(root, skip={("reacher", "td3", "erci", 1), ("humanoid", "ddpg", "per", 0), ("humanoid", "ddpg", "per", 1)},
+          incomplete={("highway", "ddpg", "uniform", 1)})
     out = tmp_path / "tables"
     assert main(["--runs", str(root / "quick"), "--out", str(out)]) == 0
     err = capsys.readouterr().err
@@ -97,10 +115,102 @@ def test_partial_sweep_reports_missing_cells(tmp_path, capsys):
     cell = t1[(t1.model == "TD3-ERCI") & (t1.env == "reacher") & (t1.metric == "AS")].iloc[0]
     assert cell["n_seeds"] == 1 and cell["n_expected"] == 2
     md = (out / "table1.md").read_text()
-    assert "†" in md and "—" in md
+    # n per cell: the cell with one seed says so, and the note gives the range of n
+    assert "†n=1" in md and "—" in md and "n = 0–2 seeds per cell" in md
+    assert r"$^{\dagger1}$" in (out / "table1.tex").read_text()
     t2 = pd.read_csv(out / "table2.csv")
     # ERCI runs were planted 3 points above their baselines (base level ~12.5): AS up ~24 %
     assert t2.set_index("model").loc["DDPG-ERCI", "AS"] == pytest.approx(100 * 3 / 12.5, abs=3)
-    assert bool(t2.set_index("model").loc["DDPG-ERCI", "AS_significant"])
     t3 = pd.read_csv(out / "table3.csv").set_index("model")
     assert t3.loc["DDPG-PERCI", "AS_n_envs"] == 4  # humanoid's DDPG-PER is missing entirely
+
+
+def test_two_seeds_give_a_range_not_a_ci_and_no_significance(tmp_path):
+    _grid(tmp_path / "raw")
+    out = tmp_path / "tables"
+    assert main(["--runs", str(tmp_path / "raw" / "quick"), "--out", str(out)]) == 0
+    t2 = pd.read_csv(out / "table2.csv").set_index("model")
+    # a 24 % gain planted in every cell, yet two seeds cannot make it significant
+    assert t2.loc["DDPG-ERCI", "AS_lo"] > 0
+    assert not t2.loc["DDPG-ERCI", "AS_significant"]
+    assert t2.loc["DDPG-ERCI", "AS_n_seeds_min"] == 2
+    assert t2.loc["DDPG-ERCI", "AS_interval"].startswith("bootstrap range")
+    md = (out / "table2.md").read_text()
+    assert "a range, not a 95 % CI" in md and " *" not in md
+    t1 = pd.read_csv(out / "table1.csv")
+    assert t1["t95_lo"].isna().all()  # no t-interval from 2 values
+    assert "ci_lo" not in t1 and {"min", "max", "n_seeds"} <= set(t1.columns)
+
+
+def test_five_seeds_give_a_ci_and_mark_significance(tmp_path):
+    _grid(tmp_path / "raw", seeds=(0, 1, 2, 3, 4))
+    out = tmp_path / "tables"
+    assert main(["--runs", str(tmp_path / "raw" / "quick"), "--out", str(out)]) == 0
+    t2 = pd.read_csv(out / "table2.csv").set_index("model")
+    assert t2.loc["DDPG-ERCI", "AS_interval"] == "bootstrap 95% CI"
+    assert t2.loc["DDPG-ERCI", "AS_significant"]
+    assert "95 % bootstrap CI over seeds" in (out / "table2.md").read_text()
+    t1 = pd.read_csv(out / "table1.csv")
+    row = t1[(t1.model == "TD3") & (t1.env == "reacher") & (t1.metric == "AS")].iloc[0]
+    assert row["t95_lo"] < row["value"] < row["t95_hi"] and row["n_seeds"] == 5
+
+
+def test_sas_floor_is_flagged(tmp_path):
+    _grid(tmp_path / "raw")
+    out = tmp_path / "tables"
+    assert main(["--runs", str(tmp_path / "raw" / "quick"), "--out", str(out)]) == 0
+    t1 = pd.read_csv(out / "table1.csv")
+    sas = t1[t1.metric == "SAS"].set_index(["model", "env"])
+    # falling returns: the first full window already reaches the run's mean
+    assert (sas.xs("humanoid", level="env")["value"] == 10).all()
+    assert sas.xs("humanoid", level="env")["at_floor"].all()
+    assert not sas.xs("reacher", level="env")["at_floor"].any()
+    assert (sas.xs("humanoid", level="env")["n_at_floor"] == 2).all()
+    md = (out / "table1.md").read_text()
+    sas_block = md.split("## SAS")[1].split("## ACS")[0]
+    humanoid = [line.split("|")[6] for line in sas_block.splitlines() if line.startswith("| DDPG ")][0]
+    assert "‡" in humanoid and "‡" not in [line.split("|")[4] for line in sas_block.splitlines()
+                                           if line.startswith("| DDPG ")][0]
+    t2 = pd.read_csv(out / "table2.csv").set_index("model")
+    assert t2.loc["DDPG-ERCI", "SAS_n_floor_envs"] == 1
+    assert "‡1" in (out / "table2.md").read_text()
+
+
+def test_table1_layout_and_number_formatting(tmp_path):
+    _grid(tmp_path / "raw", erci_gain=-14000.0)  # negative scores in the thousands
+    out = tmp_path / "tables"
+    assert main(["--runs", str(tmp_path / "raw" / "quick"), "--out", str(out)]) == 0
+    md = (out / "table1.md").read_text()
+    # one table per metric, models x environments
+    assert [line for line in md.splitlines() if line.startswith("## ")] == ["## AS ↑", "## BS ↑", "## SAS ↓",
+                                                                          "## ACS ↑"]
+    header = "| model | Highway | Intersection | Racetrack | Reacher | Humanoid |"
+    assert md.count(header) == 4
+    assert md.count("| TD3-PERCI |") == 4
+    # ours beside the paper's, proper minus signs, no thousands separators
+    ddpg_highway_acs = md.split("## ACS")[1].split("| DDPG |")[1].split("|")[0]
+    assert ddpg_highway_acs.strip().endswith("(11835)")
+    assert not any("," in line for line in md.splitlines() if line.startswith("|"))
+    erci_as = md.split("## AS")[1].split("| DDPG-ERCI |")[1].split("|")[0].strip()
+    assert erci_as.startswith("−139") and "-" not in erci_as
+    tex = (out / "table1.tex").read_text()
+    for piece in (r"\toprule", r"\midrule", r"\bottomrule", r"\caption{", r"\label{tab:table1}",
+                  r"\multicolumn{6}{l}{\textbf{SAS} $\downarrow$}", "$-$139", r"$\pm$", "{lrrrrr}"):
+        assert piece in tex, piece
+    body = tex.split(r"\midrule", 1)[1]
+    assert not re.search(r"(?<![$\w])-\d", body)  # every minus is $-$
+    assert "," not in body.split(r"\bottomrule")[0]
+
+
+@pytest.mark.parametrize("value,digits,text", [(-14679.4, 0, "−14679"), (115002.0, 0, "115002"),
+                                               (-0.04, 1, "0.0"), (0.734, 1, "0.7"), (float("nan"), 1, "—")])
+def test_number_format(value, digits, text):
+    assert fmt_num(value, digits) == text
+
+
+def test_noise_floor_column_when_given(tmp_path):
+    t1 = load_paper_table1()
+    out = tmp_path / "t"
+    build_from_table1(t1, out, label="input", noise_floor=lambda model, metric: 12.5 if metric == "AS" else None)
+    md = (out / "table2.md").read_text()
+    assert "AS noise floor" in md and "±12.5 %" in md and "not evidence" in md

@@ -3,25 +3,38 @@
     python -m erci.analysis.tables --runs results/raw/quick --out results/tables/quick
     python -m erci.analysis.tables --table1 erci/data/paper_table1.csv --out /tmp/paper_tables
 
-Table 1: each metric per model and environment, mean over seeds, with the standard
-deviation, the number of seeds, a 95 % bootstrap CI and the paper's value. Table 2: per
-metric, the relative change (new - base) / |base| of X-ERCI over X in percent, averaged
-over the environments; Table 3: the same for X-PERCI over X-PER. For SAS lower is better.
-Built from runs, each Table 2/3 entry also gets a 95 % bootstrap CI (seeds resampled
-within each cell) and is called significant when that interval excludes 0.
+Table 1 is laid out like the paper's: models x environments, one block per metric, each
+cell our mean over seeds (± std) with the paper's value beside it; ``table1.csv`` holds
+every statistic in long form (mean, std, n seeds, min, max, a Student-t 95 % CI where
+n >= 3, SAS floor counts). Table 2: per metric, the relative change (new - base) / |base|
+of X-ERCI over X in percent, averaged over the environments; Table 3: the same for
+X-PERCI over X-PER. For SAS lower is better.
+
+Statistics say what they are. Every cell reports its number of seeds. A Table 2/3 entry
+built from runs carries the 2.5-97.5 percentiles of a bootstrap over seeds (resampled
+within each cell); with fewer than ``MIN_SEEDS_CI`` seeds in some cell those percentiles
+are the extremes of a handful of resampled means, so they are reported as a *range* and no
+significance is claimed. SAS cannot be smaller than the moving-average window: a cell whose
+every run sits there is flagged, and Tables 2/3 say in how many environments both models
+of a pair sit at that floor (a change of 0 by construction).
+
+With ``--table1`` the numbers are the input file's, labelled "input", not "ours".
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from scipy import stats
 
 from erci.analysis.runs import ENVS, MODEL_NAMES, MODELS, run_metrics
-from erci.metrics import METRICS
+from erci.metrics import HIGHER_IS_BETTER, METRICS
 
 PAIRS_T2 = [("DDPG", "DDPG-ERCI"), ("TD3", "TD3-ERCI")]
 PAIRS_T3 = [("DDPG-PER", "DDPG-PERCI"), ("TD3-PER", "TD3-PERCI")]
@@ -33,6 +46,19 @@ PAPER_T3 = {"DDPG-PERCI": {"AS": 24.52, "BS": 26.93, "SAS": -0.45, "ACS": 22.78}
 # The paper's Table 1 in long form, shipped inside the package (erci/data) so a clone
 # with nothing beside it still has the paper's column.
 PAPER_TABLE1 = Path(__file__).resolve().parents[1] / "data" / "paper_table1.csv"
+# Below this many seeds in a cell a bootstrap percentile interval is not a 95 % CI.
+MIN_SEEDS_CI = 5
+# Decimals per metric in Table 1 (the paper prints integers; our quick-profile scores are
+# small, so AS/BS/SAS keep one decimal; ACS, a sum over episodes, none).
+DECIMALS = {"AS": 1, "BS": 1, "SAS": 1, "ACS": 0}
+ENV_TITLES = {"highway": "Highway", "intersection": "Intersection", "racetrack": "Racetrack",
+              "reacher": "Reacher", "humanoid": "Humanoid"}
+ARROW = {True: "↑", False: "↓"}
+FLOOR_MARK = "‡"
+FEW_SEEDS_MARK = "†"
+
+# A noise floor per (model, metric) of Tables 2/3, in percent, or None where unknown.
+NoiseFloor = Callable[[str, str], float | None]
 
 
 def load_paper_table1(path: Path = PAPER_TABLE1) -> pd.DataFrame:
@@ -46,19 +72,23 @@ def load_paper_table1(path: Path = PAPER_TABLE1) -> pd.DataFrame:
     return t
 
 
-def bootstrap_ci(values: np.ndarray, rng: np.random.Generator, n_boot: int = 2000) -> tuple[float, float]:
-    """95 % percentile bootstrap interval of the mean (NaN for fewer than 2 values)."""
+# ---------------------------------------------------------------- statistics
+
+
+def t_interval(values: np.ndarray) -> tuple[float, float]:
+    """Student-t 95 % interval of the mean; NaN below 3 values (at n = 2 its half-width is
+    12.7 standard errors: a number, but nothing anyone should read as a CI)."""
     v = np.asarray(values, dtype=float)
     v = v[np.isfinite(v)]
-    if v.size < 2:
+    if v.size < 3:
         return float("nan"), float("nan")
-    means = rng.choice(v, size=(n_boot, v.size), replace=True).mean(axis=1)
-    return float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))
+    half = stats.t.ppf(0.975, v.size - 1) * v.std(ddof=1) / np.sqrt(v.size)
+    return float(v.mean() - half), float(v.mean() + half)
 
 
 def table1_from_runs(per_run: pd.DataFrame, seeds: list[int], paper: pd.DataFrame | None,
-                     rng: np.random.Generator) -> tuple[pd.DataFrame, list[str]]:
-    """Long-form Table 1 and the list of missing (model, env, seed) cells."""
+                     window: int = 10) -> tuple[pd.DataFrame, list[str]]:
+    """Long-form Table 1 with its statistics, and the list of missing (model, env, seed) cells."""
     rows, missing = [], []
     for model in MODELS:
         algo, buffer = next(k for k, v in MODEL_NAMES.items() if v == model)
@@ -69,11 +99,24 @@ def table1_from_runs(per_run: pd.DataFrame, seeds: list[int], paper: pd.DataFram
             for metric in METRICS:
                 vals = cell[metric].to_numpy(dtype=float)
                 finite = vals[np.isfinite(vals)]
-                lo, hi = bootstrap_ci(finite, rng)
+                lo, hi = t_interval(finite)
+                floor = np.nan
+                if metric == "SAS" and "episodes" in cell:
+                    # a run shorter than the window has its floor at its own length
+                    ep = cell["episodes"].to_numpy(dtype=float)[np.isfinite(vals)]
+                    floor = float(np.minimum(window, ep).min()) if ep.size else np.nan
+                    n_floor = int(np.sum(finite <= np.minimum(window, ep)))
+                else:
+                    n_floor = 0
                 rows.append({"model": model, "algo": algo, "buffer": buffer, "env": env, "metric": metric,
                              "value": float(finite.mean()) if finite.size else np.nan,
                              "std": float(finite.std(ddof=1)) if finite.size > 1 else np.nan,
-                             "n_seeds": int(finite.size), "n_expected": len(seeds), "ci_lo": lo, "ci_hi": hi})
+                             "n_seeds": int(finite.size), "n_expected": len(seeds),
+                             "min": float(finite.min()) if finite.size else np.nan,
+                             "max": float(finite.max()) if finite.size else np.nan,
+                             "t95_lo": lo, "t95_hi": hi,
+                             "floor": floor, "n_at_floor": n_floor,
+                             "at_floor": bool(finite.size and n_floor == finite.size)})
     t1 = pd.DataFrame(rows)
     if paper is not None:
         t1 = t1.merge(paper.rename(columns={"value": "paper"})[["model", "env", "metric", "paper"]],
@@ -82,8 +125,12 @@ def table1_from_runs(per_run: pd.DataFrame, seeds: list[int], paper: pd.DataFram
 
 
 def relative_changes(t1: pd.DataFrame, pairs: list[tuple[str, str]]) -> pd.DataFrame:
-    """Mean over environments of 100 * (new - base) / |base|, per model pair and metric."""
-    val = t1.set_index(["model", "env", "metric"])["value"]
+    """Mean over environments of 100 * (new - base) / |base|, per model pair and metric.
+    Where Table 1 has floor flags, ``SAS_n_floor_envs`` counts the environments in which
+    both models sit at the SAS floor."""
+    idx = t1.set_index(["model", "env", "metric"])
+    val = idx["value"]
+    floor = idx.get("at_floor", None)
     rows = []
     for base, new in pairs:
         row: dict[str, object] = {"model": new, "base": base}
@@ -95,13 +142,18 @@ def relative_changes(t1: pd.DataFrame, pairs: list[tuple[str, str]]) -> pd.DataF
                     changes.append(100.0 * (n - b) / abs(b))
             row[metric] = float(np.mean(changes)) if changes else np.nan
             row[f"{metric}_n_envs"] = len(changes)
+        if floor is not None:
+            row["SAS_n_floor_envs"] = int(sum(bool(floor.get((base, env, "SAS"), False))
+                                              and bool(floor.get((new, env, "SAS"), False)) for env in ENVS))
         rows.append(row)
     return pd.DataFrame(rows)
 
 
-def significance(per_run: pd.DataFrame, pairs: list[tuple[str, str]], rng: np.random.Generator,
-                 n_boot: int = 2000) -> pd.DataFrame:
-    """Bootstrap CI of each Table 2/3 entry: resample seeds within every (model, env) cell."""
+def seed_spread(per_run: pd.DataFrame, pairs: list[tuple[str, str]], rng: np.random.Generator,
+                n_boot: int = 2000) -> pd.DataFrame:
+    """Per Table 2/3 entry: the 2.5-97.5 percentiles of a bootstrap over seeds (resampled
+    within every (model, env) cell), the fewest seeds in any cell used, and whether the
+    interval may be called a 95 % CI (every cell has >= MIN_SEEDS_CI seeds) and excludes 0."""
     rows = []
     done = per_run[per_run["complete"]]
     for base, new in pairs:
@@ -109,11 +161,13 @@ def significance(per_run: pd.DataFrame, pairs: list[tuple[str, str]], rng: np.ra
         for metric in METRICS:
             draws = np.zeros(n_boot)
             counted = np.zeros(n_boot)
+            n_min = None
             for env in ENVS:
                 b = done[(done["model"] == base) & (done["env"] == env)][metric].dropna().to_numpy()
                 n = done[(done["model"] == new) & (done["env"] == env)][metric].dropna().to_numpy()
                 if b.size == 0 or n.size == 0:
                     continue
+                n_min = min(b.size, n.size) if n_min is None else min(n_min, b.size, n.size)
                 bm = rng.choice(b, (n_boot, b.size)).mean(1)
                 nm = rng.choice(n, (n_boot, n.size)).mean(1)
                 ok = bm != 0
@@ -122,50 +176,81 @@ def significance(per_run: pd.DataFrame, pairs: list[tuple[str, str]], rng: np.ra
             valid = counted > 0
             est = draws[valid] / counted[valid]
             lo, hi = (np.percentile(est, 2.5), np.percentile(est, 97.5)) if est.size else (np.nan, np.nan)
-            row[f"{metric}_ci_lo"], row[f"{metric}_ci_hi"] = float(lo), float(hi)
-            row[f"{metric}_significant"] = bool(np.isfinite(lo) and (lo > 0 or hi < 0))
+            is_ci = n_min is not None and n_min >= MIN_SEEDS_CI
+            row[f"{metric}_lo"], row[f"{metric}_hi"] = float(lo), float(hi)
+            row[f"{metric}_n_seeds_min"] = int(n_min or 0)
+            row[f"{metric}_interval"] = "bootstrap 95% CI" if is_ci else "bootstrap range (too few seeds for a CI)"
+            row[f"{metric}_significant"] = bool(is_ci and np.isfinite(lo) and (lo > 0 or hi < 0))
         rows.append(row)
     return pd.DataFrame(rows)
 
 
-def _fmt(v: float, digits: int = 0) -> str:
-    return "—" if not np.isfinite(v) else f"{v:,.{digits}f}"
+# ---------------------------------------------------------------- formatting
 
 
-def table1_wide(t1: pd.DataFrame) -> pd.DataFrame:
-    """Rows = models, columns = env/metric, cells 'ours (paper)'; † marks fewer seeds than asked."""
-    out = pd.DataFrame(index=MODELS)
-    for env in ENVS:
-        for metric in METRICS:
-            cells = []
-            for model in MODELS:
-                r = t1[(t1["model"] == model) & (t1["env"] == env) & (t1["metric"] == metric)].iloc[0]
-                s = _fmt(r["value"], 1 if abs(r["value"]) < 100 else 0) if np.isfinite(r["value"]) else "—"
-                if r["n_seeds"] < r["n_expected"] and np.isfinite(r["value"]):
-                    s += "†"
-                if "paper" in r and np.isfinite(r["paper"]):
-                    s += f" ({r['paper']:g})"
-                cells.append(s)
-            out[f"{env} {metric}"] = cells
-    out.index.name = "model"
-    return out
+def fmt_num(v: float, digits: int, minus: str = "−") -> str:
+    """A number with fixed decimals, no thousands separator, a proper minus sign; — for NaN."""
+    if not np.isfinite(v):
+        return "—"
+    s = f"{v:.{digits}f}"
+    if s.startswith("-") and float(s) == 0:
+        s = s[1:]  # no "−0.0"
+    return s.replace("-", minus)
 
 
-def changes_table(ours: pd.DataFrame, paper: dict[str, dict[str, float]], sig: pd.DataFrame | None) -> pd.DataFrame:
-    rows = []
-    for _, r in ours.iterrows():
-        row = {"model": r["model"]}
-        for metric in METRICS:
-            s = "—" if not np.isfinite(r[metric]) else f"{r[metric]:+.2f}%"
-            if sig is not None and np.isfinite(r[metric]):
-                srow = sig[sig["model"] == r["model"]].iloc[0]
-                s += " *" if srow[f"{metric}_significant"] else ""
-            if r[f"{metric}_n_envs"] < len(ENVS) and np.isfinite(r[metric]):
-                s += f" [{r[f'{metric}_n_envs']} envs]"
-            row[f"{metric} ours"] = s
-            row[f"{metric} paper"] = f"{paper[r['model']][metric]:+.2f}%"
-        rows.append(row)
-    return pd.DataFrame(rows).set_index("model")
+def fmt_paper(v: float, minus: str = "−") -> str:
+    """The paper's value as printed (integers stay integers)."""
+    if not np.isfinite(v):
+        return "—"
+    s = str(int(v)) if float(v).is_integer() else f"{v:g}"
+    return s.replace("-", minus)
+
+
+def fmt_pct(v: float, digits: int = 2, minus: str = "−") -> str:
+    if not np.isfinite(v):
+        return "—"
+    return (f"{v:+.{digits}f}").replace("-", minus)
+
+
+def _cell(r: pd.Series, minus: str, pm: str, floor_mark: str, few_mark: str) -> str:
+    digits = DECIMALS[r["metric"]]
+    if not np.isfinite(r["value"]):
+        s = "—"
+    else:
+        s = fmt_num(r["value"], digits, minus)
+        if np.isfinite(r.get("std", np.nan)):
+            s += f" {pm} {fmt_num(r['std'], digits, minus)}"
+        if r.get("at_floor", False):
+            s += floor_mark
+        if "n_expected" in r and r["n_seeds"] < r["n_expected"]:
+            s += few_mark.format(n=int(r["n_seeds"]))
+    if "paper" in r and np.isfinite(r["paper"]):
+        s += f" ({fmt_paper(r['paper'], minus)})"
+    return s
+
+
+def table1_blocks(t1: pd.DataFrame, minus: str = "−", pm: str = "±", floor_mark: str = FLOOR_MARK,
+                  few_mark: str = FEW_SEEDS_MARK + "n={n}") -> dict[str, pd.DataFrame]:
+    """One models x environments frame per metric, cells 'mean ± std (paper)'."""
+    rows = {(r["model"], r["env"], r["metric"]): r for _, r in t1.iterrows()}
+    blocks = {}
+    for metric in METRICS:
+        df = pd.DataFrame(index=pd.Index(MODELS, name="model"))
+        for env in ENVS:
+            df[ENV_TITLES[env]] = [_cell(rows[(m, env, metric)], minus, pm, floor_mark, few_mark)
+                                   if (m, env, metric) in rows else "—" for m in MODELS]
+        blocks[metric] = df
+    return blocks
+
+
+def seeds_note(t1: pd.DataFrame, mark: str = FEW_SEEDS_MARK + "n=k") -> str:
+    """How many seeds the cells hold, in words."""
+    if "n_seeds" not in t1:
+        return "seeds per cell not given"
+    n = t1.drop_duplicates(["model", "env"])["n_seeds"]
+    if n.nunique() == 1:
+        return f"n = {int(n.iloc[0])} seeds in every cell"
+    return f"n = {int(n.min())}–{int(n.max())} seeds per cell ({mark} marks a cell with only k)"
 
 
 def to_markdown(df: pd.DataFrame) -> str:
@@ -176,30 +261,163 @@ def to_markdown(df: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
-def write_tables(out: Path, name: str, df: pd.DataFrame, note: str, raw: pd.DataFrame | None = None) -> None:
+def _tex_escape(s: str) -> str:
+    return s.replace("%", r"\%").replace("&", r"\&").replace("_", r"\_")
+
+
+def _tex_cell(s: str) -> str:
+    """A Markdown-formatted cell for LaTeX: math minus and ±, marks as superscripts."""
+    s = _tex_escape(s)
+    s = s.replace("−", "$-$").replace(" ± ", r" $\pm$ ").replace("—", "--")
+    s = re.sub(FLOOR_MARK + r"(\d+|k)?", lambda m: rf"$^{{\ddagger{m.group(1) or ''}}}$", s)
+    if FEW_SEEDS_MARK in s:
+        head, _, tail = s.partition(FEW_SEEDS_MARK)
+        n, _, rest = tail.partition(" ")
+        s = head + rf"$^{{\dagger{n.replace('n=', '')}}}$" + (" " + rest if rest else "")
+    return s
+
+
+def latex_table(header: list[str], blocks: list[tuple[str | None, list[list[str]]]], caption: str,
+                label: str, align: str, wide: bool = True) -> str:
+    """A booktabs table: a header row, then blocks (an optional block title over its rows)."""
+    env = "table*" if wide else "table"
+    ncol = len(header)
+    lines = [rf"\begin{{{env}}}[t]", r"\centering", r"\small", rf"\caption{{{caption}}}", rf"\label{{{label}}}",
+             rf"\begin{{tabular}}{{{align}}}", r"\toprule", " & ".join(header) + r" \\"]
+    for title, rows in blocks:
+        lines.append(r"\midrule")
+        if title is not None:
+            lines.append(rf"\multicolumn{{{ncol}}}{{l}}{{{title}}} \\")
+        lines += [" & ".join(r) + r" \\" for r in rows]
+    lines += [r"\bottomrule", r"\end{tabular}", rf"\end{{{env}}}", ""]
+    return "\n".join(lines)
+
+
+def write_table1(out: Path, t1: pd.DataFrame, label: str, window: int) -> None:
+    """table1.csv (long statistics), table1.md (one table per metric), table1.tex (booktabs)."""
     out.mkdir(parents=True, exist_ok=True)
-    (raw if raw is not None else df).to_csv(out / f"{name}.csv", index=raw is None)
-    (out / f"{name}.md").write_text(to_markdown(df) + "\n\n" + note + "\n")
-    (out / f"{name}.tex").write_text(df.to_latex(escape=True))
+    t1.to_csv(out / "table1.csv", index=False)
+    blocks = table1_blocks(t1)
+    has_paper = "paper" in t1 and t1["paper"].notna().any()
+    beside = " (the paper's value in parentheses)" if has_paper else ""
+    floor = (f" {FLOOR_MARK}: every run of the cell sits at SAS's floor, the {window}-episode window "
+             "(the first full window already reaches the run's mean), so SAS says nothing there.")
+    note = (f"{label.capitalize()}: mean ± std over seeds{beside}; {seeds_note(t1)}; — no finished run."
+            + floor + " Every statistic (n, std, min, max, t-interval where n ≥ 3, floor counts) "
+            "is in table1.csv.")
+    md = ["# Table 1", ""]
+    for metric, df in blocks.items():
+        md += [f"## {metric} {ARROW[HIGHER_IS_BETTER[metric]]}", "", to_markdown(df), ""]
+    md.append(note)
+    (out / "table1.md").write_text("\n".join(md) + "\n")
+    tex_blocks = []
+    for metric, df in blocks.items():
+        rows = [[m] + [_tex_cell(c) for c in df.loc[m].tolist()] for m in df.index]
+        arrow = r"$\uparrow$" if HIGHER_IS_BETTER[metric] else r"$\downarrow$"
+        tex_blocks.append((rf"\textbf{{{metric}}} {arrow}", rows))
+    seeds = seeds_note(t1, r"$^{\dagger k}$").replace("–", "--")
+    caption = (f"Training performance of ERCI across environments: {label} mean $\\pm$ std over seeds"
+               f"{beside}; {seeds}. $^{{\\ddagger}}$ every run at SAS's floor ({window} episodes, the "
+               "moving-average window).")
+    (out / "table1.tex").write_text(latex_table(["Model"] + list(ENV_TITLES.values()), tex_blocks, caption,
+                                                "tab:table1", "l" + "r" * len(ENVS)))
 
 
-NOTE_CHANGES = ("Relative change (new - base) / |base| in percent, averaged over the environments; "
-                "for SAS lower is better. The paper's printed SAS signs disagree with its own Table 1 "
-                "(e.g. TD3-ERCI: +7.28 % by the formula, printed -7.28 %): compare SAS in magnitude.")
+def changes_table(ours: pd.DataFrame, paper: dict[str, dict[str, float]], spread: pd.DataFrame | None,
+                  label: str = "ours", noise_floor: NoiseFloor | None = None) -> pd.DataFrame:
+    """Tables 2/3 for Markdown: per metric the change, its bootstrap interval (when built from
+    runs), the noise floor (when known) and the paper's printed value."""
+    rows = []
+    for _, r in ours.iterrows():
+        row = {"model": f"{r['model']} vs {r['base']}" if "base" in r else r["model"]}
+        srow = spread[spread["model"] == r["model"]].iloc[0] if spread is not None else None
+        for metric in METRICS:
+            s = fmt_pct(r[metric])
+            if np.isfinite(r[metric]):
+                s += " %"
+                if srow is not None and np.isfinite(srow[f"{metric}_lo"]):
+                    s += f" [{fmt_pct(srow[f'{metric}_lo'], 1)}, {fmt_pct(srow[f'{metric}_hi'], 1)}]"
+                    s += " *" if srow[f"{metric}_significant"] else ""
+                if r[f"{metric}_n_envs"] < len(ENVS):
+                    s += f" ({r[f'{metric}_n_envs']} envs)"
+                if metric == "SAS" and r.get("SAS_n_floor_envs", 0):
+                    s += f" {FLOOR_MARK}{int(r['SAS_n_floor_envs'])}"
+            arrow = ARROW[HIGHER_IS_BETTER[metric]]
+            row[f"{metric} {arrow} {label}"] = s
+            if noise_floor is not None:
+                nf = noise_floor(str(r["model"]), metric)
+                row[f"{metric} noise floor"] = "—" if nf is None else f"±{nf:.1f} %"
+            row[f"{metric} paper"] = fmt_pct(paper[r["model"]][metric]) + " %"
+        rows.append(row)
+    return pd.DataFrame(rows).set_index("model")
+
+
+def changes_note(label: str, spread: pd.DataFrame | None, has_floor: bool, noise: bool) -> str:
+    parts = [f"{label.capitalize()}: relative change (new − base) / |base| in percent, averaged over the "
+             "environments; for SAS lower is better. The paper's column is its printed Table 2/3; its "
+             "SAS signs disagree with its own Table 1 (e.g. TD3-ERCI: +7.28 % by the formula, printed "
+             "−7.28 %): compare SAS in magnitude."]
+    if spread is not None:
+        n = int(min(spread[[f"{m}_n_seeds_min" for m in METRICS]].min()))
+        if n >= MIN_SEEDS_CI:
+            parts.append(f"[lo, hi]: 95 % bootstrap CI over seeds (≥ {n} per cell); * the CI excludes 0.")
+        else:
+            parts.append(f"[lo, hi]: the spread of a bootstrap over seeds (resampled within each cell), "
+                         f"with as few as {n} seeds per cell: a range, not a 95 % CI, so no change is "
+                         f"marked significant (that needs ≥ {MIN_SEEDS_CI} seeds per cell).")
+    if has_floor:
+        parts.append(f"{FLOOR_MARK}k: in k environments both models sit at SAS's floor (a change of 0 "
+                     "by construction).")
+    if noise:
+        parts.append("Noise floor: the change two identical configurations show between runs "
+                     "(erci.analysis.noise); a change inside it is not evidence.")
+    return " ".join(parts)
+
+
+def write_changes(out: Path, name: str, title: str, ours: pd.DataFrame, paper: dict[str, dict[str, float]],
+                  spread: pd.DataFrame | None, label: str, noise_floor: NoiseFloor | None = None) -> None:
+    """<name>.csv (numbers), .md and .tex of Table 2 or 3."""
+    out.mkdir(parents=True, exist_ok=True)
+    raw = ours if spread is None else ours.merge(spread, on="model")
+    raw.to_csv(out / f"{name}.csv", index=False)
+    df = changes_table(ours, paper, spread, label, noise_floor)
+    has_floor = "SAS_n_floor_envs" in ours and bool(ours["SAS_n_floor_envs"].sum())
+    note = changes_note(label, spread, has_floor, noise_floor is not None)
+    (out / f"{name}.md").write_text(f"# {title}\n\n" + to_markdown(df) + "\n\n" + note + "\n")
+    header = ["Model"] + [_tex_escape(c).replace("↑", r"$\uparrow$").replace("↓", r"$\downarrow$")
+                          for c in df.columns]
+    rows = [[_tex_escape(str(i))] + [_tex_cell(c).replace(" *", "$^{*}$") for c in df.loc[i].tolist()]
+            for i in df.index]
+    caption = _tex_cell(f"{title}. {note}").replace("≥", r"$\geq$")
+    (out / f"{name}.tex").write_text(latex_table(header, [(None, rows)], caption, f"tab:{name}",
+                                                 "l" + "r" * len(df.columns)))
+
+
+TITLE_T2 = "Relative change of X-ERCI over X (Table 2)"
+TITLE_T3 = "Relative change of X-PERCI over X-PER (Table 3)"
 
 
 def build_from_table1(t1: pd.DataFrame, out: Path, per_run: pd.DataFrame | None = None,
-                      rng: np.random.Generator | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+                      rng: np.random.Generator | None = None, label: str = "ours",
+                      noise_floor: NoiseFloor | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Tables 2 and 3 from a long-form Table 1 (with seed spreads when the runs are given)."""
     rng = rng or np.random.default_rng(0)
     t2, t3 = relative_changes(t1, PAIRS_T2), relative_changes(t1, PAIRS_T3)
-    s2 = significance(per_run, PAIRS_T2, rng) if per_run is not None else None
-    s3 = significance(per_run, PAIRS_T3, rng) if per_run is not None else None
-    sig_note = (" * = the 95 % bootstrap CI over seeds excludes 0." if per_run is not None else "")
-    raw2 = t2 if s2 is None else t2.merge(s2, on="model")
-    raw3 = t3 if s3 is None else t3.merge(s3, on="model")
-    write_tables(out, "table2", changes_table(t2, PAPER_T2, s2), NOTE_CHANGES + sig_note, raw2)
-    write_tables(out, "table3", changes_table(t3, PAPER_T3, s3), NOTE_CHANGES + sig_note, raw3)
+    s2 = seed_spread(per_run, PAIRS_T2, rng) if per_run is not None else None
+    s3 = seed_spread(per_run, PAIRS_T3, rng) if per_run is not None else None
+    write_changes(out, "table2", TITLE_T2, t2, PAPER_T2, s2, label, noise_floor)
+    write_changes(out, "table3", TITLE_T3, t3, PAPER_T3, s3, label, noise_floor)
     return t2, t3
+
+
+def _noise_floor(per_run: pd.DataFrame) -> NoiseFloor | None:
+    """The reproducibility analysis' noise floor of Tables 2/3, if that module is installed."""
+    try:
+        from erci.analysis import noise  # type: ignore[attr-defined]
+    except ImportError:
+        return None
+    fn = getattr(noise, "table_noise_floor", None)
+    return fn(per_run) if callable(fn) else None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -221,9 +439,9 @@ def main(argv: list[str] | None = None) -> int:
         need = {"model", "env", "metric", "value"}
         if not need <= set(t1.columns):
             raise SystemExit(f"error: {args.table1}: needs columns {sorted(need)}, has {list(t1.columns)}")
-        t2, t3 = build_from_table1(t1, args.out)
-        print(to_markdown(changes_table(t2, PAPER_T2, None)))
-        print(to_markdown(changes_table(t3, PAPER_T3, None)))
+        t2, t3 = build_from_table1(t1, args.out, label="input")
+        print(to_markdown(changes_table(t2, PAPER_T2, None, "input")))
+        print(to_markdown(changes_table(t3, PAPER_T3, None, "input")))
         return 0
     try:
         paper = load_paper_table1(args.paper)
@@ -235,19 +453,17 @@ def main(argv: list[str] | None = None) -> int:
     if per_run.empty:
         raise SystemExit(f"error: no runs (episodes.csv) under {args.runs}")
     seeds = [int(s) for s in args.seeds.split(",")] if args.seeds else sorted(per_run["seed"].unique().tolist())
-    t1, missing = table1_from_runs(per_run, seeds, paper, rng)
+    t1, missing = table1_from_runs(per_run, seeds, paper, args.window)
     if missing:
         print(f"warning: {len(missing)} of {len(MODELS) * len(ENVS) * len(seeds)} cells are missing or "
-              "unfinished (marked † where some seeds exist, — where none):", file=sys.stderr)
+              f"unfinished (marked {FEW_SEEDS_MARK}n=k where some seeds exist, — where none):", file=sys.stderr)
         for m in missing:
             print(f"  missing: {m}", file=sys.stderr)
     args.out.mkdir(parents=True, exist_ok=True)
     per_run.to_csv(args.out / "runs.csv", index=False)
     t1[["model", "algo", "buffer", "env", "metric", "value"]].to_csv(args.out / "table1_long.csv", index=False)
-    write_tables(args.out, "table1", table1_wide(t1),
-                 "Mean over seeds; (paper's value); † fewer seeds than expected; — no finished run. "
-                 "Full statistics (std, 95 % bootstrap CI, seed counts) in table1.csv.", t1)
-    build_from_table1(t1, args.out, per_run, rng)
+    write_table1(args.out, t1, "ours", args.window)
+    build_from_table1(t1, args.out, per_run, rng, noise_floor=_noise_floor(per_run))
     print(f"tables written to {args.out}")
     return 0
 
