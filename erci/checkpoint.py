@@ -62,9 +62,15 @@ def load(path: Path) -> dict[str, Any]:
 
 
 def config_diff(saved: dict, current: dict, prefix: str = "") -> list[str]:
-    """Dotted keys whose values differ between two nested config dicts."""
+    """Dotted keys of the current semantic config whose values differ from the saved one.
+
+    Keys only the saved config has are ignored: they were recorded by an older version
+    that counted them as semantic (e.g. the causal settings of a uniform run), and the
+    current config says they do not decide this run's results. A key the saved config
+    lacks counts as a difference, so a run made before an option existed is never
+    silently continued under it."""
     diffs: list[str] = []
-    for key in sorted(set(saved) | set(current)):
+    for key in sorted(current):
         a, b = saved.get(key, "<missing>"), current.get(key, "<missing>")
         name = f"{prefix}{key}"
         if isinstance(a, dict) and isinstance(b, dict):

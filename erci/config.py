@@ -61,6 +61,12 @@ class BufferConfig:
     temp_capacity: int = 100_000
     importance_sampling: bool = False
     signed_strength: bool = False
+    # How causal strengths become replay weights (DESIGN §3): outcome_sd divides tau by the
+    # refresh's standard deviation of the return (scale-free); none keeps tau in return units.
+    strength_scale: str = "outcome_sd"
+    # causal: the analysis' strengths; shuffled: the placebo control, the same strengths
+    # deranged across TSCFs (same weight distribution, causal information destroyed).
+    strengths: str = "causal"
 
 
 @dataclass
@@ -142,6 +148,12 @@ _SCHEMAS: dict[str, type] = {"AlgoConfig": AlgoConfig, "BufferConfig": BufferCon
 ALGOS = ("ddpg", "td3")
 BUFFERS = ("uniform", "per", "erci", "perci")
 ENV_FAMILIES = ("gym", "highway")
+STRENGTH_SCALES = ("outcome_sd", "none")
+STRENGTH_SOURCES = ("causal", "shuffled")
+# Keys that change nothing for a sampler that does not use them (left out of its semantic config).
+_CAUSAL_ONLY = ("eta", "temperature", "temp_capacity", "importance_sampling", "signed_strength",
+                "strength_scale", "strengths")
+_PER_ONLY = ("alpha", "beta_start", "beta_end", "priority_eps")
 
 
 def load_config(cfg: DictConfig | dict) -> RunConfig:
@@ -218,6 +230,12 @@ def validate(c: RunConfig) -> None:
     _check(b.priority_eps > 0, "buffer.priority_eps", f"must be > 0, got {b.priority_eps}")
     _check(0 <= b.eta <= 1, "buffer.eta", f"must lie in [0, 1] (it is the largest mixing weight), got {b.eta}")
     _check(b.temperature > 0, "buffer.temperature", f"must be > 0, got {b.temperature}")
+    _check(b.strength_scale in STRENGTH_SCALES, "buffer.strength_scale",
+           f"must be one of {STRENGTH_SCALES}, got {b.strength_scale!r}")
+    _check(b.strengths in STRENGTH_SOURCES, "buffer.strengths",
+           f"must be one of {STRENGTH_SOURCES}, got {b.strengths!r}")
+    _check(b.strengths == "causal" or b.name in ("erci", "perci"), "buffer.strengths",
+           f"the placebo ({b.strengths!r}) needs buffer=erci or buffer=perci, got buffer={b.name}")
     temp = b.temp_capacity
     _check(temp > 0, "buffer.temp_capacity", f"must be > 0, got {temp}")
     if b.name in ("erci", "perci"):
@@ -270,7 +288,22 @@ def semantic_dict(c: RunConfig) -> dict[str, Any]:
         d.pop(k, None)
     d["profile"].pop("checkpoint_every", None)
     d["profile"].pop("seeds", None)
+    # A uniform or PER run's results do not depend on the causal module's settings: leaving
+    # them out lets options added to that module later keep such runs resumable and comparable.
+    if c.buffer.name in ("uniform", "per"):
+        d.pop("causal", None)
+        for k in _CAUSAL_ONLY:
+            d["buffer"].pop(k, None)
+    if c.buffer.name == "uniform":
+        for k in _PER_ONLY:
+            d["buffer"].pop(k, None)
     return d
+
+
+def buffer_label(c: RunConfig) -> str:
+    """The replay variant's name in run directories and tables (``erci_placebo`` for the
+    placebo control, so it never shares a directory with the real ERCI run)."""
+    return c.buffer.name + ("_placebo" if c.buffer.strengths == "shuffled" else "")
 
 
 SCHEMA_NAME = "erci_schema"

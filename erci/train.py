@@ -32,6 +32,7 @@ from erci.agents import TD3Agent
 from erci.config import (
     ConfigError,
     RunConfig,
+    buffer_label,
     load_config,
     n_episodes,
     semantic_dict,
@@ -66,7 +67,7 @@ def run_directory(cfg: RunConfig) -> Path:
     if cfg.run_dir:
         return Path(cfg.run_dir)
     return (Path(cfg.results_dir) / cfg.profile.name / cfg.env.name
-            / f"{cfg.algo.name}-{cfg.buffer.name}" / f"seed_{cfg.seed}")
+            / f"{cfg.algo.name}-{buffer_label(cfg)}" / f"seed_{cfg.seed}")
 
 
 def resolve_device(name: str) -> torch.device:

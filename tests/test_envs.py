@@ -155,3 +155,16 @@ def test_intersection_random_episodes_arrive_only_at_the_destination():
     assert all(t > 3 for t, *_ in arrivals)
     assert all(t == 13 for t, term, _, _ in ends if not term)  # the rest run out of time
 
+
+
+def test_racetrack_paper_profile_has_no_episode_cap():
+    # docs/protocol.md: the paper profile runs highway-env's whole 300 s task (1500 steps at
+    # 5 Hz); only the quick profile caps it (100 steps)
+    paper = compose_cfg(["profile=paper", "env=racetrack"])
+    assert paper.env.max_episode_steps is None
+    env = make_env(paper.env)
+    u = env.unwrapped
+    assert u.config["duration"] * u.config["policy_frequency"] == 1500
+    assert env.spec is not None and env.spec.max_episode_steps is None
+    env.close()
+    assert compose_cfg(["profile=quick", "env=racetrack"]).env.max_episode_steps == 100

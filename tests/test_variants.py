@@ -11,8 +11,8 @@ from tests.conftest import smoke_cfg
 from tests.providers import StorageProvider
 
 STATS = {"uniform": set(), "per": {"beta", "mean_priority"},
-         "erci": {"mu", "causal_weight_entropy", "causal_fraction", "causal_refreshes"},
-         "perci": {"mu", "causal_fraction", "beta", "mean_priority"}}
+         "erci": {"mu", "causal_weight_entropy", "causal_ess", "causal_fraction", "causal_refreshes"},
+         "perci": {"mu", "causal_ess", "causal_fraction", "beta", "mean_priority"}}
 
 
 @pytest.mark.parametrize("buffer", ["uniform", "per", "erci", "perci"])

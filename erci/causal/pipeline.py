@@ -167,8 +167,14 @@ def analyse_episodes(episodes: list[Episode], params: dict[str, Any], rng: np.ra
     if not all(np.isfinite(v) for v in tau.values()):
         return fail("non-finite causal strengths", tscf_strength=tau)
     record["tscf_strength"] = tau
-    per_tscf = np.array([tau[tscf_name(i)] for i in range(tscfs.n_tscf)])
-    strengths = [per_tscf[lab] for lab in tscfs.labels]
+    record["outcome_sd"] = float(returns.std())
+    strengths = strengths_by_label(tau, tscfs.labels)
     record["timings"]["total_s"] = time.perf_counter() - t_start
     record["fallback"] = None
     return Analysis(strengths, record, tscfs, table, tau)
+
+
+def strengths_by_label(tau: dict[str, float], labels: list[np.ndarray]) -> list[np.ndarray]:
+    """Per-step strengths of each episode: the strength of the TSCF each step belongs to."""
+    per_tscf = np.array([tau[tscf_name(i)] for i in range(len(tau))])
+    return [per_tscf[lab] for lab in labels]

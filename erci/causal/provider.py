@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from erci.causal.pipeline import analyse_episodes, group_episodes
+from erci.causal.pipeline import analyse_episodes, group_episodes, strengths_by_label
 from erci.replay.storage import TransitionStorage
 
 log = logging.getLogger(__name__)
@@ -53,15 +53,47 @@ def _log_threads_reset(threads: int, changed_to: int) -> None:
              threads, changed_to, threads)
 
 
+def derangement(n: int, rng: np.random.Generator) -> np.ndarray:
+    """A uniformly random permutation of range(n) with no fixed point (n >= 2): the
+    placebo moves every TSCF's strength to another TSCF."""
+    if n < 2:
+        raise ValueError(f"a derangement needs at least 2 elements, got {n}")
+    while True:  # about e tries on average
+        p = rng.permutation(n)
+        if not np.any(p == np.arange(n)):
+            return p
+
+
+def weight_strengths(tau: dict[str, float], outcome_sd: float, scale: str, source: str,
+                     rng: np.random.Generator) -> tuple[dict[str, float], dict[str, str] | None]:
+    """The per-TSCF strengths that become replay weights, and the placebo's mapping.
+
+    ``scale="outcome_sd"`` divides tau (return units) by the refresh's standard deviation
+    of the return: the weights then do not change when every return is multiplied by a
+    constant, and strengths from refreshes with wide and narrow return spreads are on one
+    scale (DESIGN §3). ``source="shuffled"`` (the placebo) gives TSCF i the strength of
+    TSCF p(i) for a random derangement p."""
+    names = sorted(tau, key=lambda k: int(k[1:]))
+    div = outcome_sd if scale == "outcome_sd" else 1.0
+    z = {k: tau[k] / div for k in names}
+    if source != "shuffled":
+        return z, None
+    perm = derangement(len(names), rng)
+    mapping = {names[i]: names[int(perm[i])] for i in range(len(names))}
+    return {k: z[mapping[k]] for k in names}, mapping
+
+
 class CausalProvider:
-    """Callable: storage slots -> causal strengths (or None when the analysis fell back)."""
+    """Callable: storage slots -> causal replay strengths (or None when the analysis fell back)."""
 
     def __init__(self, params: dict[str, Any], storage: TransitionStorage, records_path: Path | None,
-                 seed: int) -> None:
+                 seed: int, strength_scale: str = "outcome_sd", strengths: str = "causal") -> None:
         self.params = params
         self.storage = storage
         self.records_path = records_path
         self.seed = seed
+        self.strength_scale = strength_scale
+        self.strengths = strengths
         self.n_calls = 0
 
     def resume(self, n_calls: int) -> None:
@@ -81,13 +113,22 @@ class CausalProvider:
             analysis = analyse_episodes(episodes, self.params, rng)
         record = {"refresh": self.n_calls, "episode_ids": [int(view.episode.min()), int(view.episode.max())],
                   "wall_s": round(time.perf_counter() - t0, 4), **analysis.record}
+        by_episode = None
+        if analysis.ok:
+            assert analysis.tscfs is not None
+            # its own stream, so the placebo's analysis draws exactly what ERCI's would
+            z, mapping = weight_strengths(analysis.tscf_strength, analysis.record["outcome_sd"],
+                                          self.strength_scale, self.strengths,
+                                          np.random.default_rng([self.seed, self.n_calls, 1]))
+            record.update({"strength_scale": self.strength_scale, "strength_source": self.strengths,
+                           "weight_strength": z, "placebo_mapping": mapping})
+            by_episode = strengths_by_label(z, analysis.tscfs.labels)
         self.n_calls += 1
         self._write(record)
-        if not analysis.ok:
+        if by_episode is None:
             return None
-        assert analysis.strengths_by_episode is not None
         slots = np.concatenate([e.slots for e in episodes])
-        values = np.concatenate(analysis.strengths_by_episode)
+        values = np.concatenate(by_episode)
         out = np.empty(len(indices), dtype=np.float64)
         order = np.argsort(slots)
         out[:] = values[order[np.searchsorted(slots[order], indices)]]
@@ -112,4 +153,5 @@ def _json_default(o: Any) -> Any:
 
 def make_provider(cfg, storage: TransitionStorage, run_dir: Path) -> CausalProvider:  # noqa: ANN001 (RunConfig)
     params = dataclasses.asdict(cfg.causal)
-    return CausalProvider(params, storage, Path(run_dir) / RECORDS, cfg.seed)
+    return CausalProvider(params, storage, Path(run_dir) / RECORDS, cfg.seed,
+                          strength_scale=cfg.buffer.strength_scale, strengths=cfg.buffer.strengths)

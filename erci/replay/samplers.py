@@ -178,9 +178,10 @@ class TemporaryIndexBuffer:
 
 
 class CausalWeights:
-    """Causal replay weights w = softmax(tau / T) over the stored transitions.
+    """Causal replay weights w = softmax(z / T) over the stored transitions.
 
-    ``strength`` holds tau per slot (NaN = not analysed yet). The tree holds the
+    ``strength`` holds the provider's strength z per slot (NaN = not analysed yet); the
+    causal provider makes z scale-free (tau over the refresh's return spread, DESIGN §3). The tree holds the
     unnormalised softmax terms exp((tau - max tau) / T); slots without a strength hold
     the mean term of the analysed ones (1 before any analysis, i.e. uniform).
     """
@@ -231,6 +232,8 @@ class CausalWeights:
         entropy = float(-(nz * np.log(nz)).sum())
         return {
             "causal_weight_entropy": entropy / math.log(size) if size > 1 else 1.0,
+            # effective sample size exp(H) of the causal distribution, as a fraction of the pool
+            "causal_ess": math.exp(entropy) / size if size > 0 else 1.0,
             "causal_fraction": float(np.isfinite(self.strength[:size]).mean()),
             "causal_refreshes": float(self.n_refreshes),
         }
