@@ -11,6 +11,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from erci.analysis.plots import band, paper_changes
+from erci.analysis.plots import main as plots_main
 from erci.analysis.tables import (
     PAIRS_T2,
     PAIRS_T3,
@@ -214,3 +216,39 @@ def test_noise_floor_column_when_given(tmp_path):
     build_from_table1(t1, out, label="input", noise_floor=lambda model, metric: 12.5 if metric == "AS" else None)
     md = (out / "table2.md").read_text()
     assert "AS noise floor" in md and "±12.5 %" in md and "not evidence" in md
+
+
+def test_paper_changes_recomputed_from_its_table1_mark_printed_disagreements():
+    d = paper_changes().set_index(["model", "metric"])
+    # TD3-ERCI's SAS: +7.28 % by the paper's own Table 1, printed -7.28 %
+    assert d.loc[("TD3-ERCI", "SAS"), "recomputed"] == pytest.approx(7.28, abs=0.01)
+    assert d.loc[("TD3-ERCI", "SAS"), "disagrees"]
+    # within what rounding Table 1 to integers allows: not marked
+    assert not d.loc[("DDPG-ERCI", "AS"), "disagrees"]
+    assert d.loc[("DDPG-ERCI", "AS"), "rounding_lo"] < 20.70 < d.loc[("DDPG-ERCI", "AS"), "rounding_hi"]
+
+
+def test_bands_say_what_they_are():
+    rng = np.random.default_rng(0)
+    two = np.array([[0.0, 1.0, 2.0], [2.0, 3.0, 6.0]])
+    lo, hi, kind = band(two, rng)
+    assert kind == "range over 2 seeds" and lo.tolist() == [0, 1, 2] and hi.tolist() == [2, 3, 6]
+    five = rng.normal(size=(5, 40))
+    lo, hi, kind = band(five, rng)
+    assert kind == "95 % bootstrap CI of the mean"
+    assert (lo >= five.min(0)).all() and (hi <= five.max(0)).all() and (lo < five.mean(0)).all()
+
+
+def test_figures_are_rebuilt_byte_for_byte(tmp_path):
+    _grid(tmp_path / "raw")
+    runs, tables = tmp_path / "raw" / "quick", tmp_path / "tables"
+    assert main(["--runs", str(runs), "--out", str(tables)]) == 0
+    outs = []
+    for k in (1, 2):
+        out = tmp_path / f"fig{k}"
+        assert plots_main(["--runs", str(runs), "--tables", str(tables), "--out", str(out)]) == 0
+        outs.append({p.name: p.read_bytes() for p in sorted(out.iterdir())})
+    assert set(outs[0]) >= {"curves_all.pdf", "curves_all.png", "improvements.pdf", "aggregate.png",
+                            "curves_humanoid.pdf"}
+    assert outs[0] == outs[1]
+    assert b"CreationDate" not in outs[0]["improvements.pdf"]
