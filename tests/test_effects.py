@@ -87,3 +87,27 @@ def test_bidirected_edge_at_the_outcome_carries_no_strength():
     assert [(e.source, e.target) for e in res.edges] == [("F2", "R")]
     assert sorted(str(e) for e in res.latent) == ["F1 <-> R", "R <-> F3"]
     assert RULE_LATENT
+
+
+def test_cli_effects_on_a_wide_csv(tmp_path, capsys):
+    # 60 columns, a dense random DAG among them: discovery and strengths complete within the
+    # test's ordinary run, every column gets its tau and the printed record stays small.
+    import pandas as pd
+
+    from erci.causal.__main__ import main
+
+    rng = np.random.default_rng(0)
+    p, n = 60, 400
+    x = np.zeros((n, p))
+    for j in range(p):
+        x[:, j] = rng.normal(size=n)
+        for i in range(j):
+            if rng.random() < 3.0 / p:
+                x[:, j] += rng.choice([-1.0, 1.0]) * rng.uniform(0.4, 0.9) * x[:, i]
+    names = [f"F{i}" for i in range(p - 1)] + ["R"]
+    path = tmp_path / "wide.csv"
+    pd.DataFrame(x, columns=names).to_csv(path, index=False)
+    assert main(["effects", str(path), "--outcome", "R"]) == 0
+    taus = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("tau(")]
+    assert len(taus) == p - 1
+    assert any(float(t.split("=")[1]) != 0.0 for t in taus)

@@ -1,13 +1,14 @@
 """Command-line face of the causal module, for a researcher's own data.
 
-    python -m erci.causal gfci FILE.csv [--alpha A] [--order A,B,...]
-    python -m erci.causal effects FILE.csv --outcome R [--alpha A] [--order A,B,...]
+    python -m erci.causal gfci FILE.csv [--outcome R] [--alpha A] [--penalty-discount C] [--order A,B,...]
+    python -m erci.causal effects FILE.csv --outcome R [--alpha A] [--penalty-discount C] [--order A,B,...]
 
 FILE.csv: a header of variable names and numeric columns. Its column order, left to
 right, is the temporal order (used to orient o-o edges) unless --order says otherwise.
 ``gfci`` prints one PAG edge per line (``A o-> B``, ``A --> B``, ``A <-> B``, ``A o-o B``,
-``A --- B``); ``effects`` prints the resolved DAG's edges with their strengths, then
-``tau(F -> R) = value`` for every other column.
+``A --- B``); with ``--outcome R`` it applies the knowledge the training pipeline uses
+(R causes nothing). ``effects`` prints the resolved DAG's edges with their strengths,
+then ``tau(F -> R) = value`` for every other column.
 """
 
 from __future__ import annotations
@@ -19,8 +20,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from erci.causal.analysis import analyse_table
-from erci.causal.gfci import gfci
+from erci.causal.analysis import analyse_table, outcome_pag
 from erci.causal.pag import precedence_from_order
 
 
@@ -63,21 +63,28 @@ def main(argv: list[str] | None = None) -> int:
         sp.add_argument("file")
         sp.add_argument("--alpha", type=float, default=0.05, help="Fisher-z test level (default 0.05)")
         sp.add_argument("--order", default=None, help="temporal order, comma-separated (default: columns)")
-        if name == "effects":
-            sp.add_argument("--outcome", required=True, help="the outcome column (causes nothing)")
+        sp.add_argument("--penalty-discount", type=float, default=1.0,
+                        help="BIC penalty c (c k ln n, Tetrad's penalty discount; default 1.0)")
+        sp.add_argument("--outcome", required=name == "effects", default=None,
+                        help="the outcome column: it causes nothing" + ("" if name == "effects" else
+                                                                       " (default: no knowledge)"))
     args = ap.parse_args(argv)
     if not 0 < args.alpha < 1:
         raise SystemExit("error: --alpha must lie in (0, 1)")
+    if not args.penalty_discount > 0:
+        raise SystemExit("error: --penalty-discount must be positive")
     df, names = _load(args.file, args.order)
+    if args.outcome is not None and args.outcome not in names:
+        raise SystemExit(f"error: --outcome {args.outcome!r} is not a column of {args.file} ({names})")
     if args.cmd == "gfci":
-        result = gfci(df.to_numpy(dtype=float), names, alpha=args.alpha)
+        result = outcome_pag(df.to_numpy(dtype=float), names, args.outcome, alpha=args.alpha,
+                             penalty_discount=args.penalty_discount)
         for e in result.edges:
             print(e)
         return 0
-    if args.outcome not in names:
-        raise SystemExit(f"error: --outcome {args.outcome!r} is not a column of {args.file} ({names})")
     columns = {n: df[n].to_numpy(dtype=float) for n in names}
-    res = analyse_table(columns, args.outcome, precedence_from_order(names), names, alpha=args.alpha)
+    res = analyse_table(columns, args.outcome, precedence_from_order(names), names, alpha=args.alpha,
+                        penalty_discount=args.penalty_discount)
     for e in res.dag:
         print(f"{e.source} --> {e.target}  strength = {e.strength:.4f}  ({e.rule})")
     for e in res.latent:

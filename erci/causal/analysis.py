@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from erci.causal.effects import Effects, estimate_effects
-from erci.causal.gfci import gfci
+from erci.causal.gfci import GfciResult, gfci
 from erci.causal.graph import DagEdge, PagEdge
 from erci.causal.pag import Precedence, resolve_pag
 
@@ -48,13 +48,20 @@ class TableAnalysis:
         }
 
 
+def outcome_pag(data: np.ndarray, names: list[str], outcome: str | None, alpha: float = 0.05,
+                penalty_discount: float = 1.0) -> GfciResult:
+    """GFCI with the knowledge the pipeline uses: the outcome causes nothing (none when None)."""
+    return gfci(data, names, alpha=alpha, forbidden_parents_of=[outcome] if outcome is not None else None,
+                penalty_discount=penalty_discount)
+
+
 def analyse_table(columns: dict[str, np.ndarray], outcome: str, precedence: Precedence, order: list[str],
                   alpha: float = 0.05, penalty_discount: float = 1.0) -> TableAnalysis:
     """Run GFCI with "the outcome causes nothing", resolve the PAG, estimate strengths."""
     names = list(columns)
     data = np.column_stack([np.asarray(columns[n], dtype=np.float64) for n in names])
     t0 = time.perf_counter()
-    result = gfci(data, names, alpha=alpha, forbidden_parents_of=[outcome], penalty_discount=penalty_discount)
+    result = outcome_pag(data, names, outcome, alpha=alpha, penalty_discount=penalty_discount)
     t1 = time.perf_counter()
     res = resolve_pag(result.edges, outcome, precedence, order)
     eff: Effects = estimate_effects(columns, res.edges, outcome, names)

@@ -1,198 +1,161 @@
-"""GFCI (Ogarrio, Spirtes & Ramsey 2016) composed from causal-learn's parts.
+"""GFCI (Ogarrio, Spirtes & Ramsey 2016) as Tetrad's GFci runs it, with causal-learn's score and test.
 
-causal-learn ships GES and FCI but no GFCI. This follows Tetrad's GFci:
+causal-learn ships GES and FCI but no GFCI, and neither takes the knowledge "R causes
+nothing" the way Tetrad does (docs/gfci.md). This follows Tetrad 7.6.3's GFci (the
+version tetrad-port 0.3.1 ports), step by step:
 
-1. GES with the BIC score gives a CPDAG (its adjacencies and unshielded colliders).
-2. Every GES adjacency x - y is removed if some subset S of the adjacents of x (or of y)
-   makes x and y conditionally independent; S is recorded as their sepset.
-3. All remaining edges are reoriented o-o; background knowledge is applied.
-4. Unshielded triples a *-* b *-* c are oriented as colliders a *-> b <-* c when b is a
-   collider in the GES graph, or when a - c was removed in step 2 and b is not in
-   their sepset (GFCI's modified R0).
-5. FCI's final orientation rules R1-R10 (causal-learn's implementations).
+1. GES with the BIC score and the knowledge (``ges.py``) gives a CPDAG.
+2. For every node b and every pair a, c of b's CPDAG neighbours that are still
+   adjacent, a - c is removed when a separating set is found among the current
+   adjacents of a (or of c), searched on demand against the live graph (Tetrad's
+   SepsetsGreedy). A variable that knowledge forbids as a parent of the tested one is
+   never in a conditioning set.
+3. All edges become o-o; knowledge puts an arrowhead at R on every F *-* R.
+4. GFCI's R0: for every b and pair a, c of its neighbours, a *-> b <-* c when a -> b <- c
+   is a collider of the CPDAG (shielded or not), or when a - c was a CPDAG adjacency
+   that step 2 removed and b is not in a sepset of a and c found now. Both arrowheads
+   or neither (Tetrad's colliderAllowed).
+5. FCI's final rules R1-R10 (``fci_rules.py``), the discriminating-path rule asking for
+   sepsets on demand.
 
 Choice of test and score: the treatments are binary presence indicators and the outcome
 a continuous return. We use the linear-Gaussian pair, Fisher-z partial-correlation tests
-and the BIC score, because the strengths are then estimated by linear regression on the
-same variables, so discovery and estimation share one model; the linear probability
+(causal-learn's ``CIT(data, "fisherz")``) and the BIC score (causal-learn's local score
+with lambda = c / 2), because the strengths are then estimated by linear regression on
+the same variables, so discovery and estimation share one model; the linear probability
 model is exact for a binary variable on binary parents only when it is additive, which
-is the approximation this makes. (causal-learn reads the test from the keyword
-``independence_test_method``; other keywords are silently ignored.)
+is the approximation this makes.
 """
 
 from __future__ import annotations
 
-import contextlib
-import io
 import itertools
 import logging
 from dataclasses import dataclass
 
 import numpy as np
 
-from erci.causal.graph import ARROW, CIRCLE, TAIL, PagEdge
+from erci.causal.endpoints import ARROW, CIRCLE, TAIL, Knowledge, MixedGraph
+from erci.causal.fci_rules import FinalOrientation, arrowhead_allowed, orient_knowledge
+from erci.causal.ges import BicScore, ges
+from erci.causal.graph import PagEdge
 
 log = logging.getLogger(__name__)
+
+_MARKS = {TAIL: "tail", ARROW: "arrow", CIRCLE: "circle"}
 
 
 @dataclass
 class GfciResult:
     edges: list[PagEdge]
-    sepsets: dict[tuple[str, str], list[str]]
+    sepsets: dict[tuple[str, str], list[str]]  # for the CPDAG edges step 2 removed
     ges_edges: list[tuple[str, str, str]]  # (a, b, "-->" | "---") from the GES CPDAG
 
 
-def _mark(endpoint) -> str:  # noqa: ANN001 (causal-learn Endpoint)
-    from causallearn.graph.Endpoint import Endpoint
+class GreedySepsets:
+    """Separating sets found on demand against a live graph (Tetrad's SepsetsGreedy).
 
-    for ep, mark in ((Endpoint.TAIL, TAIL), (Endpoint.ARROW, ARROW), (Endpoint.CIRCLE, CIRCLE)):
-        if endpoint == ep:
-            return mark
-    raise ValueError(f"unexpected PAG endpoint {endpoint}")
+    For i, k: at each size d = 0, 1, ... the subsets of adj(i) \\ {k}, then of adj(k) \\ {i},
+    in index order; the first with i _||_ k | S (p > alpha) is returned. A member that
+    knowledge forbids as a parent of the side it was drawn from is left out of S.
+    """
+
+    def __init__(self, graph: MixedGraph, data: np.ndarray, alpha: float, depth: int, kn: Knowledge):
+        from causallearn.utils.cit import CIT
+
+        self.graph, self.alpha, self.depth, self.kn = graph, alpha, depth, kn
+        self._cit = CIT(data, method="fisherz")
+
+    def independent(self, i: int, k: int, s: frozenset[int]) -> bool:
+        return float(self._cit(i, k, sorted(s))) > self.alpha
+
+    def __call__(self, i: int, k: int) -> frozenset[int] | None:
+        pools = [(sorted(self.graph.adj[i] - {k}), i), (sorted(self.graph.adj[k] - {i}), k)]
+        max_size = max(len(pool) for pool, _ in pools)
+        if self.depth >= 0:
+            max_size = min(max_size, self.depth)
+        for size in range(max_size + 1):
+            for pool, side in pools:
+                if size > len(pool):
+                    continue
+                for subset in itertools.combinations(pool, size):
+                    s = frozenset(z for z in subset if not self.kn.is_forbidden(z, side))
+                    if self.independent(i, k, s):
+                        return s
+        return None
 
 
 def gfci(data: np.ndarray, names: list[str], alpha: float = 0.05, forbidden_parents_of: list[str] | None = None,
-         depth: int = -1, max_path_length: int = -1, penalty_discount: float = 1.0) -> GfciResult:
+         depth: int = -1, max_path_length: int = -1, penalty_discount: float = 1.0,
+         max_degree: int | None = None, faithfulness_assumed: bool = True,
+         complete_rules: bool = True) -> GfciResult:
     """Run GFCI on ``data`` (rows = samples) with column ``names``.
 
     ``forbidden_parents_of``: variables that cause nothing (e.g. the outcome R): no edge
-    may leave them, so the mark at such a variable is always an arrowhead.
+    may leave them, so the mark at such a variable is always an arrowhead (``F <-> R``
+    stays possible: a hidden common cause is compatible with the knowledge).
+    ``penalty_discount`` is Tetrad's c (BIC penalty c k log n); ``max_degree`` caps GES's
+    node degree (default ceil(ln n), as FGES); ``depth`` caps conditioning-set sizes.
     """
-    from causallearn.graph.Edge import Edge
-    from causallearn.graph.Endpoint import Endpoint
-    from causallearn.graph.GeneralGraph import GeneralGraph
-    from causallearn.graph.GraphNode import GraphNode
-    from causallearn.search.ConstraintBased import FCI
-    from causallearn.search.ScoreBased.GES import ges
-    from causallearn.utils.cit import CIT
-    from causallearn.utils.PCUtils.BackgroundKnowledge import BackgroundKnowledge
-
     data = np.asarray(data, dtype=np.float64)
     n, p = data.shape
     if p != len(names):
         raise ValueError(f"{p} columns but {len(names)} names")
-    sinks = set(forbidden_parents_of or [])
-
-    # 1. GES (BIC). causal-learn prints progress; keep the caller's stdout clean.
-    with contextlib.redirect_stdout(io.StringIO()):
-        record = ges(data, score_func="local_score_BIC", node_names=list(names),
-                     lambda_value=penalty_discount if penalty_discount != 1.0 else None)
-    ges_graph = record["G"]
-    g_nodes = ges_graph.get_nodes()
-    name_of = {node: node.get_name() for node in g_nodes}
+    unknown = sorted(set(forbidden_parents_of or []) - set(names))
+    if unknown:
+        raise ValueError(f"forbidden_parents_of names unknown variables {unknown} (columns: {names})")
     idx_of = {nm: i for i, nm in enumerate(names)}
-    ges_adj = {nm: set() for nm in names}
-    ges_edges: list[tuple[str, str, str]] = []
-    for e in ges_graph.get_graph_edges():
-        a, b = name_of[e.get_node1()], name_of[e.get_node2()]
-        ges_adj[a].add(b)
-        ges_adj[b].add(a)
-        if e.get_endpoint1() == Endpoint.TAIL and e.get_endpoint2() == Endpoint.ARROW:
-            ges_edges.append((a, b, "-->"))
-        elif e.get_endpoint1() == Endpoint.ARROW and e.get_endpoint2() == Endpoint.TAIL:
-            ges_edges.append((b, a, "-->"))
+    kn = Knowledge.sinks([idx_of[s] for s in forbidden_parents_of or []], p)
+
+    # 1. GES with the knowledge.
+    cpdag = ges(BicScore(data, penalty_discount), p, kn, max_degree, faithfulness_assumed)
+    ges_edges = []
+    for a, b in cpdag.edges():
+        if cpdag.is_directed(a, b):
+            ges_edges.append((names[a], names[b], "-->"))
+        elif cpdag.is_directed(b, a):
+            ges_edges.append((names[b], names[a], "-->"))
         else:
-            ges_edges.append((a, b, "---"))
-    ges_parents = {nm: {s for s, t, k in ges_edges if k == "-->" and t == nm} for nm in names}
+            ges_edges.append((names[a], names[b], "---"))
 
-    # 2. Remove GES adjacencies that a subset of adjacents separates.
-    cit = CIT(data, method="fisherz")
-    adj = {nm: set(v) for nm, v in ges_adj.items()}
-    sepsets: dict[tuple[str, str], list[str]] = {}
-    for a, b in _pairs(ges_adj):
-        found = _find_sepset(cit, idx_of, a, b, ges_adj, alpha, depth)
-        if found is not None:
-            adj[a].discard(b)
-            adj[b].discard(a)
-            sepsets[(a, b)] = sepsets[(b, a)] = found
+    # 2. Remove the CPDAG adjacencies of triangles that a sepset separates.
+    pag = cpdag.copy()
+    sepset = GreedySepsets(pag, data, alpha, depth, kn)
+    removed: dict[tuple[str, str], list[str]] = {}
+    for b in range(p):
+        for a, c in itertools.combinations(cpdag.neighbours(b), 2):
+            if pag.adjacent(a, c) and cpdag.adjacent(a, c):
+                found = sepset(a, c)
+                if found is not None:
+                    pag.remove(a, c)
+                    removed[(names[a], names[c])] = removed[(names[c], names[a])] = [names[z] for z in sorted(found)]
 
-    # 3. A fresh graph with the remaining adjacencies, all o-o.
-    nodes = []
-    for i, nm in enumerate(names):
-        node = GraphNode(nm)
-        node.add_attribute("id", i)
-        nodes.append(node)
-    node_of = {nm: nodes[i] for i, nm in enumerate(names)}
-    graph = GeneralGraph(nodes)
-    for a, b in _pairs(adj):
-        graph.add_edge(Edge(node_of[a], node_of[b], Endpoint.CIRCLE, Endpoint.CIRCLE))
+    # 3. o-o everywhere, then the knowledge.
+    for a, b in pag.edges():
+        pag.add(a, b, CIRCLE, CIRCLE)
+    orient_knowledge(pag, kn)
 
-    bk = None
-    if sinks:
-        bk = BackgroundKnowledge()
-        for s in sinks:
-            for other in names:
-                if other != s:
-                    bk.add_forbidden_by_node(node_of[s], node_of[other])
-        # "s causes nothing": s is no ancestor of its neighbours, so an arrowhead at s.
-        for s in sinks:
-            for other in adj[s]:
-                _arrow_at(graph, node_of[other], node_of[s])
+    # 4. GFCI's R0.
+    for b in range(p):
+        for a, c in itertools.combinations(pag.neighbours(b), 2):
+            if cpdag.is_def_collider(a, b, c):
+                _collider(pag, kn, a, b, c)
+            elif cpdag.adjacent(a, c) and not pag.adjacent(a, c):
+                found = sepset(a, c)
+                if found is not None and b not in found:
+                    _collider(pag, kn, a, b, c)
 
-    # 4. GFCI's modified R0.
-    for b in names:
-        neighbours = sorted(adj[b])
-        for a, c in itertools.combinations(neighbours, 2):
-            if c in adj[a]:
-                continue  # shielded
-            ges_collider = a in ges_parents[b] and c in ges_parents[b]
-            removed = c in ges_adj[a]
-            if ges_collider or (removed and b not in sepsets.get((a, c), [b])):
-                for x in (a, c):
-                    if FCI.is_arrow_point_allowed(node_of[x], node_of[b], graph, bk):
-                        _arrow_at(graph, node_of[x], node_of[b])
+    # 5. The final orientation rules.
+    FinalOrientation(kn, sepset, complete_rules, max_path_length).run(pag)
 
-    # 5. FCI's final orientation rules, as causal-learn's fci() runs them.
-    sep_idx = {(idx_of[a], idx_of[b]): {idx_of[s] for s in ss} for (a, b), ss in sepsets.items()}
-    with contextlib.redirect_stdout(io.StringIO()):
-        change, first = True, True
-        while change:
-            change = False
-            change = FCI.rulesR1R2cycle(graph, bk, change, False)
-            change = FCI.ruleR3(graph, sep_idx, bk, change, False)
-            if change or first:
-                change = FCI.ruleR4B(graph, max_path_length, data, cit, alpha, sep_idx, change, bk, False)
-                first = False
-            change = FCI.ruleR5(graph, change, False)
-            change = FCI.ruleR6(graph, change, False)
-            change = FCI.ruleR7(graph, change, False)
-            change = FCI.rule8(graph, nodes, change)
-            change = FCI.rule9(graph, nodes, change)
-            change = FCI.rule10(graph, change)
-
-    edges = []
-    for e in graph.get_graph_edges():
-        a, b = e.get_node1().get_name(), e.get_node2().get_name()
-        edges.append(PagEdge(a, b, _mark(e.get_endpoint1()), _mark(e.get_endpoint2())).canonical())
+    edges = [PagEdge(names[a], names[b], _MARKS[pag.mark(b, a)], _MARKS[pag.mark(a, b)]).canonical()
+             for a, b in pag.edges()]
     edges.sort(key=lambda e: (idx_of[e.a], idx_of[e.b]))
-    return GfciResult(edges, sepsets, ges_edges)
+    return GfciResult(edges, removed, ges_edges)
 
 
-def _pairs(adj: dict[str, set[str]]) -> list[tuple[str, str]]:
-    """Each adjacency once, as a sorted name pair, in a deterministic order."""
-    return sorted({(min(x, y), max(x, y)) for x, ys in adj.items() for y in ys})
-
-
-def _arrow_at(graph, x, y) -> None:  # noqa: ANN001 (causal-learn types)
-    """Put an arrowhead at ``y`` on the edge x *-* y, keeping the mark at ``x``."""
-    from causallearn.graph.Edge import Edge
-    from causallearn.graph.Endpoint import Endpoint
-
-    edge = graph.get_edge(x, y)
-    graph.remove_edge(edge)
-    graph.add_edge(Edge(x, y, edge.get_proximal_endpoint(x), Endpoint.ARROW))
-
-
-def _find_sepset(cit, idx_of: dict[str, int], a: str, b: str, adj: dict[str, set[str]],  # noqa: ANN001
-                 alpha: float, depth: int) -> list[str] | None:
-    """Smallest subset S of adj(a)\\{b} or adj(b)\\{a} with a _||_ b | S (p > alpha)."""
-    pools = [sorted(adj[a] - {b}), sorted(adj[b] - {a})]
-    max_size = max(len(pl) for pl in pools)
-    if depth >= 0:
-        max_size = min(max_size, depth)
-    for size in range(max_size + 1):
-        for pool in pools:
-            for s in itertools.combinations(pool, size):
-                if cit(idx_of[a], idx_of[b], [idx_of[x] for x in s]) > alpha:
-                    return list(s)
-    return None
+def _collider(pag: MixedGraph, kn: Knowledge, a: int, b: int, c: int) -> None:
+    """a *-> b <-* c, or nothing when knowledge refuses either arrowhead."""
+    if arrowhead_allowed(pag, a, b, kn) and arrowhead_allowed(pag, c, b, kn):
+        pag.set_mark(a, b, ARROW)
+        pag.set_mark(c, b, ARROW)
