@@ -200,13 +200,17 @@ def test_cli_verdicts_on_written_runs(tmp_path, capsys):
     assert impr.loc["TD3-ERCI vs TD3", "AS_lo"] <= want <= impr.loc["TD3-ERCI vs TD3", "AS_hi"]
 
 
-def test_cli_min_seeds_blocks_a_verdict(tmp_path):
+def test_cli_min_seeds_blocks_a_verdict(tmp_path, capsys):
     _synthetic(tmp_path)
+    (tmp_path / "paper" / "notes").mkdir()
+    (tmp_path / "paper" / "notes" / "episodes.csv").write_text("episode,env_steps,return\n0,1,1.0\n")
+    (tmp_path / "paper" / "notes" / "summary.json").write_text("{}")
     out = tmp_path / "out"
     V.main(["--runs", str(tmp_path / "paper"), "--out", str(out), "--reps", "500", "--min-seeds", "6", "--no-figures"])
     v = pd.read_csv(out / "verdict.csv")
     assert set(v["outcome"]) == {"not reproduced at this scale"}
     assert not list(out.glob("*.png"))
+    assert "skipping" in capsys.readouterr().err  # the stray episodes.csv is not a run
 
 
 def test_cli_placebo_name_is_a_parameter(tmp_path):

@@ -161,8 +161,12 @@ def load_runs(root: Path, window: int = 10) -> tuple[pd.DataFrame, pd.DataFrame]
         if not (run_dir / "summary.json").exists():
             print(f"warning: {run_dir}: unfinished (no summary.json), left out", file=sys.stderr)
             continue
-        ids = parse_run_dir(run_dir)
-        df = load_episodes(run_dir)
+        try:
+            ids = parse_run_dir(run_dir)
+            df = load_episodes(run_dir)
+        except ValueError as exc:
+            print(f"warning: skipping {exc}", file=sys.stderr)
+            continue
         if df.empty:
             continue
         m = compute(df["return"].to_numpy(), df["env_steps"].to_numpy(), window)
