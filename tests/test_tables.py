@@ -68,7 +68,7 @@ def test_cli_from_table1_writes_three_formats_labelled_input(tmp_path):
     md = (tmp_path / "table2.md").read_text()
     assert "+7.85 %" in md
     # the numbers are the input file's, not "ours"
-    assert "AS ↑ input" in md and "ours" not in md.lower().replace("our own", "")
+    assert "| DDPG-ERCI vs DDPG | input | +19.83 % |" in md and "ours" not in md.lower()
     assert "Input: relative change" in md
 
 
@@ -139,6 +139,7 @@ def test_two_seeds_give_a_range_not_a_ci_and_no_significance(tmp_path):
     assert t2.loc["DDPG-ERCI", "AS_interval"].startswith("bootstrap range")
     md = (out / "table2.md").read_text()
     assert "a range, not a 95 % CI" in md and " *" not in md
+    assert "|  | seed interval (range, n = 2) | [" in md
     t1 = pd.read_csv(out / "table1.csv")
     assert t1["t95_lo"].isna().all()  # no t-interval from 2 values
     assert "ci_lo" not in t1 and {"min", "max", "n_seeds"} <= set(t1.columns)
@@ -215,7 +216,8 @@ def test_noise_floor_column_when_given(tmp_path):
     out = tmp_path / "t"
     build_from_table1(t1, out, label="input", noise_floor=lambda model, metric: 12.5 if metric == "AS" else None)
     md = (out / "table2.md").read_text()
-    assert "AS noise floor" in md and "±12.5 %" in md and "not evidence" in md
+    assert "|  | noise floor | ±12.5 % | — | — | — |" in md and "not evidence" in md
+    assert r"$\pm$12.5" in (out / "table2.tex").read_text()
 
 
 def test_paper_changes_recomputed_from_its_table1_mark_printed_disagreements():

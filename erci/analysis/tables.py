@@ -268,7 +268,7 @@ def _tex_escape(s: str) -> str:
 def _tex_cell(s: str) -> str:
     """A Markdown-formatted cell for LaTeX: math minus and ±, marks as superscripts."""
     s = _tex_escape(s)
-    s = s.replace("−", "$-$").replace(" ± ", r" $\pm$ ").replace("—", "--")
+    s = s.replace("−", "$-$").replace(" ± ", r" $\pm$ ").replace("±", r"$\pm$").replace("—", "--")
     s = re.sub(FLOOR_MARK + r"(\d+|k)?", lambda m: rf"$^{{\ddagger{m.group(1) or ''}}}$", s)
     if FEW_SEEDS_MARK in s:
         head, _, tail = s.partition(FEW_SEEDS_MARK)
@@ -325,52 +325,63 @@ def write_table1(out: Path, t1: pd.DataFrame, label: str, window: int) -> None:
 
 def changes_table(ours: pd.DataFrame, paper: dict[str, dict[str, float]], spread: pd.DataFrame | None,
                   label: str = "ours", noise_floor: NoiseFloor | None = None) -> pd.DataFrame:
-    """Tables 2/3 for Markdown: per metric the change, its bootstrap interval (when built from
-    runs), the noise floor (when known) and the paper's printed value."""
+    """Tables 2/3 as printed: a column per metric, and per model pair a row of our change,
+    then (when known) its seed interval and its noise floor, then the paper's printed value."""
     rows = []
     for _, r in ours.iterrows():
-        row = {"model": f"{r['model']} vs {r['base']}" if "base" in r else r["model"]}
+        pair = f"{r['model']} vs {r['base']}" if "base" in r else str(r["model"])
         srow = spread[spread["model"] == r["model"]].iloc[0] if spread is not None else None
+        change, interval, floor, printed = {}, {}, {}, {}
         for metric in METRICS:
+            col = f"{metric} {ARROW[HIGHER_IS_BETTER[metric]]}"
             s = fmt_pct(r[metric])
             if np.isfinite(r[metric]):
                 s += " %"
-                if srow is not None and np.isfinite(srow[f"{metric}_lo"]):
-                    s += f" [{fmt_pct(srow[f'{metric}_lo'], 1)}, {fmt_pct(srow[f'{metric}_hi'], 1)}]"
-                    s += " *" if srow[f"{metric}_significant"] else ""
+                if srow is not None and srow[f"{metric}_significant"]:
+                    s += " *"
                 if r[f"{metric}_n_envs"] < len(ENVS):
                     s += f" ({r[f'{metric}_n_envs']} envs)"
                 if metric == "SAS" and r.get("SAS_n_floor_envs", 0):
                     s += f" {FLOOR_MARK}{int(r['SAS_n_floor_envs'])}"
-            arrow = ARROW[HIGHER_IS_BETTER[metric]]
-            row[f"{metric} {arrow} {label}"] = s
+            change[col] = s
+            if srow is not None:
+                lo, hi = srow[f"{metric}_lo"], srow[f"{metric}_hi"]
+                interval[col] = f"[{fmt_pct(lo, 1)}, {fmt_pct(hi, 1)}]" if np.isfinite(lo) else "—"
             if noise_floor is not None:
                 nf = noise_floor(str(r["model"]), metric)
-                row[f"{metric} noise floor"] = "—" if nf is None else f"±{nf:.1f} %"
-            row[f"{metric} paper"] = fmt_pct(paper[r["model"]][metric]) + " %"
-        rows.append(row)
+                floor[col] = "—" if nf is None else f"±{nf:.1f} %"
+            printed[col] = fmt_pct(paper[r["model"]][metric]) + " %"
+        rows.append({"model": pair, "": label, **change})
+        if srow is not None:
+            n = int(min(srow[f"{m}_n_seeds_min"] for m in METRICS))
+            kind = "95 % CI" if n >= MIN_SEEDS_CI else f"range, n = {n}"
+            rows.append({"model": "", "": f"seed interval ({kind})", **interval})
+        if noise_floor is not None:
+            rows.append({"model": "", "": "noise floor", **floor})
+        rows.append({"model": "", "": "paper (printed)", **printed})
     return pd.DataFrame(rows).set_index("model")
 
 
 def changes_note(label: str, spread: pd.DataFrame | None, has_floor: bool, noise: bool) -> str:
     parts = [f"{label.capitalize()}: relative change (new − base) / |base| in percent, averaged over the "
-             "environments; for SAS lower is better. The paper's column is its printed Table 2/3; its "
+             "environments; for SAS lower is better. The paper's row is its printed Table 2/3; its "
              "SAS signs disagree with its own Table 1 (e.g. TD3-ERCI: +7.28 % by the formula, printed "
              "−7.28 %): compare SAS in magnitude."]
     if spread is not None:
         n = int(min(spread[[f"{m}_n_seeds_min" for m in METRICS]].min()))
         if n >= MIN_SEEDS_CI:
-            parts.append(f"[lo, hi]: 95 % bootstrap CI over seeds (≥ {n} per cell); * the CI excludes 0.")
+            parts.append(f"Seed interval: 95 % bootstrap CI over seeds (≥ {n} per cell); * the CI excludes 0.")
         else:
-            parts.append(f"[lo, hi]: the spread of a bootstrap over seeds (resampled within each cell), "
+            parts.append(f"Seed interval: the spread of a bootstrap over seeds (resampled within each cell), "
                          f"with as few as {n} seeds per cell: a range, not a 95 % CI, so no change is "
                          f"marked significant (that needs ≥ {MIN_SEEDS_CI} seeds per cell).")
     if has_floor:
         parts.append(f"{FLOOR_MARK}k: in k environments both models sit at SAS's floor (a change of 0 "
                      "by construction).")
     if noise:
-        parts.append("Noise floor: the change two identical configurations show between runs "
-                     "(erci.analysis.noise); a change inside it is not evidence.")
+        parts.append("Noise floor: how far the entry moves when only chance changes (erci.analysis.noise: "
+                     "disjoint seed halves, or a rerun on other hardware where one exists); a change inside "
+                     "it is not evidence.")
     return " ".join(parts)
 
 
@@ -384,13 +395,16 @@ def write_changes(out: Path, name: str, title: str, ours: pd.DataFrame, paper: d
     has_floor = "SAS_n_floor_envs" in ours and bool(ours["SAS_n_floor_envs"].sum())
     note = changes_note(label, spread, has_floor, noise_floor is not None)
     (out / f"{name}.md").write_text(f"# {title}\n\n" + to_markdown(df) + "\n\n" + note + "\n")
-    header = ["Model"] + [_tex_escape(c).replace("↑", r"$\uparrow$").replace("↓", r"$\downarrow$")
-                          for c in df.columns]
-    rows = [[_tex_escape(str(i))] + [_tex_cell(c).replace(" *", "$^{*}$") for c in df.loc[i].tolist()]
-            for i in df.index]
+    header = ["Model", ""] + [_tex_escape(c).replace("↑", r"$\uparrow$").replace("↓", r"$\downarrow$")
+                              for c in df.columns[1:]]
+    blocks: list[tuple[str | None, list[list[str]]]] = []
+    for i, row in zip(df.index, df.itertuples(index=False), strict=True):
+        if i:  # a new model pair: a \midrule before it
+            blocks.append((None, []))
+        blocks[-1][1].append([_tex_escape(str(i))] + [_tex_cell(str(c)).replace(" *", "$^{*}$") for c in row])
     caption = _tex_cell(f"{title}. {note}").replace("≥", r"$\geq$")
-    (out / f"{name}.tex").write_text(latex_table(header, [(None, rows)], caption, f"tab:{name}",
-                                                 "l" + "r" * len(df.columns)))
+    (out / f"{name}.tex").write_text(latex_table(header, blocks, caption, f"tab:{name}",
+                                                 "ll" + "r" * (len(df.columns) - 1)))
 
 
 TITLE_T2 = "Relative change of X-ERCI over X (Table 2)"
