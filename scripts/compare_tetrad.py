@@ -102,7 +102,7 @@ def random_graph(rng: np.random.Generator, k: int, n: int, binary: bool) -> Trut
 
     for v in [*names, OUTCOME]:
         x = rng.normal(size=n)
-        for s, t in directed:
+        for s, t in sorted(directed):  # sorted: set order varies between processes (string hashing)
             if t == v:
                 x = x + coef() * values[s]
         for j, pair in enumerate(latents):
