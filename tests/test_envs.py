@@ -70,7 +70,7 @@ def _intersection(env_id: str = "erci/intersection-v2"):
     return make_env(compose_cfg(["profile=smoke", "env=intersection", f"env.id={env_id}"]).env)
 
 
-def _steer_left(env, steps: int = 3) -> list[tuple[tuple[str, str], float, bool]]:
+def _steer_full(env, steps: int = 3) -> list[tuple[tuple[str, str], float, bool]]:
     obs, _ = env.reset(seed=0)
     out = []
     for _ in range(steps):
@@ -82,15 +82,15 @@ def _steer_left(env, steps: int = 3) -> list[tuple[tuple[str, str], float, bool]
 
 
 def test_intersection_u_turn_is_not_an_arrival():
-    # highway-env's own arrival test: full left steer puts the ego on the exit lane of its
-    # own road (il0 -> o0) and ends the episode as arrived after one step
+    # highway-env's own arrival test: full steering (-1) puts the ego on the exit lane of
+    # its own road (il0 -> o0) and ends the episode as arrived after one step
     stock = _intersection("intersection-v2")
-    lane, _, terminated = _steer_left(stock)[0]
+    lane, _, terminated = _steer_full(stock)[0]
     assert lane == ("il0", "o0") and terminated is True
     assert stock.unwrapped.has_arrived(stock.unwrapped.vehicle)
     stock.close()
     env = _intersection()
-    steps = _steer_left(env)
+    steps = _steer_full(env)
     assert steps[0][0] == ("il0", "o0") and not any(term for _, _, term in steps)
     assert not env.unwrapped.has_arrived(env.unwrapped.vehicle)
     env.close()
