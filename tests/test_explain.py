@@ -5,9 +5,11 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from erci.explain.report import ExplainError, load_records, write_report
+from erci.explain.tracks import track_tscfs
 from erci.train import train
 from tests.conftest import ROOT, smoke_cfg
 
@@ -62,3 +64,24 @@ def test_damaged_record_names_file_and_line(erci_run, tmp_path):
     assert proc.returncode == 2 and ":2: corrupt record" in proc.stderr
     with pytest.raises(ExplainError):
         write_report(copy)
+
+
+def _rec(refresh: int, cents: dict[str, np.ndarray]) -> dict:
+    return {"refresh": refresh, "fallback": None,
+            "tscfs": [{"name": n, "centroid": c.tolist()} for n, c in cents.items()]}
+
+
+def test_tscfs_are_tracked_across_refreshes_by_centroid():
+    t = np.linspace(0, 1, 20)[:, None]
+    rise, fall = np.hstack([t, 0 * t]), np.hstack([1 - t, 0 * t])
+    jump = np.hstack([0 * t, 5 + t])
+    # refresh 1 renumbers the same two factors (and at another length); refresh 2 adds a new one
+    records = [_rec(0, {"F1": rise, "F2": fall}),
+               _rec(1, {"F1": fall[::2] + 0.01, "F2": rise[::2]}),
+               {"refresh": 2, "fallback": "too few episodes", "tscfs": []},
+               _rec(3, {"F1": rise, "F2": jump, "F3": fall})]
+    tracks = track_tscfs(records)
+    assert tracks[0] == {"F1": 0, "F2": 1}
+    assert tracks[1] == {"F1": 1, "F2": 0}
+    assert tracks[2] == {}
+    assert tracks[3] == {"F1": 0, "F2": 2, "F3": 1}

@@ -19,6 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from erci.explain.tracks import track_tscfs
+
 RECORDS = "causal_records.jsonl"
 
 
@@ -104,29 +106,50 @@ def _figures(records: list[dict[str, Any]], out: Path, temperature: float, signe
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
+
+    from erci.analysis.plots import save_figure
+    from erci.explain.figures import TSCF_COLORS
 
     made = []
-    refresh = [r["refresh"] for r in records]
-    names = sorted({k for r in records for k in (r.get("tscf_strength") or {})}, key=lambda s: int(s[1:]))
-    if names:
-        fig, axes = plt.subplots(1, 2, figsize=(12, 4))
-        for name in names:
-            axes[0].plot(refresh, [(r.get("tscf_strength") or {}).get(name, np.nan) for r in records], "o-",
-                         label=name)
-        axes[0].axhline(0, color="black", lw=0.7)
-        axes[0].set(xlabel="refresh", ylabel="tau(F -> R)", title="Causal strength of each TSCF")
-        axes[0].legend(fontsize=8)
+    refresh = np.array([r["refresh"] for r in records])
+    tracks = track_tscfs(records)
+    n_tracks = 1 + max((t for m in tracks for t in m.values()), default=-1)
+    if n_tracks:
+        fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
         shares = [weight_shares(r, temperature, signed) for r in records]
         bottom = np.zeros(len(records))
-        for name in names:
-            v = np.array([s.get(name, 0.0) for s in shares])
-            axes[1].bar(refresh, v, bottom=bottom, label=name)
-            bottom += v
+        palette = TSCF_COLORS if n_tracks <= len(TSCF_COLORS) else [
+            matplotlib.colormaps["tab20"](i % 20) for i in range(n_tracks)]
+        for k in range(n_tracks):
+            color = palette[k]
+            # NaN where the track is absent, so a line joins only consecutive refreshes that have it
+            tau, share, names = np.full(len(records), np.nan), np.zeros(len(records)), [""] * len(records)
+            for i, (r, m) in enumerate(zip(records, tracks, strict=True)):
+                for name, t in m.items():
+                    if t == k:
+                        tau[i] = (r.get("tscf_strength") or {}).get(name, np.nan)
+                        share[i] = shares[i].get(name, 0.0)
+                        names[i] = name
+            axes[0].plot(refresh, tau, "o-", color=color, ms=4, lw=1.2, label=f"track {k + 1}")
+            # only factors with a path to R are named: the many at 0 would pile up
+            for i in np.flatnonzero(np.isfinite(tau) & (tau != 0)):
+                axes[0].annotate(names[i], (refresh[i], tau[i]), xytext=(3, 3), textcoords="offset points",
+                                 fontsize=6.5, color=color)
+            axes[1].bar(refresh, share, bottom=bottom, color=color, label=f"track {k + 1}")
+            bottom += share
+        axes[0].axhline(0, color="black", lw=0.7)
+        axes[0].set(xlabel="refresh", ylabel="tau(F -> R)",
+                    title="Causal strength per TSCF, matched across refreshes by centroid")
         axes[1].set(xlabel="refresh", ylabel="share", ylim=(0, 1),
                     title="Share of the causal replay weight per TSCF")
+        for ax in axes:
+            ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+            ax.title.set_fontsize(9)
+        axes[1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                       title="point labels: the\nrefresh's own names", title_fontsize=6.5)
         fig.tight_layout()
-        fig.savefig(out / "strengths.png", dpi=120)
-        plt.close(fig)
+        save_figure(fig, out, "strengths", dpi=120)
         made.append("strengths.png")
     stages = ["ticc_s", "dtw_kmeans_s", "gfci_s", "strengths_s"]
     fig, ax = plt.subplots(figsize=(6, 3.5))
@@ -136,10 +159,10 @@ def _figures(records: list[dict[str, Any]], out: Path, temperature: float, signe
         ax.bar(refresh, v, bottom=bottom, label=st.removesuffix("_s"))
         bottom += v
     ax.set(xlabel="refresh", ylabel="seconds", title="Time per stage")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(out / "timings.png", dpi=120)
-    plt.close(fig)
+    save_figure(fig, out, "timings", dpi=120)
     made.append("timings.png")
     return made
 
