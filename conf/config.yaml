@@ -18,6 +18,7 @@ device: auto          # auto | cpu | cuda | cuda:N
 torch_threads: 0      # 0 = torch's default (all cores); the Table 1 sweep uses 1 per parallel job
 results_dir: results/raw
 run_dir: null         # default: <results_dir>/<profile>/<env>/<algo>-<buffer>/seed_<seed>
+overwrite: false      # true: delete this run's results (finished or not) and train it again
 
 logging:
   progress_bar: true
@@ -37,5 +38,9 @@ hydra:
     dir: ${results_dir}/.hydra
     subdir: ${profile.name}/${env.name}/${algo.name}-${hydra:runtime.choices.buffer}/seed_${seed}
   output_subdir: .
+  # a sweep logs cells finished / total, running and an ETA at each cell's end (erci/sweep_progress.py)
+  callbacks:
+    sweep_progress:
+      _target_: erci.sweep_progress.SweepProgress
   job:
     chdir: false

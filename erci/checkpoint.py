@@ -8,6 +8,7 @@ tensors are stored as JSON strings.
 from __future__ import annotations
 
 import json
+import logging
 import os
 import random
 from pathlib import Path
@@ -17,6 +18,7 @@ import numpy as np
 import torch
 
 FORMAT_VERSION = 1
+log = logging.getLogger(__name__)
 
 
 class CheckpointError(RuntimeError):
@@ -24,18 +26,33 @@ class CheckpointError(RuntimeError):
 
 
 def rng_state(rng: np.random.Generator) -> dict[str, Any]:
+    """Every generator a run draws from: numpy's (exploration, sampling), Python's, torch's
+    CPU generator and one CUDA generator per visible GPU (TD3's target smoothing noise is
+    drawn on the agent's device)."""
     return {
         "numpy": json.dumps(rng.bit_generator.state),
         "python": json.dumps(random.getstate()),
         "torch": torch.get_rng_state(),
+        # torch.cuda.get_rng_state_all initialises CUDA; without a GPU there is nothing to save
+        "cuda": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else [],
     }
 
 
 def restore_rng(rng: np.random.Generator, state: dict[str, Any]) -> None:
+    """Restore :func:`rng_state`'s generators. CUDA states are restored when the checkpoint
+    has one per visible GPU; checkpoints written on a machine without (or before CUDA
+    states were saved) restore the others."""
     rng.bit_generator.state = json.loads(state["numpy"])
     version, internal, gauss = json.loads(state["python"])
     random.setstate((version, tuple(internal), gauss))
     torch.set_rng_state(state["torch"])
+    cuda = state.get("cuda") or []
+    if cuda and torch.cuda.is_available() and len(cuda) == torch.cuda.device_count():
+        torch.cuda.set_rng_state_all(cuda)
+    elif cuda:
+        log.warning("checkpoint has %d CUDA generator states, this machine %d GPUs: CUDA draws are "
+                    "not restored, the resumed run will not equal an uninterrupted one",
+                    len(cuda), torch.cuda.device_count() if torch.cuda.is_available() else 0)
 
 
 def save(path: Path, payload: dict[str, Any]) -> None:

@@ -9,6 +9,7 @@ environment or network is built.
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -139,6 +140,8 @@ class RunConfig:
     torch_threads: int = 1
     results_dir: str = "results/raw"
     run_dir: str | None = None
+    # delete a run directory's results (finished or not) and train it again
+    overwrite: bool = False
 
 
 _SCHEMAS: dict[str, type] = {"AlgoConfig": AlgoConfig, "BufferConfig": BufferConfig, "EnvConfig": EnvConfig,
@@ -273,6 +276,9 @@ def validate(c: RunConfig) -> None:
     _check(c.torch_threads >= 0, "torch_threads", f"must be >= 0 (0 = torch default), got {c.torch_threads}")
     _check(c.logging.wandb_mode in ("online", "offline", "disabled"), "logging.wandb_mode",
            f"must be online, offline or disabled, got {c.logging.wandb_mode!r}")
+    # checked here, not at wandb.init, so that the command is refused before any run file exists
+    _check(not c.logging.wandb or importlib.util.find_spec("wandb") is not None, "logging.wandb",
+           "wandb is not installed (pip install -e '.[wandb]')")
 
 
 def n_episodes(c: RunConfig) -> int:
@@ -284,7 +290,7 @@ def semantic_dict(c: RunConfig) -> dict[str, Any]:
     """The part of the config that determines results (used to detect a mismatched resume)."""
     d = OmegaConf.to_container(OmegaConf.structured(c), resolve=True)
     assert isinstance(d, dict)
-    for k in ("logging", "run_dir", "results_dir", "device", "torch_threads"):
+    for k in ("logging", "run_dir", "results_dir", "device", "torch_threads", "overwrite"):
         d.pop(k, None)
     d["profile"].pop("checkpoint_every", None)
     d["profile"].pop("seeds", None)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import os
 from pathlib import Path
 
 BASE_COLUMNS = ["episode", "env_steps", "return", "length", "wall_time", "critic_loss", "actor_loss"]
@@ -31,11 +32,17 @@ class EpisodeLog:
             raise RuntimeError(f"{path} has {len(rows)} episodes but the checkpoint has {keep_rows}: "
                                "the results file was edited or truncated; delete the run directory to restart")
         self.columns: list[str] | None = header or None
-        with open(path, "w", newline="") as f:
+        # Rewritten beside and renamed over it: a kill during the rewrite leaves the old file
+        # whole (a truncated one would make the run refuse to resume).
+        tmp = path.with_name(path.name + ".tmp")
+        with open(tmp, "w", newline="") as f:
             if header:
                 w = csv.writer(f)
                 w.writerow(header)
                 w.writerows(rows[:keep_rows])
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
         self._file = open(path, "a", newline="")  # noqa: SIM115 (kept open for the run)
         self._writer = csv.writer(self._file)
 

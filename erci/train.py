@@ -14,11 +14,12 @@ import logging
 import os
 import platform
 import random
+import shutil
 import signal
 import sys
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType
@@ -40,12 +41,20 @@ from erci.config import (
 from erci.envs import SubprocessEnv, env_spec, episode_seed, make_env
 from erci.replay import ReplayBuffer, StrengthProvider, TransitionStorage, make_sampler
 from erci.results import EpisodeLog, read_rows
+from erci.runlock import LOCK, RunLocked, run_lock
 
 log = logging.getLogger("erci.train")
 
 CHECKPOINT = "checkpoint.pt"
 SUMMARY = "summary.json"
+# What a run writes into its directory; overwrite=true deletes exactly these (the run
+# directory may be one a user named with run_dir=, so nothing else in it is touched).
+RUN_FILES = ("episodes.csv", "episodes.csv.tmp", "config.yaml", SUMMARY, CHECKPOINT, CHECKPOINT + ".tmp",
+             "final_model.pt", "causal_records.jsonl", "train.log")
+RUN_DIRS = ("wandb",)
+RETRAIN_HINT = "Retrain it with overwrite=true (deletes its results), or use another results_dir."
 ProviderFactory = Callable[[RunConfig, TransitionStorage, Path], StrengthProvider]
+LOCKED_EXIT = 75  # EX_TEMPFAIL: another process trains the run; the same command works later
 
 
 class Preempted(Exception):
@@ -129,13 +138,67 @@ class _SignalFlag:
 
 def train(cfg: RunConfig, run_dir: Path | None = None,
           provider_factory: ProviderFactory | None = None) -> Path:
-    """Train one run to its episode budget (resuming if a checkpoint exists); return its directory."""
-    run_dir = Path(run_dir) if run_dir is not None else run_directory(cfg)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    if (run_dir / SUMMARY).exists():
-        log.info("run %s is already complete; nothing to do", run_dir)
-        return run_dir
+    """Train one run to its episode budget (resuming if a checkpoint exists); return its directory.
 
+    The run directory is locked for the whole call (:class:`RunLocked` if another process
+    trains it). Results made with a different config, finished or not, are refused naming
+    the keys that differ, unless ``cfg.overwrite`` asks to delete them and retrain."""
+    run_dir = Path(run_dir) if run_dir is not None else run_directory(cfg)
+    created = _first_missing(run_dir)
+    with run_lock(run_dir):
+        semantic = semantic_dict(cfg)
+        if cfg.overwrite:
+            _clear_run(run_dir)
+        else:
+            _check_same_config(run_dir, semantic)
+        if (run_dir / SUMMARY).exists():
+            log.info("run %s is already complete; nothing to do", run_dir)
+            return run_dir
+        with _run_log(run_dir):
+            return _train(cfg, run_dir, provider_factory, created)
+
+
+def _first_missing(path: Path) -> Path | None:
+    """The outermost directory of ``path`` (itself included) that does not exist yet."""
+    missing = None
+    for p in (path, *path.parents):
+        if p.exists():
+            break
+        missing = p
+    return missing
+
+
+def _clear_run(run_dir: Path) -> None:
+    """Delete a run's results (``overwrite=true``), keeping its lock."""
+    removed = [n for n in RUN_FILES if (run_dir / n).exists()]
+    for name in removed:
+        (run_dir / name).unlink()
+    for name in RUN_DIRS:
+        if (run_dir / name).is_dir():
+            shutil.rmtree(run_dir / name)
+            removed.append(name + "/")
+    if removed:
+        log.warning("overwrite=true: deleted %s from %s", ", ".join(removed), run_dir)
+
+
+@contextlib.contextmanager
+def _run_log(run_dir: Path) -> Iterator[None]:
+    """Append this process's log records to ``<run_dir>/train.log`` while it trains the run
+    (Hydra's own log sits under <results_dir>/.hydra/, apart from the run)."""
+    handler = logging.FileHandler(run_dir / "train.log", delay=True)
+    handler.setFormatter(logging.Formatter("[%(asctime)s][%(name)s][%(levelname)s] - %(message)s"))
+    root = logging.getLogger()
+    root.addHandler(handler)
+    try:
+        yield
+    finally:
+        root.removeHandler(handler)
+        handler.close()
+
+
+def _train(cfg: RunConfig, run_dir: Path, provider_factory: ProviderFactory | None,
+           created: Path | None) -> Path:
+    """The training loop of a locked run directory whose config was checked."""
     device = resolve_device(cfg.device)
     if cfg.torch_threads > 0:
         torch.set_num_threads(cfg.torch_threads)
@@ -172,6 +235,7 @@ def train(cfg: RunConfig, run_dir: Path | None = None,
     counters = _restore(run_dir, semantic, agent, buffer, rng)
     if provider is not None and hasattr(provider, "resume"):
         provider.resume(getattr(sampler, "n_analyses", 0))
+    wandb_run = _wandb(cfg, run_dir, semantic, created)
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(
         {"config": semantic, "run_dir": str(run_dir), "episodes": total_episodes,
          "learning_starts": starts, "versions": _versions(env_id)})))
@@ -180,7 +244,6 @@ def train(cfg: RunConfig, run_dir: Path | None = None,
     recent: deque[float] = deque(maxlen=10)
     for _, row in zip(range(counters.episode), read_rows(run_dir / "episodes.csv")[1], strict=False):
         recent.append(float(row[2]))
-    wandb_run = _wandb(cfg, run_dir, semantic)
     bar = _progress(cfg, total_episodes, counters.episode)
     start = time.perf_counter() - counters.elapsed
     noise = cfg.algo.exploration_noise
@@ -302,7 +365,7 @@ def _restore(run_dir: Path, semantic: dict, agent: TD3Agent, buffer: ReplayBuffe
     diffs = ckpt.config_diff(json.loads(state["config"]), semantic)
     if diffs:
         raise ckpt.CheckpointError(f"checkpoint {path} was made with a different config: "
-                                   + "; ".join(diffs) + ". Use another results_dir or delete the run directory.")
+                                   + "; ".join(diffs) + ". " + RETRAIN_HINT)
     try:
         agent.load_state_dict(state["agent"])
         buffer.load_state_dict(state["replay"])
@@ -315,14 +378,19 @@ def _restore(run_dir: Path, semantic: dict, agent: TD3Agent, buffer: ReplayBuffe
 
 
 def _check_same_config(run_dir: Path, semantic: dict) -> None:
+    """Refuse a run directory whose recorded config (finished, checkpointed or partial
+    results alike) differs from this one's, naming the keys."""
     saved_path = run_dir / "config.yaml"
     if not saved_path.exists():
+        if (run_dir / SUMMARY).exists():
+            raise ckpt.CheckpointError(f"{run_dir} holds finished results but no config.yaml to check them "
+                                       "against. " + RETRAIN_HINT)
         return
     saved = OmegaConf.to_container(OmegaConf.load(saved_path)).get("config", {})  # type: ignore[union-attr]
     diffs = ckpt.config_diff(saved, semantic)
     if diffs:
         raise ckpt.CheckpointError(f"{run_dir} holds results of a different config: " + "; ".join(diffs)
-                                   + ". Use another results_dir or delete the run directory.")
+                                   + ". " + RETRAIN_HINT)
 
 
 def _progress(cfg: RunConfig, total: int, initial: int):  # noqa: ANN202 (tqdm type)
@@ -333,7 +401,9 @@ def _progress(cfg: RunConfig, total: int, initial: int):  # noqa: ANN202 (tqdm t
                 disable=not cfg.logging.progress_bar, file=sys.stderr)
 
 
-def _wandb(cfg: RunConfig, run_dir: Path, semantic: dict):  # noqa: ANN202 (optional dependency)
+def _wandb(cfg: RunConfig, run_dir: Path, semantic: dict, created: Path | None):  # noqa: ANN202 (optional dependency)
+    """Start the run's wandb run before the run writes any file, and undo what a failed
+    start created (its wandb/ folder; the directories this call made, ``created`` and below)."""
     if not cfg.logging.wandb:
         return None
     try:
@@ -342,8 +412,23 @@ def _wandb(cfg: RunConfig, run_dir: Path, semantic: dict):  # noqa: ANN202 (opti
         raise ConfigError("invalid config key 'logging.wandb': wandb is not installed "
                           "(pip install -e '.[wandb]')") from exc
     run_id = "-".join(run_dir.parts[-4:]).replace("_", "")
-    return wandb.init(project=cfg.logging.wandb_project, mode=cfg.logging.wandb_mode, dir=str(run_dir),
-                      id=run_id, name=run_id, config=semantic, resume="allow")
+    had_wandb_dir = (run_dir / "wandb").exists()
+    try:
+        return wandb.init(project=cfg.logging.wandb_project, mode=cfg.logging.wandb_mode, dir=str(run_dir),
+                          id=run_id, name=run_id, config=semantic, resume="allow")
+    except Exception as exc:  # wandb raises its own error types for login, network and init failures
+        if not had_wandb_dir:
+            shutil.rmtree(run_dir / "wandb", ignore_errors=True)
+        if created is not None:
+            (run_dir / "train.log").unlink(missing_ok=True)
+            (run_dir / LOCK).unlink(missing_ok=True)
+            for d in (run_dir, *run_dir.parents):
+                with contextlib.suppress(OSError):  # not empty: something else lives there
+                    d.rmdir()
+                if d == created:
+                    break
+        raise ConfigError(f"invalid config key 'logging.wandb': wandb could not start "
+                          f"({type(exc).__name__}: {exc})") from exc
 
 
 def _hydra_main() -> None:
@@ -366,6 +451,9 @@ def _hydra_main() -> None:
         except (ConfigError, ckpt.CheckpointError) as exc:
             print(f"error: {exc}", file=sys.stderr)
             raise SystemExit(2) from None
+        except RunLocked as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            raise SystemExit(LOCKED_EXIT) from None
         except Preempted as exc:
             print(f"{exc}: checkpoint saved in {run_dir}; run the same command again to resume",
                   file=sys.stderr)

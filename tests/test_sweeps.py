@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import json
 import os
 import subprocess
 import sys
@@ -11,6 +12,7 @@ import pytest
 import yaml
 
 from erci.config import n_episodes
+from erci.sweep_progress import PROGRESS, read_state
 from tests.conftest import CONF, ROOT, compose_cfg
 
 
@@ -59,6 +61,40 @@ def test_launcher_multirun_of_two_smoke_jobs(launcher: list[str], tmp_path):
         run = tmp_path / "smoke" / "pendulum" / "td3-uniform" / f"seed_{seed}"
         assert (run / "summary.json").exists(), f"{run} did not finish"
         assert len((run / "episodes.csv").read_text().splitlines()) == 1 + 2
+        # Hydra's files stay out of the run directories and out of results_dir itself
+        assert not (run / ".hydra").exists() and sorted(p.name for p in run.iterdir() if p.name.startswith("."))\
+            == [".lock"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".hydra", "smoke"]
+    out = proc.stdout + proc.stderr
+    # the launching process reports the sweep's end; joblib workers log each cell's end too
+    assert "sweep: 2/2 cells finished, 0 running" in out, out[-3000:]
+    state = read_state(tmp_path / ".hydra" / PROGRESS)
+    assert (state.total, len(state.finished), state.running, state.failed) == (2, 2, 0, 0)
+    assert len(state.walls) == 2 and not state.skipped
+    if "joblib" in launcher[0]:
+        assert "sweep: 1/2 cells finished" in out and "per trained cell" in out
     # running the sweep again skips the finished cells
     again = _multirun(launcher, tmp_path)
     assert again.returncode == 0
+    assert "sweep: 2/2 cells finished (2 already complete), 0 running" in again.stdout + again.stderr
+
+
+def test_progress_eta_from_trained_cells_only(tmp_path):
+    path = tmp_path / PROGRESS
+    lines = [{"event": "sweep", "total": 10, "parallel": 2, "t": 0.0},
+             {"event": "start", "cell": "a", "t": 0.0, "complete": True},
+             {"event": "end", "cell": "a", "t": 1.0, "status": "COMPLETED"},
+             {"event": "start", "cell": "b", "t": 1.0, "complete": False},
+             {"event": "start", "cell": "c", "t": 1.0, "complete": False},
+             {"event": "end", "cell": "b", "t": 61.0, "status": "COMPLETED"},
+             {"event": "start", "cell": "d", "t": 61.0, "complete": False},
+             {"event": "end", "cell": "c", "t": 121.0, "status": "COMPLETED"},
+             {"event": "start", "cell": "e", "t": 121.0, "complete": False},
+             {"event": "end", "cell": "e", "t": 122.0, "status": "FAILED"}]
+    path.write_text("".join(json.dumps(e) + "\n" for e in lines) + '{"event": "end", "ce')  # a line cut by a kill
+    st = read_state(path)
+    assert (len(st.finished), st.running, st.failed, st.skipped) == (4, 1, 1, {"a"})
+    # 6 cells left at the mean of b and c (90 s), on 2 workers
+    assert st.walls == [60.0, 120.0] and st.eta_s() == 6 * 90.0 / 2
+    assert st.line() == "sweep: 4/10 cells finished (1 already complete, 1 failed), 1 running, ETA 4.5 min " \
+                        "(mean 1.5 min per trained cell)"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -12,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from erci.checkpoint import CheckpointError
+from erci.runlock import RunLocked, run_lock
 from erci.train import CHECKPOINT, SUMMARY, train
 from tests.conftest import ROOT, read_episodes, run_cli, signal_after_rows, smoke_cfg
 
@@ -119,3 +121,75 @@ def test_run_records_config_and_versions(tmp_path):
     assert saved["versions"]["env_id"] == "Pendulum-v1"
     assert saved["config"]["algo"]["name"] == "td3"
     assert json.loads((run_dir / SUMMARY).read_text())["episodes"] == 8
+
+
+def _files(run_dir: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(run_dir.iterdir()) if p.is_file() and p.name != ".lock"}
+
+
+def test_finished_run_asked_with_another_config_is_refused_then_overwritten(tmp_path):
+    run_dir = train(smoke_cfg(*FAST[1:], tmp=tmp_path))
+    before = _files(run_dir)
+    proc = run_cli(FAST + ["algo.gamma=0.9", "algo.batch_size=64", f"results_dir={tmp_path}"], timeout=120)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert "different config" in proc.stderr and "algo.gamma" in proc.stderr and "algo.batch_size" in proc.stderr
+    assert "overwrite=true" in proc.stderr and "already complete" not in proc.stdout + proc.stderr
+    assert _files(run_dir) == before
+
+    proc = run_cli(FAST + ["algo.gamma=0.9", "algo.batch_size=64", "overwrite=true", f"results_dir={tmp_path}"],
+                   timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    import yaml
+
+    saved = yaml.safe_load((run_dir / "config.yaml").read_text())["config"]
+    assert saved["algo"]["gamma"] == 0.9 and saved["algo"]["batch_size"] == 64 and "overwrite" not in saved
+    expected = train(smoke_cfg(*FAST[1:], "algo.gamma=0.9", "algo.batch_size=64", tmp=tmp_path / "fresh"))
+    assert read_episodes(run_dir / "episodes.csv") == read_episodes(expected / "episodes.csv")
+    assert (run_dir / SUMMARY).exists() and not (run_dir / CHECKPOINT).exists()
+
+
+def test_checkpointed_run_asked_with_another_config_names_overwrite(tmp_path):
+    out = _interrupted_run(tmp_path)
+    proc = run_cli(FAST + ["algo.tau=0.01", f"results_dir={out}"], timeout=120)
+    assert proc.returncode == 2 and "algo.tau" in proc.stderr and "overwrite=true" in proc.stderr
+    assert (out / RUN / CHECKPOINT).exists()
+
+
+def test_second_process_on_a_running_run_exits_naming_the_holder(tmp_path):
+    out = tmp_path / "locked"
+    csv_path = out / RUN / "episodes.csv"
+    args = FAST + ["profile.episodes=400", f"results_dir={out}"]
+    first = subprocess.Popen([sys.executable, "-m", "erci.train", *args], cwd=ROOT,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.time() + 240
+        while time.time() < deadline and first.poll() is None and not (csv_path.exists() and read_episodes(csv_path)):
+            time.sleep(0.05)
+        assert first.poll() is None, "the first run ended before the second started"
+        second = run_cli(args, timeout=120)
+        assert first.poll() is None
+        assert second.returncode != 0
+        assert f"pid {first.pid}" in second.stderr and str(out / RUN) in second.stderr
+    finally:
+        first.send_signal(signal.SIGKILL)
+        first.wait(timeout=30)
+    # the lock dies with its process: a SIGKILLed run's directory can be taken at once
+    with run_lock(out / RUN):
+        assert (out / RUN / ".lock").read_text().split()[0] == str(os.getpid())
+
+
+def test_lock_is_refused_in_process_while_held(tmp_path):
+    with run_lock(tmp_path), pytest.raises(RunLocked, match=f"pid {os.getpid()}"):
+        train(smoke_cfg(*FAST[1:]), run_dir=tmp_path)
+    assert not (tmp_path / "episodes.csv").exists()
+
+
+def test_failed_wandb_start_leaves_nothing_behind(tmp_path):
+    import importlib.util
+
+    if importlib.util.find_spec("wandb") is not None:
+        pytest.skip("wandb is installed: this checks the refusal without it")
+    proc = run_cli(FAST + ["logging.wandb=true", f"results_dir={tmp_path}"], timeout=120)
+    assert proc.returncode == 2
+    assert "logging.wandb" in proc.stderr and "pip install -e '.[wandb]'" in proc.stderr
+    assert not (tmp_path / "smoke").exists()

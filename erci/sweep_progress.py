@@ -1,0 +1,210 @@
+"""Progress of a sweep: cells finished / total, running, failed, and an ETA from the
+finished cells' wall times.
+
+A Hydra callback (registered in conf/config.yaml) appends one JSON line per job start and
+end to ``<sweep dir>/sweep_progress.jsonl`` (``<results_dir>/.hydra/``) and, at each job's
+end, logs the sweep's state read back from that file; it works the same for every
+launcher, since the file is the only state the jobs share (joblib workers, submitit or
+SLURM jobs on other nodes of a shared filesystem). ``python -m erci.sweep_progress
+RESULTS_DIR`` prints the state of a sweep at any time, e.g. while SLURM jobs run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import fcntl
+import json
+import logging
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from hydra.experimental.callback import Callback
+from hydra.types import RunMode
+from omegaconf import DictConfig
+
+log = logging.getLogger("erci.sweep")
+
+PROGRESS = "sweep_progress.jsonl"
+
+
+@dataclass
+class State:
+    """The sweep as its progress file tells it."""
+
+    total: int | None = None
+    parallel: int | None = None
+    started: dict[str, float] = field(default_factory=dict)
+    finished: dict[str, str] = field(default_factory=dict)  # cell -> COMPLETED / FAILED
+    skipped: set[str] = field(default_factory=set)  # already complete when their job started
+    walls: list[float] = field(default_factory=list)  # seconds of each cell trained to its end
+    t0: float | None = None
+
+    @property
+    def running(self) -> int:
+        return sum(1 for c in self.started if c not in self.finished)
+
+    @property
+    def failed(self) -> int:
+        return sum(1 for s in self.finished.values() if s != "COMPLETED")
+
+    def eta_s(self) -> float | None:
+        """Seconds left: the cells not finished, at the mean wall time of the cells trained
+        so far, spread over the sweep's parallel workers."""
+        if self.total is None or not self.walls:
+            return None
+        left = self.total - len(self.finished)
+        if left <= 0:
+            return 0.0
+        workers = max(1, min(self.parallel or max(self.running, 1), left))
+        return left * (sum(self.walls) / len(self.walls)) / workers
+
+    def line(self) -> str:
+        total = "?" if self.total is None else str(self.total)
+        done = len(self.finished)
+        parts = [f"sweep: {done}/{total} cells finished"]
+        extra = []
+        if self.skipped:
+            extra.append(f"{len(self.skipped & set(self.finished))} already complete")
+        if self.failed:
+            extra.append(f"{self.failed} failed")
+        if extra:
+            parts[0] += f" ({', '.join(extra)})"
+        parts.append(f"{self.running} running")
+        eta = self.eta_s()
+        if eta is None:
+            parts.append("ETA: after the first trained cell")
+        else:
+            mean = sum(self.walls) / len(self.walls)
+            parts.append(f"ETA {_fmt_s(eta)} (mean {_fmt_s(mean)} per trained cell)")
+        return ", ".join(parts)
+
+
+def _fmt_s(s: float) -> str:
+    if s < 90:
+        return f"{s:.0f} s"
+    if s < 90 * 60:
+        return f"{s / 60:.1f} min"
+    return f"{s / 3600:.1f} h"
+
+
+def read_state(path: Path) -> State:
+    """Replay a progress file (the lines of the latest sweep started in it)."""
+    st = State()
+    if not path.exists():
+        return st
+    for raw in path.read_text().splitlines():
+        try:
+            ev = json.loads(raw)
+        except json.JSONDecodeError:
+            continue  # a line cut by a kill
+        kind, cell = ev.get("event"), ev.get("cell", "")
+        if kind == "sweep":
+            st = State(total=ev.get("total"), parallel=ev.get("parallel"), t0=ev.get("t"))
+        elif kind == "start":
+            st.started[cell] = float(ev["t"])
+            if ev.get("complete"):
+                st.skipped.add(cell)
+        elif kind == "end":
+            st.finished[cell] = ev.get("status", "FAILED")
+            if ev.get("status") == "COMPLETED" and cell not in st.skipped and cell in st.started:
+                st.walls.append(float(ev["t"]) - st.started[cell])
+    return st
+
+
+def _append(path: Path, event: dict[str, Any]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)  # one whole line per writer, from any process
+        f.write(json.dumps(event) + "\n")
+        f.flush()
+
+
+def count_jobs(config: DictConfig) -> int | None:
+    """Number of jobs of the basic sweeper's grid (its params, then the command line's
+    overrides, as the sweeper combines them); None for another sweeper."""
+    target = str(config.hydra.sweeper.get("_target_", ""))
+    if not target.endswith("BasicSweeper"):
+        return None
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    params = [f"{k}={v}" for k, v in (config.hydra.sweeper.get("params") or {}).items()]
+    overrides = OverridesParser.create().parse_overrides(params + list(config.hydra.overrides.task))
+    return sum(len(batch) for batch in BasicSweeper.split_arguments(overrides, None))
+
+
+def _parallel(config: DictConfig) -> int | None:
+    launcher = config.hydra.launcher
+    n = launcher.get("n_jobs") or launcher.get("array_parallelism")
+    if n is None:
+        return None
+    n = int(n)
+    return (os.cpu_count() or 1) if n < 0 else max(1, n)
+
+
+def _cell(config: DictConfig) -> str:
+    return f"{config.hydra.sweep.subdir}"
+
+
+class SweepProgress(Callback):
+    """Hydra callback: records each job of a multirun and logs the sweep's progress."""
+
+    def _path(self, config: DictConfig) -> Path:
+        return Path(str(config.hydra.sweep.dir)) / PROGRESS
+
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        path = self._path(config)
+        total = count_jobs(config)
+        _append(path, {"event": "sweep", "total": total, "parallel": _parallel(config), "t": time.time()})
+        log.info("sweep: %s cells; progress in %s", "?" if total is None else total, path)
+
+    def on_job_start(self, config: DictConfig, **kwargs: Any) -> None:
+        if config.hydra.mode != RunMode.MULTIRUN:
+            return
+        _append(self._path(config), {"event": "start", "cell": _cell(config), "t": time.time(),
+                                     "complete": _complete(config)})
+
+    def on_job_end(self, config: DictConfig, job_return: Any, **kwargs: Any) -> None:
+        if config.hydra.mode != RunMode.MULTIRUN:
+            return
+        path = self._path(config)
+        _append(path, {"event": "end", "cell": _cell(config), "t": time.time(),
+                       "status": getattr(job_return.status, "name", str(job_return.status))})
+        log.info(read_state(path).line())
+
+    def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        st = read_state(self._path(config))
+        took = f" in {_fmt_s(time.time() - st.t0)}" if st.t0 is not None else ""
+        log.info("%s%s", st.line().split(", ETA")[0], took)
+
+
+def _complete(config: DictConfig) -> bool:
+    """Whether the job's run directory held a finished run when the job started (it will
+    be skipped; its seconds say nothing about the time a cell takes)."""
+    try:
+        from erci.config import load_config
+        from erci.train import SUMMARY, run_directory
+
+        return (run_directory(load_config(config)) / SUMMARY).exists()
+    except Exception:  # a config the job itself will refuse, with its own message
+        return False
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("results_dir", type=Path, help="the sweep's results_dir, e.g. results/raw")
+    args = ap.parse_args(argv)
+    path = args.results_dir / ".hydra" / PROGRESS
+    if not path.exists():
+        print(f"no sweep progress in {path}", file=sys.stderr)
+        return 1
+    print(read_state(path).line())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

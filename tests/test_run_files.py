@@ -1,0 +1,89 @@
+"""The files of a run survive a kill at any moment: episodes.csv is rewritten atomically on
+resume, and checkpoints carry every RNG the run draws from (CUDA's too)."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+import torch
+
+import erci.results as results
+from erci import checkpoint as ckpt
+from erci.results import EpisodeLog, read_rows
+
+
+def _write(path, n: int) -> None:
+    log = EpisodeLog(path, keep_rows=0)
+    for ep in range(n):
+        log.append({"episode": ep, "env_steps": 10 * ep, "return": -float(ep), "length": 10})
+    log.close()
+
+
+def test_resume_keeps_the_first_rows(tmp_path):
+    path = tmp_path / "episodes.csv"
+    _write(path, 5)
+    log = EpisodeLog(path, keep_rows=3)
+    log.append({"episode": 3, "env_steps": 99, "return": 1.5, "length": 10})
+    log.close()
+    header, rows = read_rows(path)
+    assert header[:4] == ["episode", "env_steps", "return", "length"]
+    assert [r[:3] for r in rows] == [["0", "0", "-0.0"], ["1", "10", "-1.0"], ["2", "20", "-2.0"], ["3", "99", "1.5"]]
+    assert not list(tmp_path.glob("*.tmp"))
+
+
+def test_a_kill_during_the_resume_rewrite_leaves_the_file_whole(tmp_path, monkeypatch):
+    path = tmp_path / "episodes.csv"
+    _write(path, 5)
+    before = path.read_bytes()
+    real_writer = csv.writer
+
+    class DiesMidway:
+        """A csv writer whose process dies after writing part of the rows."""
+
+        def __init__(self, f, *a, **kw) -> None:
+            self._w = real_writer(f, *a, **kw)
+            self._f = f
+
+        def writerow(self, row):  # noqa: ANN001, ANN201
+            return self._w.writerow(row)
+
+        def writerows(self, rows):  # noqa: ANN001, ANN201
+            self._w.writerow(rows[0])
+            self._f.flush()
+            raise KeyboardInterrupt("killed")
+
+    monkeypatch.setattr(results.csv, "writer", DiesMidway)
+    with pytest.raises(KeyboardInterrupt):
+        EpisodeLog(path, keep_rows=4)
+    assert path.read_bytes() == before
+
+
+def test_rng_state_round_trips_and_records_cuda():
+    rng = np.random.default_rng(3)
+    state = ckpt.rng_state(rng)
+    # one entry per visible GPU (none on a CPU machine); always present in new checkpoints
+    assert isinstance(state["cuda"], list) and len(state["cuda"]) == torch.cuda.device_count()
+    a = (rng.standard_normal(3), torch.rand(3))
+    ckpt.restore_rng(rng, state)
+    b = (rng.standard_normal(3), torch.rand(3))
+    assert np.array_equal(a[0], b[0]) and torch.equal(a[1], b[1])
+
+
+def test_checkpoint_rng_state_of_an_older_version_still_loads():
+    rng = np.random.default_rng(3)
+    state = ckpt.rng_state(rng)
+    state.pop("cuda")  # checkpoints written before CUDA states were saved
+    ckpt.restore_rng(rng, state)
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
+def test_cuda_generator_is_restored():
+    rng = np.random.default_rng(0)
+    torch.cuda.manual_seed_all(1)
+    state = ckpt.rng_state(rng)
+    first = torch.randn(4, device="cuda")
+    torch.cuda.manual_seed_all(2)
+    ckpt.restore_rng(rng, state)
+    assert torch.equal(torch.randn(4, device="cuda"), first)
