@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import json
 import sys
 import time
 from pathlib import Path
@@ -20,7 +21,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from erci.explain.overtaking import generate  # noqa: E402
-from erci.explain.overtaking_report import write_study  # noqa: E402
+from erci.explain.overtaking_report import draw_graphs, write_study  # noqa: E402
 
 
 def main() -> int:
@@ -28,7 +29,16 @@ def main() -> int:
     ap.add_argument("--n", type=int, default=300)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=Path("results/figures/overtaking"))
+    ap.add_argument("--from-record", type=Path, default=None, metavar="ANALYSIS_JSON",
+                    help="only redraw Figures 3 and 4b from a saved analysis.json (no generation, no analysis)")
     args = ap.parse_args()
+    if args.from_record is not None:
+        if not args.from_record.is_file():
+            print(f"error: {args.from_record}: no such file", file=sys.stderr)
+            return 2
+        draw_graphs(json.loads(args.from_record.read_text()), args.out)
+        print(f"Figures 3 and 4b redrawn from {args.from_record} into {args.out}")
+        return 0
     t0 = time.perf_counter()
     print(f"generating {args.n} overtaking instances in highway-env ...", flush=True)
     inst = generate(args.n, args.seed)

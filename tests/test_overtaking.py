@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from erci.explain.figures import label_spot, segment_distance
 from erci.explain.overtaking import analyse, generate
-from erci.explain.overtaking_report import write_study
+from erci.explain.overtaking_report import graph_nodes, write_study
 
 
 @pytest.fixture(scope="module")
@@ -45,3 +46,24 @@ def test_small_set_analysis_and_figures(instances, tmp_path):
         assert (tmp_path / f"{name}.pdf").stat().st_size > 5_000
     text = (tmp_path / "explanation.md").read_text()
     assert "| TSCF |" in text and "the outcome most" in text
+
+
+def test_figure4b_draws_the_factor_without_edges():
+    rec = {"tscfs": [{"name": "F1", "presence_rate": 1.0}, {"name": "F2", "presence_rate": 0.8},
+                     {"name": "F3", "presence_rate": 0.0}],
+           "variables": ["F2", "R"]}
+    nodes, notes = graph_nodes(rec)
+    assert nodes == ["F1", "F2", "F3", "R"]
+    assert "every instance" in notes["F1"] and notes["F3"] == "no edge" and "F2" not in notes
+
+
+def test_edge_labels_stay_off_crossings():
+    # two edges crossing at their midpoints (0, 0): the label of each must sit away from the other
+    a0, a1 = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
+    b0, b1 = np.array([-1.0, 1.0]), np.array([1.0, -1.0])
+    spot = label_spot(a0, a1, [(b0, b1)], nodes=[], placed=[])
+    assert segment_distance(spot, b0, b1) > 0.2
+    assert segment_distance(spot, a0, a1) == pytest.approx(0.07, abs=1e-9)  # beside its own edge
+    # a second label avoids the first
+    other = label_spot(b0, b1, [(a0, a1)], nodes=[], placed=[spot])
+    assert np.linalg.norm(other - spot) > 0.2

@@ -54,7 +54,8 @@ def _mark(ax, tip: np.ndarray, u: np.ndarray, mark: str) -> None:  # noqa: ANN00
         ax.add_patch(plt.Circle(c, 0.02, facecolor="white", edgecolor="black", lw=1.3, zorder=2.5))
 
 
-def draw_pag(ax, pag: list[dict], names: list[str], outcome: str, title: str, colors: dict[str, str]) -> None:  # noqa: ANN001
+def draw_pag(ax, pag: list[dict], names: list[str], outcome: str, title: str, colors: dict[str, str],  # noqa: ANN001
+             notes: dict[str, str] | None = None) -> None:
     pos = layout(names, outcome)
     for e in pag:
         pa, pb = pos[e["a"]], pos[e["b"]]
@@ -66,29 +67,71 @@ def draw_pag(ax, pag: list[dict], names: list[str], outcome: str, title: str, co
         _mark(ax, a_end, -u, e["mark_a"])
     for n, p in pos.items():
         _node(ax, p, n, colors.get(n, "#444444"))
+    _notes(ax, pos, notes)
     _finish(ax, title)
     ax.text(0, -0.78, "marks: o circle (undetermined), > arrowhead, plain end = tail; dashed = <-> (latent)",
             ha="center", fontsize=7.5, color="#333333")
 
 
+def segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """Distance from point p to the segment a-b."""
+    ab = b - a
+    t = float(np.clip(np.dot(p - a, ab) / max(float(np.dot(ab, ab)), 1e-12), 0.0, 1.0))
+    return float(np.linalg.norm(p - (a + t * ab)))
+
+
+def label_spot(a: np.ndarray, b: np.ndarray, others: list[tuple[np.ndarray, np.ndarray]],
+               nodes: list[np.ndarray], placed: list[np.ndarray], offset: float = 0.07) -> np.ndarray:
+    """Where to put an edge's label: beside the edge a-b, at the candidate position (along
+    the edge, either side) farthest from every other edge, node and label already placed,
+    so that no label sits on a crossing."""
+    u = (b - a) / np.linalg.norm(b - a)
+    normal = np.array([-u[1], u[0]])
+    best, best_score = a + 0.5 * (b - a), -np.inf
+    for t in (0.5, 0.4, 0.6, 0.3, 0.7, 0.25, 0.75):
+        for side in (1.0, -1.0):
+            p = a + t * (b - a) + side * offset * normal
+            score = min([segment_distance(p, q0, q1) for q0, q1 in others]
+                        + [float(np.linalg.norm(p - n)) - NODE_R for n in nodes]
+                        + [float(np.linalg.norm(p - q)) - 0.05 for q in placed] + [1.0])
+            if score > best_score + 1e-9:
+                best, best_score = p, score
+    return best
+
+
 def draw_dag(ax, dag: list[dict], names: list[str], outcome: str, title: str, colors: dict[str, str],
-             show_rules: bool = False) -> None:  # noqa: ANN001
+             show_rules: bool = False, notes: dict[str, str] | None = None) -> None:  # noqa: ANN001
     pos = layout(names, outcome)
+    ends = []
     for e in dag:
         pa, pb = pos[e["source"]], pos[e["target"]]
         u = (pb - pa) / np.linalg.norm(pb - pa)
-        a_end, b_end = pa + NODE_R * u, pb - NODE_R * u
+        ends.append((pa + NODE_R * u, pb - NODE_R * u))
+    placed: list[np.ndarray] = []
+    for i, (e, (a_end, b_end)) in enumerate(zip(dag, ends, strict=True)):
         ax.annotate("", xy=b_end, xytext=a_end,
                     arrowprops={"arrowstyle": "-|>,head_length=0.6,head_width=0.3", "color": "#222222",
                                 "lw": 1.2 + 2.0 * min(abs(e["strength"]), 2.0) / 2.0}, zorder=1)
-        # Labels sit 30 % along the edge, beside it: clear of the crossings at midpoints.
-        mid = a_end + 0.3 * (b_end - a_end) + 0.06 * np.array([-u[1], u[0]])
-        label = f"{e['strength']:+.2f}" + (f"\n{SHORT_RULES.get(e['rule'], e['rule'])}" if show_rules else "")
-        ax.text(mid[0], mid[1], label, fontsize=7.5 if show_rules else 9, ha="center", va="center",
+        spot = label_spot(a_end, b_end, [s for j, s in enumerate(ends) if j != i], list(pos.values()), placed,
+                          offset=0.09 if show_rules else 0.07)
+        placed.append(spot)
+        label = f"{e['strength']:+.2f}".replace("-", "−")
+        label += f"\n{SHORT_RULES.get(e['rule'], e['rule'])}" if show_rules else ""
+        ax.text(spot[0], spot[1], label, fontsize=7.5 if show_rules else 9, ha="center", va="center",
                 bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "#bbbbbb", "alpha": 0.95}, zorder=2)
     for n, p in pos.items():
         _node(ax, p, n, colors.get(n, "#444444"))
+    _notes(ax, pos, notes)
     _finish(ax, title)
+
+
+def _notes(ax, pos: dict[str, np.ndarray], notes: dict[str, str] | None) -> None:  # noqa: ANN001
+    """A short text under a node (e.g. why a factor has no edge)."""
+    for n, text in (notes or {}).items():
+        if n in pos:
+            p = pos[n]
+            ax.text(p[0], p[1] - NODE_R - 0.03, text, ha="center", va="top", fontsize=7, color="#333333",
+                    style="italic", zorder=4)
 
 
 def _finish(ax, title: str) -> None:  # noqa: ANN001

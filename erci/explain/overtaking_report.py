@@ -80,8 +80,6 @@ def write_study(inst: list[Instance], out: Path, seed: int = 0) -> dict:
                                  if lab == i)
         top, cnt = ph.most_common(1)[0]
         phases[name] = f"{top.replace('_', ' ')} ({cnt / sum(ph.values()):.0%})"
-    colors = {n: TSCF_COLORS[i % len(TSCF_COLORS)] for i, n in enumerate(names)}
-    colors["R"] = "#333333"
     out.mkdir(parents=True, exist_ok=True)
 
     # (a) a representative clean overtake: the one showing the most TSCFs, fewest segments
@@ -93,19 +91,7 @@ def write_study(inst: list[Instance], out: Path, seed: int = 0) -> dict:
     fig.tight_layout()
     _save(fig, out, "figure4a_trajectory")
 
-    variables = list(rec["variables"])
-    fig, axes = plt.subplots(1, 2, figsize=(13, 5.2))
-    draw_pag(axes[0], rec["pag"], variables, "R", "(b) PAG (GFCI) over the TSCFs and the outcome R", colors)
-    draw_dag(axes[1], rec["dag"], variables, "R", "resolved DAG with edge strengths (direct effects)", colors)
-    fig.tight_layout()
-    _save(fig, out, "figure4b_pag_dag")
-
-    fig, axes = plt.subplots(1, 2, figsize=(13, 5.2))
-    draw_pag(axes[0], rec["pag"], variables, "R", "PAG with uncertain edges (o->, o-o, <->)", colors)
-    draw_dag(axes[1], rec["dag"], variables, "R", "DAG after the resolution rules (rule per edge)", colors,
-             show_rules=True)
-    fig.tight_layout()
-    _save(fig, out, "figure3_resolution")
+    draw_graphs(rec, out)
 
     text = explanation(rec, desc, phases, kinds)
     (out / "explanation.md").write_text(text)
@@ -113,11 +99,47 @@ def write_study(inst: list[Instance], out: Path, seed: int = 0) -> dict:
     return rec
 
 
-def _save(fig, out: Path, name: str) -> None:  # noqa: ANN001
+def graph_nodes(rec: dict, outcome: str = "R") -> tuple[list[str], dict[str, str]]:
+    """The nodes Figures 3/4b draw and a note for each factor left out of the graph.
+    Every TSCF is drawn, also one present in every (or no) instance that the analysis left
+    out: the factor with no relationship to the outcome is the paper's point."""
+    names = [t["name"] for t in rec["tscfs"]]
+    notes = {n: ("in every instance:\nno information, no edge" if t["presence_rate"] >= 1 else "no edge")
+             for n, t in zip(names, rec["tscfs"], strict=True) if n not in rec["variables"]}
+    return names + [outcome], notes
+
+
+def draw_graphs(rec: dict, out: Path) -> None:
+    """Figures 4b (PAG beside the resolved DAG with strengths) and 3 (the resolution rules)
+    from an analysis record; usable on a saved ``analysis.json`` without rerunning anything."""
+    import matplotlib
+
+    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    for ext in ("png", "pdf"):
-        fig.savefig(out / f"{name}.{ext}", dpi=130, bbox_inches="tight")
-    plt.close(fig)
+    variables, notes = graph_nodes(rec)
+    colors = {n: TSCF_COLORS[i % len(TSCF_COLORS)] for i, n in enumerate(variables[:-1])}
+    colors["R"] = "#333333"
+    out.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5.2))
+    draw_pag(axes[0], rec["pag"], variables, "R", "(b) PAG (GFCI) over the TSCFs and the outcome R", colors,
+             notes)
+    draw_dag(axes[1], rec["dag"], variables, "R", "resolved DAG with edge strengths (direct effects)", colors,
+             notes=notes)
+    fig.tight_layout()
+    _save(fig, out, "figure4b_pag_dag")
+
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5.2))
+    draw_pag(axes[0], rec["pag"], variables, "R", "PAG with uncertain edges (o->, o-o, <->)", colors, notes)
+    draw_dag(axes[1], rec["dag"], variables, "R", "DAG after the resolution rules (rule per edge)", colors,
+             show_rules=True, notes=notes)
+    fig.tight_layout()
+    _save(fig, out, "figure3_resolution")
+
+
+def _save(fig, out: Path, name: str) -> None:  # noqa: ANN001
+    from erci.analysis.plots import save_figure
+
+    save_figure(fig, out, name, dpi=130)
 
 
