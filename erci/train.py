@@ -11,7 +11,6 @@ from __future__ import annotations
 import contextlib
 import json
 import logging
-import os
 import platform
 import random
 import shutil
@@ -29,6 +28,7 @@ import torch
 from omegaconf import OmegaConf
 
 from erci import checkpoint as ckpt
+from erci import numerics, provenance
 from erci.agents import TD3Agent
 from erci.config import (
     ConfigError,
@@ -200,13 +200,11 @@ def _train(cfg: RunConfig, run_dir: Path, provider_factory: ProviderFactory | No
            created: Path | None) -> Path:
     """The training loop of a locked run directory whose config was checked."""
     device = resolve_device(cfg.device)
-    if cfg.torch_threads > 0:
-        torch.set_num_threads(cfg.torch_threads)
-    elif cfg.env.async_step:
-        # the environment worker needs a core of its own (2 threads beside it ran 0.86x)
-        torch.set_num_threads(max(1, (os.cpu_count() or 2) - 1))
-        log.info("env.async_step: torch uses %d threads, one core is left to the environment worker",
-                 torch.get_num_threads())
+    # From the config alone, never inherited from the calling process or the machine's load:
+    # the thread count decides the run's float results (erci/numerics.py).
+    threads = numerics.pin_threads(cfg)
+    if cfg.env.async_step:
+        log.info("env.async_step: torch uses %d threads, one core is left to the environment worker", threads)
     random.seed(cfg.seed)
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
@@ -238,7 +236,8 @@ def _train(cfg: RunConfig, run_dir: Path, provider_factory: ProviderFactory | No
     wandb_run = _wandb(cfg, run_dir, semantic, created)
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(
         {"config": semantic, "run_dir": str(run_dir), "episodes": total_episodes,
-         "learning_starts": starts, "versions": _versions(env_id)})))
+         "learning_starts": starts, "versions": _versions(env_id),
+         "provenance": provenance.collect(cfg, device)})))
 
     episodes = EpisodeLog(run_dir / "episodes.csv", keep_rows=counters.episode)
     recent: deque[float] = deque(maxlen=10)

@@ -1,0 +1,78 @@
+"""Each run records what decides its float results beyond library versions."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import sys
+from pathlib import Path
+
+import torch
+import yaml
+
+from erci import provenance
+from erci.numerics import resolve_threads
+from erci.train import train
+from tests.conftest import ROOT, smoke_cfg
+
+
+def _cpuinfo_model() -> str | None:
+    path = Path("/proc/cpuinfo")
+    if not path.exists():
+        return None
+    return next((line.split(":", 1)[1].strip() for line in path.read_text().splitlines()
+                 if line.startswith("model name")), None)
+
+
+def test_run_config_records_cpu_libraries_threads_and_fast_paths(tmp_path):
+    cfg = smoke_cfg("torch_threads=1", "algo.fused_adam=false", "profile.episodes=1", tmp=tmp_path)
+    before = torch.get_num_threads()
+    try:
+        run_dir = train(cfg)
+    finally:
+        torch.set_num_threads(before)
+    saved = yaml.safe_load((run_dir / "config.yaml").read_text())
+    prov = saved["provenance"]
+    assert prov["cpu"]["model_name"] == (_cpuinfo_model() or platform.processor() or platform.machine())
+    assert prov["cpu"]["torch_capability"] == torch.backends.cpu.get_cpu_capability()
+    assert prov["cpu"]["usable_cpus"] == provenance.usable_cpus()
+    assert prov["libraries"]["torch"] == torch.__version__
+    assert prov["threads"]["torch"] == 1  # the run's torch_threads, not this process's count
+    assert prov["fast_paths"]["algo.fused_adam"] is False and prov["fast_paths"]["algo.batched_critics"] is True
+    assert prov["device"]["type"] == "cpu"
+    if torch.backends.mkl.is_available():
+        assert prov["libraries"]["mkl"].startswith("Intel(R)") and prov["cpu"]["mkl_auto_branch"]
+    if os.uname().sysname == "Linux":
+        flags = set(Path("/proc/cpuinfo").read_text().split("flags", 1)[1].split("\n", 1)[0].split())
+        assert set(prov["cpu"]["isa_flags"]) == {f for f in provenance.ISA_FLAGS if f in flags}
+    sig = provenance.build_signature(prov, saved["versions"])
+    assert sig["threads.torch"] == 1 and sig["versions.numpy"] == saved["versions"]["numpy"]
+
+
+def test_mkl_reproducibility_mode_is_read_from_mkl():
+    code = "import json; from erci import provenance; print(json.dumps(provenance.mkl_state()))"
+    env = {k: v for k, v in os.environ.items() if k != "MKL_CBWR"}
+    plain = json.loads(subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True,
+                                      text=True, check=True).stdout)
+    if plain["version"] is None:  # a torch build without MKL
+        return
+    strict = json.loads(subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
+                                       check=True, env={**env, "MKL_CBWR": "AVX2,STRICT"}).stdout)
+    assert (plain["cbwr"], plain["cbwr_strict"]) == ("OFF", False)
+    assert (strict["cbwr"], strict["cbwr_strict"]) == ("AVX2", True)
+
+
+def test_threads_come_from_the_config():
+    assert resolve_threads(smoke_cfg("torch_threads=3")) == 3
+    assert resolve_threads(smoke_cfg("torch_threads=0")) == provenance.usable_cpus()
+    n = provenance.usable_cpus()
+    assert resolve_threads(smoke_cfg("torch_threads=0", "env.async_step=true")) == max(1, n - 1)
+
+
+def test_signature_diff():
+    a = {"cpu.model_name": "A", "libraries.torch": "2.13.0", "mkl.cbwr": None}
+    b = {"cpu.model_name": "B", "libraries.torch": "2.13.0", "mkl.cbwr": "OFF"}
+    assert provenance.signature_diff(a, b) == (["cpu.model_name: A != B"], ["mkl.cbwr"])
+    assert provenance.signature_diff(a, a) == ([], ["mkl.cbwr"])
