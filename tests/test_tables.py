@@ -254,3 +254,23 @@ def test_figures_are_rebuilt_byte_for_byte(tmp_path):
                             "curves_humanoid.pdf"}
     assert outs[0] == outs[1]
     assert b"CreationDate" not in outs[0]["improvements.pdf"]
+
+
+def test_placebo_runs_are_listed_but_stay_out_of_the_paper_tables(tmp_path):
+    from erci.analysis.plots import load_curves
+    from erci.analysis.runs import model_name
+
+    _grid(tmp_path / "raw")
+    _fake_run(tmp_path / "raw", "reacher", "td3", "erci_placebo", 0, -1000.0)
+    out = tmp_path / "tables"
+    assert main(["--runs", str(tmp_path / "raw" / "quick"), "--out", str(out)]) == 0
+    runs = pd.read_csv(out / "runs.csv")
+    assert (runs["model"] == "TD3-ERCI-placebo").sum() == 1
+    # Table 1's TD3-ERCI reacher cell is the two ERCI runs' mean, untouched by the placebo's -1000
+    t1 = pd.read_csv(out / "table1.csv")
+    cell = t1[(t1.model == "TD3-ERCI") & (t1.env == "reacher") & (t1.metric == "AS")]
+    assert len(cell) == 1 and 10 < cell["value"].iloc[0] < 20 and cell["n_seeds"].iloc[0] == 2
+    assert "TD3-ERCI-placebo" not in set(t1.model)
+    assert ("reacher", "TD3-ERCI-placebo") not in load_curves(tmp_path / "raw" / "quick", 10)
+    with pytest.raises(ValueError, match="unknown model td3-foo"):
+        model_name("td3", "foo")

@@ -87,8 +87,10 @@ def load_curves(root: Path, window: int) -> dict[tuple[str, str], list[np.ndarra
         df = load_episodes(run_dir)
         if len(df) == 0:
             continue
-        curves.setdefault((str(ids["env"]), model_name(str(ids["algo"]), str(ids["buffer"]))), []).append(
-            moving_average(df["return"].to_numpy(), window))
+        model = model_name(str(ids["algo"]), str(ids["buffer"]))
+        if model not in MODELS:  # placebo controls: drawn by erci.analysis.verdict_plots
+            continue
+        curves.setdefault((str(ids["env"]), model), []).append(moving_average(df["return"].to_numpy(), window))
     return curves
 
 
