@@ -73,7 +73,9 @@ def test_sigterm_to_the_process_group_checkpoints_and_resumes(tmp_path):
     """A scheduler signals every process of the job: the worker must not die first."""
     args = ["profile=smoke", "env=pendulum", "algo=td3", "profile.episodes=8", "env.max_episode_steps=40",
             "env.learning_starts=40", "logging.progress_bar=false", "profile.checkpoint_every=100",
-            "env.async_step=true"]
+            # one thread in both runs: with torch_threads=0 async_step leaves a core to its
+            # worker, and the thread count changes the float results (docs/reproducibility.md)
+            "torch_threads=1", "env.async_step=true"]
     out = tmp_path / "term"
     csv_path = out / "smoke/pendulum/td3-uniform/seed_0/episodes.csv"
     proc = subprocess.Popen([sys.executable, "-m", "erci.train", *args, f"results_dir={out}"], cwd=ROOT,
