@@ -13,7 +13,7 @@ SEEDS   ?= $(SEEDS_$(PROFILE))
 RESULTS ?= results
 REFERENCE := results/reference
 
-.PHONY: install test test-slow lint demo bench reproduce-table1 tables plots figure4 clean-venv
+.PHONY: install test test-slow test-slurm lint demo bench reproduce-table1 tables plots figure4 clean-venv
 
 $(STAMP): pyproject.toml requirements.lock
 	python3.11 -m venv .venv || python3 -m venv .venv
@@ -30,6 +30,12 @@ test: $(STAMP)
 
 test-slow: $(STAMP)
 	$(PY) -m pytest -q -m slow
+
+## The `slurm` tests on a throwaway single-node SLURM cluster (munge, mariadb + slurmdbd,
+## slurmctld, slurmd on 127.0.0.1, state in a temporary directory; stopped afterwards).
+## Installs the Debian packages when missing (needs root and apt). About 5-10 minutes.
+test-slurm: $(STAMP)
+	bash scripts/slurm/cluster.sh test
 
 lint: $(STAMP)
 	$(PY) -m ruff check erci tests scripts

@@ -21,13 +21,13 @@ from collections import deque
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from types import FrameType
 
 import numpy as np
 import torch
 from omegaconf import OmegaConf
 
 from erci import checkpoint as ckpt
+from erci import preemption
 from erci import numerics, provenance
 from erci.agents import TD3Agent
 from erci.config import (
@@ -106,34 +106,6 @@ def _versions(env_id: str) -> dict[str, str]:
         with contextlib.suppress(ImportError, AttributeError):
             out[mod] = str(__import__(mod).__version__)
     return out
-
-
-class _SignalFlag:
-    """Turns the first SIGTERM/SIGUSR1/SIGINT into a checkpoint at the episode's end;
-    a second SIGINT interrupts at once (the last periodic checkpoint still holds)."""
-
-    SIGNALS = (signal.SIGTERM, signal.SIGUSR1, signal.SIGINT)
-
-    def __init__(self) -> None:
-        self.signum: int | None = None
-        self._previous: dict[int, object] = {}
-
-    def __enter__(self) -> _SignalFlag:
-        for s in self.SIGNALS:
-            # Outside the main thread (some launchers) handlers cannot be set: run without.
-            with contextlib.suppress(ValueError):
-                self._previous[s] = signal.signal(s, self._handle)
-        return self
-
-    def _handle(self, signum: int, frame: FrameType | None) -> None:
-        if self.signum is not None and signum == signal.SIGINT:
-            raise KeyboardInterrupt
-        self.signum = signum
-        log.warning("received %s: will checkpoint at the end of this episode", signal.Signals(signum).name)
-
-    def __exit__(self, *exc: object) -> None:
-        for s, h in self._previous.items():
-            signal.signal(s, h)  # type: ignore[arg-type]
 
 
 def train(cfg: RunConfig, run_dir: Path | None = None,
@@ -247,8 +219,10 @@ def _train(cfg: RunConfig, run_dir: Path, provider_factory: ProviderFactory | No
     start = time.perf_counter() - counters.elapsed
     noise = cfg.algo.exploration_noise
     try:
-        with _SignalFlag() as stop:
+        with preemption.stop_requests() as stop:
             while counters.episode < total_episodes:
+                if stop.signum is not None:  # a signal during setup: nothing new to save
+                    raise Preempted(stop.signum)
                 ep = counters.episode
                 sampler.set_progress(ep, total_episodes)
                 obs, _ = env.reset(seed=episode_seed(cfg.seed, ep))
@@ -437,6 +411,7 @@ def _hydra_main() -> None:
 
     @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
     def main(raw: DictConfig) -> None:
+        preemption.install()  # from the first line: a signal during setup is not lost
         try:
             cfg = load_config(raw)
         except ConfigError as exc:
@@ -454,9 +429,8 @@ def _hydra_main() -> None:
             print(f"error: {exc}", file=sys.stderr)
             raise SystemExit(LOCKED_EXIT) from None
         except Preempted as exc:
-            print(f"{exc}: checkpoint saved in {run_dir}; run the same command again to resume",
-                  file=sys.stderr)
-            raise SystemExit(128 + exc.signum) from None
+            saved = "checkpoint saved in" if (run_dir / CHECKPOINT).exists() else "nothing to save yet in"
+            preemption.stop(exc.signum, f"{exc}: {saved} {run_dir}")
         print(f"results: {out / 'episodes.csv'}")
 
     main()

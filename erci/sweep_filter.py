@@ -1,0 +1,32 @@
+"""Which cells of a sweep are finished already, so that a launcher need not submit them."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+from erci.checkpoint import config_diff
+from erci.config import load_config, semantic_dict
+
+
+def finished_run(raw: DictConfig, cwd: Path) -> Path | None:
+    """The run directory of a composed cell config if that run is finished with this very
+    config, else None. A finished run made with another config is not "finished" here: its
+    job is submitted and refuses it with the keys that differ, as a local run would; with
+    ``overwrite=true`` every cell is retrained."""
+    from erci.train import SUMMARY, run_directory
+
+    cfg = load_config(raw)
+    if getattr(cfg, "overwrite", False):
+        return None
+    run_dir = run_directory(cfg)
+    if not run_dir.is_absolute():
+        run_dir = cwd / run_dir
+    saved = run_dir / "config.yaml"
+    if not (run_dir / SUMMARY).exists() or not saved.exists():
+        return None
+    recorded = OmegaConf.to_container(OmegaConf.load(saved))
+    if not isinstance(recorded, dict) or config_diff(recorded.get("config", {}), semantic_dict(cfg)):
+        return None
+    return run_dir
