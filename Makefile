@@ -9,11 +9,16 @@ SEEDS_smoke := 0
 SEEDS_quick := 0,1
 SEEDS_paper := 0,1,2,3,4
 SEEDS   ?= $(SEEDS_$(PROFILE))
-# Where a user's own runs, tables and figures go (git-ignored); the committed reference is results/reference.
+# Where a user's own runs, tables and figures go (git-ignored); the committed reference is
+# results/reference, changed only by `make update-reference`.
 RESULTS ?= results
 REFERENCE := results/reference
+# Extra overrides for the sweep, e.g. OVERRIDES="env=reacher" for one environment's cells.
+OVERRIDES ?=
+# PDFs carry no build date (matplotlib honours SOURCE_DATE_EPOCH): rebuilt figures are byte-equal.
+export SOURCE_DATE_EPOCH ?= 0
 
-.PHONY: install test test-slow test-slurm lint demo bench reproduce-table1 tables plots figure4 clean-venv
+.PHONY: install test test-slow test-slurm lint demo bench reproduce-table1 compare update-reference tables plots figure4 clean-venv
 
 $(STAMP): pyproject.toml requirements.lock
 	python3.11 -m venv .venv || python3 -m venv .venv
@@ -45,11 +50,26 @@ demo: $(STAMP)
 	$(PY) -m erci.train algo=td3 env=pendulum profile=smoke profile.name=demo profile.episodes=60 env.learning_starts=1000
 
 ## The paper's Table 1 grid at PROFILE (quick: ~1 h on 2 cores; paper: a cluster's job),
-## JOBS parallel workers; finished cells are skipped, interrupted ones resume. Then tables + plots.
+## JOBS parallel workers, into $(RESULTS)/raw/$(PROFILE) (git-ignored); finished cells are
+## skipped, interrupted ones resume. Then tables + plots of these runs, then how they compare
+## with the committed reference ($(REFERENCE)/raw/$(PROFILE)).
 reproduce-table1: $(STAMP)
 	$(PY) -m erci.train -m +experiment=table1 profile=$(PROFILE) seed=$(SEEDS) results_dir=$(RESULTS)/raw \
-		hydra/launcher=joblib hydra.launcher.n_jobs=$(JOBS)
-	$(MAKE) tables plots PROFILE=$(PROFILE)
+		hydra/launcher=joblib hydra.launcher.n_jobs=$(JOBS) $(OVERRIDES)
+	$(MAKE) tables plots compare PROFILE=$(PROFILE) RESULTS=$(RESULTS) SEEDS=$(SEEDS)
+
+## Which cells of $(RESULTS) equal the committed reference, which differ and by how much.
+compare: $(STAMP)
+	@if [ ! -d $(REFERENCE)/raw/$(PROFILE) ]; then \
+		echo "compare: no committed reference for PROFILE=$(PROFILE) ($(REFERENCE)/raw/$(PROFILE)); nothing to compare with"; \
+	else \
+		$(PY) -m erci.analysis.compare --runs $(RESULTS)/raw/$(PROFILE) --reference $(REFERENCE)/raw/$(PROFILE); \
+	fi
+
+## Make $(RESULTS)'s runs, tables and figures of PROFILE the committed reference (then review and commit).
+update-reference: $(STAMP)
+	$(PY) -m erci.reference --runs $(RESULTS)/raw/$(PROFILE) --tables $(RESULTS)/tables/$(PROFILE) \
+		--figures $(RESULTS)/figures/$(PROFILE) --reference $(REFERENCE) --profile $(PROFILE)
 
 ## Rebuild tables / figures from the runs on disk only.
 tables: $(STAMP)

@@ -1,0 +1,89 @@
+"""Replace the committed reference results of one profile with a user's own runs
+(``make update-reference``), explicitly: nothing else writes under results/reference/.
+
+Copied per run: the files the reference keeps (episodes.csv, config.yaml, summary.json,
+causal_records.jsonl); never checkpoints, models, logs, locks or Hydra's files. Every run
+must be finished: a reference with half-trained cells would compare as if they differed.
+
+    python -m erci.reference --runs results/raw/quick --tables results/tables/quick \\
+        --figures results/figures/quick --reference results/reference --profile quick
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+from pathlib import Path
+
+RUN_FILES = ("episodes.csv", "config.yaml", "summary.json", "causal_records.jsonl")
+SUMMARY = "summary.json"
+
+
+class ReferenceError(RuntimeError):
+    """The runs cannot become the reference; the message says which and why."""
+
+
+def run_dirs(runs: Path) -> list[Path]:
+    """Run directories under a profile's run root (those holding an episodes.csv)."""
+    return sorted(p.parent for p in runs.rglob("episodes.csv") if ".hydra" not in p.relative_to(runs).parts)
+
+
+def update(runs: Path, reference: Path, profile: str, tables: Path | None = None,
+           figures: Path | None = None) -> dict[str, int]:
+    """Replace ``reference/{raw,tables,figures}/<profile>`` with the given runs, tables and
+    figures; return how many runs and files were copied."""
+    cells = run_dirs(runs)
+    if not cells:
+        raise ReferenceError(f"no runs under {runs} (no episodes.csv found)")
+    unfinished = [str(c.relative_to(runs)) for c in cells if not (c / SUMMARY).exists()]
+    if unfinished:
+        raise ReferenceError(f"{len(unfinished)} run(s) under {runs} are not finished (no {SUMMARY}): "
+                             + ", ".join(unfinished[:5]) + (" ..." if len(unfinished) > 5 else ""))
+    for src, what in ((tables, "tables"), (figures, "figures")):
+        if src is not None and not src.is_dir():
+            raise ReferenceError(f"{what} directory {src} does not exist (build it with make {what})")
+    raw = reference / "raw" / profile
+    shutil.rmtree(raw, ignore_errors=True)
+    n_files = 0
+    for cell in cells:
+        dst = raw / cell.relative_to(runs)
+        dst.mkdir(parents=True, exist_ok=True)
+        for name in RUN_FILES:
+            if (cell / name).exists():
+                shutil.copyfile(cell / name, dst / name)
+                n_files += 1
+    for src, what in ((tables, "tables"), (figures, "figures")):
+        if src is None:
+            continue
+        dst = reference / what / profile
+        shutil.rmtree(dst, ignore_errors=True)
+        dst.mkdir(parents=True)
+        for f in sorted(src.iterdir()):
+            if f.is_file():
+                shutil.copyfile(f, dst / f.name)
+                n_files += 1
+    return {"runs": len(cells), "files": n_files}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m erci.reference", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--runs", type=Path, required=True, help="a profile's run root, e.g. results/raw/quick")
+    ap.add_argument("--reference", type=Path, default=Path("results/reference"))
+    ap.add_argument("--profile", required=True)
+    ap.add_argument("--tables", type=Path, help="the runs' tables (make tables), e.g. results/tables/quick")
+    ap.add_argument("--figures", type=Path, help="the runs' figures (make plots), e.g. results/figures/quick")
+    args = ap.parse_args(argv)
+    try:
+        n = update(args.runs, args.reference, args.profile, args.tables, args.figures)
+    except ReferenceError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(f"reference {args.reference} ({args.profile}): {n['runs']} runs, {n['files']} files from {args.runs}; "
+          f"review with `git status {args.reference}` / `git diff --stat {args.reference}`, then commit")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,60 @@
+"""`make update-reference` replaces one profile's committed reference with finished runs,
+copying only the files the reference keeps."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from erci.reference import ReferenceError, main, update
+
+
+def _run(root: Path, cell: str, finished: bool = True) -> Path:
+    d = root / cell
+    d.mkdir(parents=True)
+    (d / "episodes.csv").write_text(f"episode,return\n0,{len(cell)}\n")
+    (d / "config.yaml").write_text(f"config: {cell}\n")
+    for junk in ("checkpoint.pt", "final_model.pt", "train.log", ".lock"):
+        (d / junk).write_text("x")
+    if finished:
+        (d / "summary.json").write_text("{}")
+    return d
+
+
+def test_update_copies_the_reference_files_and_drops_old_cells(tmp_path):
+    runs, ref = tmp_path / "raw" / "quick", tmp_path / "reference"
+    _run(runs, "reacher/td3-uniform/seed_0")
+    _run(runs, "reacher/td3-erci/seed_0")
+    (runs.parent / ".hydra" / "quick").mkdir(parents=True)
+    stale = ref / "raw" / "quick" / "highway" / "ddpg-per" / "seed_9"
+    stale.mkdir(parents=True)
+    (stale / "episodes.csv").write_text("old")
+    other_profile = ref / "raw" / "paper" / "x" / "episodes.csv"
+    other_profile.parent.mkdir(parents=True)
+    other_profile.write_text("kept")
+    tables = tmp_path / "tables"
+    tables.mkdir()
+    (tables / "table1.csv").write_text("t")
+
+    n = update(runs, ref, "quick", tables=tables)
+    assert n == {"runs": 2, "files": 2 * 3 + 1}
+    cell = ref / "raw" / "quick" / "reacher" / "td3-erci" / "seed_0"
+    assert sorted(p.name for p in cell.iterdir()) == ["config.yaml", "episodes.csv", "summary.json"]
+    assert (cell / "episodes.csv").read_text() == "episode,return\n0,23\n"
+    assert not stale.exists() and other_profile.read_text() == "kept"
+    assert (ref / "tables" / "quick" / "table1.csv").read_text() == "t"
+
+
+def test_unfinished_runs_are_refused_and_nothing_changes(tmp_path, capsys):
+    runs, ref = tmp_path / "raw" / "quick", tmp_path / "reference"
+    _run(runs, "reacher/td3-uniform/seed_0")
+    _run(runs, "reacher/td3-uniform/seed_1", finished=False)
+    keep = ref / "raw" / "quick" / "a" / "episodes.csv"
+    keep.parent.mkdir(parents=True)
+    keep.write_text("old")
+    with pytest.raises(ReferenceError, match="seed_1"):
+        update(runs, ref, "quick")
+    assert keep.read_text() == "old"
+    assert main(["--runs", str(runs), "--reference", str(ref), "--profile", "quick"]) == 2
+    assert "not finished" in capsys.readouterr().err
