@@ -30,7 +30,7 @@ install: $(STAMP)
 
 ## The tests (default suite; slow tests are behind the `slow` marker).
 test: $(STAMP)
-	$(PY) -m ruff check erci tests scripts
+	$(PY) -m ruff check erci tests scripts hydra_plugins
 	$(PY) -m pytest -q
 
 test-slow: $(STAMP)
@@ -43,7 +43,7 @@ test-slurm: $(STAMP)
 	bash scripts/slurm/cluster.sh test
 
 lint: $(STAMP)
-	$(PY) -m ruff check erci tests scripts
+	$(PY) -m ruff check erci tests scripts hydra_plugins
 
 ## A short real training job: TD3 on Pendulum-v1 (about 2 minutes on 2 cores).
 demo: $(STAMP)

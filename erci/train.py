@@ -27,8 +27,7 @@ import torch
 from omegaconf import OmegaConf
 
 from erci import checkpoint as ckpt
-from erci import preemption
-from erci import numerics, provenance
+from erci import numerics, preemption, provenance
 from erci.agents import TD3Agent
 from erci.config import (
     ConfigError,
