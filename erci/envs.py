@@ -3,6 +3,7 @@ actions rescaled to [-1, 1], so agents and replay never see environment specific
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import functools
 import logging
@@ -74,11 +75,14 @@ def make_env(cfg: EnvConfig) -> gym.Env:
     return env
 
 
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGUSR1)
+
+
 def _worker_env(cfg: EnvConfig) -> gym.Env:
     """The worker's environment. Ctrl-C and a scheduler's SIGTERM/SIGUSR1 reach the whole
     process group; the worker ignores them so the learner can finish its episode, write the
     checkpoint and close the worker itself (it is a daemon: it dies with the learner)."""
-    for s in (signal.SIGINT, signal.SIGTERM, signal.SIGUSR1):
+    for s in _STOP_SIGNALS:
         signal.signal(s, signal.SIG_IGN)
     return make_env(cfg)
 
@@ -93,8 +97,17 @@ class SubprocessEnv:
     """
 
     def __init__(self, cfg: EnvConfig) -> None:
-        # spawn, not fork: the learner process holds torch's thread pools
-        self.vec = gym.vector.AsyncVectorEnv([functools.partial(_worker_env, cfg)], context="spawn")
+        # AsyncVectorEnv also calls the worker's factory once in this process, to read the
+        # spaces: keep the learner's own stop handlers (erci.preemption) in place
+        handlers = {s: signal.getsignal(s) for s in _STOP_SIGNALS}
+        try:
+            # spawn, not fork: the learner process holds torch's thread pools
+            self.vec = gym.vector.AsyncVectorEnv([functools.partial(_worker_env, cfg)], context="spawn")
+        finally:
+            for s, h in handlers.items():
+                if h is not None:
+                    with contextlib.suppress(ValueError):  # not the main thread: nothing was set
+                        signal.signal(s, h)
         self.observation_space = self.vec.single_observation_space
         self.action_space = self.vec.single_action_space
 
