@@ -30,9 +30,11 @@ config:
     temp_capacity: 200
     importance_sampling: false
     signed_strength: false
+    strength_scale: outcome_sd
+    strengths: causal
   env:
     name: intersection
-    id: intersection-v2
+    id: erci/intersection-v2
     family: highway
     learning_starts: 100
     max_episode_steps: null
@@ -41,6 +43,35 @@ config:
     async_step: false
     kwargs: {}
     highway_config:
+      destination: o1
+      observation:
+        type: Kinematics
+        vehicles_count: 5
+        features:
+        - presence
+        - x
+        - 'y'
+        - vx
+        - vy
+        - long_off
+        - lat_off
+        - ang_off
+        features_range:
+          x:
+          - -100
+          - 100
+          'y':
+          - -100
+          - 100
+          vx:
+          - -20
+          - 20
+          vy:
+          - -20
+          - 20
+        absolute: true
+        flatten: false
+        observe_intentions: false
       action:
         type: ContinuousAction
         steering_range:
@@ -72,7 +103,7 @@ config:
     penalty_discount: 1.0
     min_episodes: 10
   seed: 1
-run_dir: /work/main/results/raw/quick/intersection/td3-erci/seed_1
+run_dir: /work/sweeps/quick_raw/quick/intersection/td3-erci/seed_1
 episodes: 120
 learning_starts: 100
 versions:
@@ -80,6 +111,6 @@ versions:
   torch: 2.13.0+cpu
   numpy: 2.4.6
   gymnasium: 1.4.0
-  env_id: intersection-v2
+  env_id: erci/intersection-v2
   highway_env: 1.12.1
   mujoco: 4.0.1

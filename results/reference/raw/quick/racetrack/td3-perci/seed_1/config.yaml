@@ -30,6 +30,8 @@ config:
     temp_capacity: 400
     importance_sampling: false
     signed_strength: false
+    strength_scale: outcome_sd
+    strengths: causal
   env:
     name: racetrack
     id: racetrack-v1
@@ -68,7 +70,7 @@ config:
     penalty_discount: 1.0
     min_episodes: 10
   seed: 1
-run_dir: /work/main/results/raw/quick/racetrack/td3-perci/seed_1
+run_dir: /work/sweeps/quick_raw/quick/racetrack/td3-perci/seed_1
 episodes: 60
 learning_starts: 150
 versions:

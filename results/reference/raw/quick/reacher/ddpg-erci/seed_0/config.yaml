@@ -30,6 +30,8 @@ config:
     temp_capacity: 1500
     importance_sampling: false
     signed_strength: false
+    strength_scale: outcome_sd
+    strengths: causal
   env:
     name: reacher
     id: Reacher-v5
@@ -60,7 +62,7 @@ config:
     penalty_discount: 1.0
     min_episodes: 10
   seed: 0
-run_dir: /work/main/results/raw/quick/reacher/ddpg-erci/seed_0
+run_dir: /work/sweeps/quick_raw/quick/reacher/ddpg-erci/seed_0
 episodes: 150
 learning_starts: 1000
 versions:
