@@ -18,7 +18,7 @@ OVERRIDES ?=
 # PDFs carry no build date (matplotlib honours SOURCE_DATE_EPOCH): rebuilt figures are byte-equal.
 export SOURCE_DATE_EPOCH ?= 0
 
-.PHONY: install test test-slow test-slurm lint demo bench reproduce-table1 compare update-reference tables plots figure4 clean-venv
+.PHONY: install test test-slow test-slurm lint demo bench reproduce-table1 paper-protocol compare update-reference tables plots figure4 clean-venv
 
 $(STAMP): pyproject.toml requirements.lock
 	python3.11 -m venv .venv || python3 -m venv .venv
@@ -57,6 +57,18 @@ reproduce-table1: $(STAMP)
 	$(PY) -m erci.train -m +experiment=table1 profile=$(PROFILE) seed=$(SEEDS) results_dir=$(RESULTS)/raw \
 		hydra/launcher=joblib hydra.launcher.n_jobs=$(JOBS) $(OVERRIDES)
 	$(MAKE) tables plots compare PROFILE=$(PROFILE) RESULTS=$(RESULTS) SEEDS=$(SEEDS)
+
+## The paper's protocol where two cores allow (1000 episodes, seeds 0-4): the 8 models and
+## the ERCI placebo on PAPER_ENVS, one seed after another so that a partial sweep has every
+## model at its first seeds; resumable (finished cells are skipped). Highway: add
+## OVERRIDES=env.fast=true for highway-fast-v0. Finished cells go to the reference only by hand.
+PAPER_ENVS ?= reacher
+paper-protocol: $(STAMP)
+	for s in 0 1 2 3 4; do \
+		$(PY) -m erci.train -m +experiment=table1 profile=paper seed=$$s env=$(PAPER_ENVS) \
+			buffer=uniform,per,erci,perci,erci_placebo results_dir=$(RESULTS)/raw \
+			hydra/launcher=joblib hydra.launcher.n_jobs=$(JOBS) $(OVERRIDES) || exit $$?; \
+	done
 
 ## Which cells of $(RESULTS) equal the committed reference, which differ and by how much.
 compare: $(STAMP)
