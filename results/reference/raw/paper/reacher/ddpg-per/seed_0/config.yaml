@@ -1,0 +1,53 @@
+config:
+  algo:
+    name: ddpg
+    hidden_sizes:
+    - 256
+    - 256
+    actor_lr: 0.0003
+    critic_lr: 0.0003
+    gamma: 0.99
+    tau: 0.005
+    batch_size: 256
+    exploration_noise: 0.1
+    n_critics: 1
+    policy_delay: 1
+    target_noise: 0.0
+    target_noise_clip: 0.5
+    gradient_steps: 1
+    td_priority: max
+    batched_critics: true
+    fused_adam: true
+  buffer:
+    name: per
+    capacity: 1000000
+    alpha: 0.6
+    beta_start: 0.4
+    beta_end: 1.0
+    priority_eps: 1.0e-06
+  env:
+    name: reacher
+    id: Reacher-v5
+    family: gym
+    learning_starts: 1000
+    max_episode_steps: null
+    fast: false
+    fast_id: null
+    async_step: false
+    kwargs: {}
+    highway_config: {}
+  profile:
+    name: paper
+    episodes: 1000
+  seed: 0
+run_dir: /work/sweeps/raw/paper/reacher/ddpg-per/seed_0
+episodes: 1000
+learning_starts: 1000
+versions:
+  python: 3.11.7
+  torch: 2.13.0+cpu
+  numpy: 2.4.6
+  gymnasium: 1.4.0
+  env_id: Reacher-v5
+  highway_env: 1.12.1
+  mujoco: 4.0.1
