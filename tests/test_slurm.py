@@ -29,9 +29,11 @@ RUN = Path("smoke/pendulum/td3-uniform")
 # One CPU and 1 GB per job: both cells of the requeue test run at once on a 2-core node.
 SLURM = ["hydra/launcher=slurm", "hydra.launcher.partition=debug", "hydra.launcher.cpus_per_task=1",
          "hydra.launcher.mem_gb=1"]
-# Long enough (8,000 steps, ~1.7 CPU-minutes here) to outlast the first allocation of a
-# 3-minute job.
-EPISODES = 200
+# Long enough to outlast the first allocation of a 3-minute job (SLURM's warning comes
+# ~120 s in) on an idle machine too: 200 episodes (8,000 steps) took 59 s on an idle
+# 2-core machine and finished before the limit; 600 take ~3 CPU-minutes, ~4.5 min beside
+# the other two runs of the test.
+EPISODES = 600
 LONG = [f"profile.episodes={EPISODES}", "profile.checkpoint_every=20"]
 
 
