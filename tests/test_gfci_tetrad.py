@@ -1,8 +1,8 @@
 """Agreement with Tetrad's GFci (tetrad-port) on random graphs with hidden confounders.
 
-Runs only where tetrad-port is installed in some interpreter named by the environment
-variable ERCI_TETRAD_PYTHON (e.g. the venv that ../shared/tools/build_tetrad.sh builds);
-skipped otherwise, so CI never depends on it. scripts/compare_tetrad.py reports the same
+Runs only where tetrad-port (0.3.1, built from its sdist against Eigen 3.4; see
+docs/gfci.md) is installed in some interpreter named by the environment variable
+ERCI_TETRAD_PYTHON; skipped otherwise, so CI never depends on it. scripts/compare_tetrad.py reports the same
 measures on more graphs.
 """
 
