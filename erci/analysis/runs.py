@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import pandas as pd
 
-from erci.metrics import compute
+from erci.metrics import RunMetrics, compute
 
 MODEL_NAMES = {("ddpg", "uniform"): "DDPG", ("ddpg", "erci"): "DDPG-ERCI", ("td3", "uniform"): "TD3",
                ("td3", "erci"): "TD3-ERCI", ("ddpg", "per"): "DDPG-PER", ("ddpg", "perci"): "DDPG-PERCI",
@@ -55,9 +56,10 @@ def load_episodes(run_dir: Path) -> pd.DataFrame:
     return df
 
 
-def run_metrics(root: Path, window: int = 10) -> pd.DataFrame:
-    """One row per run: identifiers, completeness and AS/BS/SAS/SAS_steps/ACS."""
-    rows = []
+def scored_runs(root: Path, window: int = 10) -> Iterator[tuple[Path, dict[str, object], pd.DataFrame, RunMetrics]]:
+    """Every readable, non-empty run under ``root`` with its identifiers, episodes and
+    metrics; a directory that is not a run (or has no readable episodes.csv) is skipped
+    with a warning."""
     for run_dir in find_runs(root):
         try:
             ids = parse_run_dir(run_dir)
@@ -67,7 +69,13 @@ def run_metrics(root: Path, window: int = 10) -> pd.DataFrame:
             continue
         if df.empty:
             continue
-        m = compute(df["return"].to_numpy(), df["env_steps"].to_numpy(), window)
+        yield run_dir, ids, df, compute(df["return"].to_numpy(), df["env_steps"].to_numpy(), window)
+
+
+def run_metrics(root: Path, window: int = 10) -> pd.DataFrame:
+    """One row per run: identifiers, completeness and AS/BS/SAS/SAS_steps/ACS."""
+    rows = []
+    for run_dir, ids, df, m in scored_runs(root, window):
         rows.append({**ids, "model": model_name(str(ids["algo"]), str(ids["buffer"])),
                      "complete": (run_dir / "summary.json").exists(), **m.to_dict(),
                      "env_steps": int(df["env_steps"].iloc[-1]), "wall_time": float(df["wall_time"].iloc[-1]),

@@ -46,8 +46,8 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from erci.analysis.runs import ENVS, find_runs, load_episodes, parse_run_dir
-from erci.metrics import HIGHER_IS_BETTER, METRICS, compute
+from erci.analysis.runs import ENVS, scored_runs
+from erci.metrics import HIGHER_IS_BETTER, METRICS
 
 LEVEL = 0.95
 DEFAULT_REPS = 10_000
@@ -157,19 +157,10 @@ def load_runs(root: Path, window: int = 10) -> tuple[pd.DataFrame, pd.DataFrame]
     environment the normalisation's random floor (warm-up episodes) and its source."""
     rows, warm = [], []
     profiles: set[str] = set()
-    for run_dir in find_runs(root):
+    for run_dir, ids, df, m in scored_runs(root, window):
         if not (run_dir / "summary.json").exists():
             print(f"warning: {run_dir}: unfinished (no summary.json), left out", file=sys.stderr)
             continue
-        try:
-            ids = parse_run_dir(run_dir)
-            df = load_episodes(run_dir)
-        except ValueError as exc:
-            print(f"warning: skipping {exc}", file=sys.stderr)
-            continue
-        if df.empty:
-            continue
-        m = compute(df["return"].to_numpy(), df["env_steps"].to_numpy(), window)
         profiles.add(str(ids["profile"]))
         rows.append({"env": ids["env"], "arm": f"{ids['algo']}-{ids['buffer']}", "seed": ids["seed"],
                      **{k: getattr(m, k) for k in METRICS}, "episodes": m.episodes, "run_dir": str(run_dir)})
