@@ -95,3 +95,16 @@ def config_diff(saved: dict, current: dict, prefix: str = "") -> list[str]:
         elif a != b:
             diffs.append(f"{name}: saved {a!r}, now {b!r}")
     return diffs
+
+
+def recorded_config_diff(run_dir: Path, current: dict) -> list[str] | None:
+    """:func:`config_diff` of the config recorded in ``run_dir/config.yaml`` against
+    ``current``; None where the run directory records no config."""
+    from omegaconf import OmegaConf
+
+    path = Path(run_dir) / "config.yaml"
+    if not path.exists():
+        return None
+    recorded = OmegaConf.to_container(OmegaConf.load(path))
+    saved = recorded.get("config", {}) if isinstance(recorded, dict) else {}
+    return config_diff(saved if isinstance(saved, dict) else {}, current)

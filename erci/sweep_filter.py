@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
-from erci.checkpoint import config_diff
+from erci.checkpoint import recorded_config_diff
 from erci.config import load_config, semantic_dict
 
 
@@ -23,10 +23,6 @@ def finished_run(raw: DictConfig, cwd: Path) -> Path | None:
     run_dir = run_directory(cfg)
     if not run_dir.is_absolute():
         run_dir = cwd / run_dir
-    saved = run_dir / "config.yaml"
-    if not (run_dir / SUMMARY).exists() or not saved.exists():
-        return None
-    recorded = OmegaConf.to_container(OmegaConf.load(saved))
-    if not isinstance(recorded, dict) or config_diff(recorded.get("config", {}), semantic_dict(cfg)):
+    if not (run_dir / SUMMARY).exists() or recorded_config_diff(run_dir, semantic_dict(cfg)) != []:
         return None
     return run_dir

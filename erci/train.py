@@ -352,14 +352,12 @@ def _restore(run_dir: Path, semantic: dict, agent: TD3Agent, buffer: ReplayBuffe
 def _check_same_config(run_dir: Path, semantic: dict) -> None:
     """Refuse a run directory whose recorded config (finished, checkpointed or partial
     results alike) differs from this one's, naming the keys."""
-    saved_path = run_dir / "config.yaml"
-    if not saved_path.exists():
+    diffs = ckpt.recorded_config_diff(run_dir, semantic)
+    if diffs is None:
         if (run_dir / SUMMARY).exists():
             raise ckpt.CheckpointError(f"{run_dir} holds finished results but no config.yaml to check them "
                                        "against. " + RETRAIN_HINT)
         return
-    saved = OmegaConf.to_container(OmegaConf.load(saved_path)).get("config", {})  # type: ignore[union-attr]
-    diffs = ckpt.config_diff(saved, semantic)
     if diffs:
         raise ckpt.CheckpointError(f"{run_dir} holds results of a different config: " + "; ".join(diffs)
                                    + ". " + RETRAIN_HINT)
