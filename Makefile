@@ -18,7 +18,7 @@ OVERRIDES ?=
 # PDFs carry no build date (matplotlib honours SOURCE_DATE_EPOCH): rebuilt figures are byte-equal.
 export SOURCE_DATE_EPOCH ?= 0
 
-.PHONY: install test test-slow test-slurm lint demo bench reproduce-table1 paper-protocol compare update-reference tables plots figure4 clean-venv
+.PHONY: install test test-slow test-slurm lint demo bench reproduce-table1 paper-protocol compare update-reference add-reference tables plots figure4 clean-venv
 
 $(STAMP): pyproject.toml requirements.lock
 	python3.11 -m venv .venv || python3 -m venv .venv
@@ -82,6 +82,11 @@ compare: $(STAMP)
 update-reference: $(STAMP)
 	$(PY) -m erci.reference --runs $(RESULTS)/raw/$(PROFILE) --tables $(RESULTS)/tables/$(PROFILE) \
 		--figures $(RESULTS)/figures/$(PROFILE) --reference $(REFERENCE) --profile $(PROFILE)
+
+## Add $(RESULTS)'s finished runs of PROFILE to the committed reference, beside the cells there
+## (a long sweep's cells as they complete; unfinished ones are listed and left out).
+add-reference: $(STAMP)
+	$(PY) -m erci.reference --add --runs $(RESULTS)/raw/$(PROFILE) --reference $(REFERENCE) --profile $(PROFILE)
 
 ## Rebuild tables / figures from the runs on disk only.
 tables: $(STAMP)

@@ -1,17 +1,29 @@
-"""Replace the committed reference results of one profile with a user's own runs
-(``make update-reference``), explicitly: nothing else writes under results/reference/.
+"""Write a user's own runs into the committed reference results, explicitly: nothing
+else writes under results/reference/.
+
+Two modes:
+
+- replace (``make update-reference``): the profile's committed runs, tables and figures
+  are replaced by the given ones. Every run must be finished: a reference with
+  half-trained cells would compare as if they differed.
+- add (``--add``, ``make add-reference``): the *finished* runs are added to the profile's
+  committed runs, the unfinished ones are listed and left out, and nothing else changes.
+  This is how a long sweep's cells are committed as they complete. A cell that is already
+  committed with different files is refused (replace mode, or delete it first); one
+  committed with the same files is left as it is.
 
 Copied per run: the files the reference keeps (episodes.csv, config.yaml, summary.json,
-causal_records.jsonl); never checkpoints, models, logs, locks or Hydra's files. Every run
-must be finished: a reference with half-trained cells would compare as if they differed.
+causal_records.jsonl); never checkpoints, models, logs, locks or Hydra's files.
 
     python -m erci.reference --runs results/raw/quick --tables results/tables/quick \\
         --figures results/figures/quick --reference results/reference --profile quick
+    python -m erci.reference --add --runs results/raw/paper --profile paper
 """
 
 from __future__ import annotations
 
 import argparse
+import filecmp
 import shutil
 import sys
 from pathlib import Path
@@ -66,6 +78,45 @@ def update(runs: Path, reference: Path, profile: str, tables: Path | None = None
     return {"runs": len(cells), "files": n_files}
 
 
+def add(runs: Path, reference: Path, profile: str) -> dict[str, list[str]]:
+    """Copy the finished runs under ``runs`` into ``reference/raw/<profile>`` beside the
+    cells already there; return the cells ``added``, those ``same`` as committed and
+    those ``unfinished`` (left out). Refuses, before copying anything, a finished cell
+    that is committed with different files."""
+    cells = run_dirs(runs)
+    if not cells:
+        raise ReferenceError(f"no runs under {runs} (no episodes.csv found)")
+    raw = reference / "raw" / profile
+    out: dict[str, list[str]] = {"added": [], "same": [], "unfinished": []}
+    todo: list[tuple[Path, Path]] = []
+    conflicts: list[str] = []
+    for cell in cells:
+        rel = cell.relative_to(runs)
+        if not (cell / SUMMARY).exists():
+            out["unfinished"].append(str(rel))
+            continue
+        dst = raw / rel
+        names = [n for n in RUN_FILES if (cell / n).exists()]
+        if not dst.exists():
+            todo.append((cell, dst))
+            out["added"].append(str(rel))
+        elif sorted(p.name for p in dst.iterdir()) == sorted(names) and all(
+                filecmp.cmp(cell / n, dst / n, shallow=False) for n in names):
+            out["same"].append(str(rel))
+        else:
+            conflicts.append(str(rel))
+    if conflicts:
+        raise ReferenceError(f"{len(conflicts)} finished run(s) are committed under {raw} with other files: "
+                             + ", ".join(conflicts[:5]) + (" ..." if len(conflicts) > 5 else "")
+                             + "; delete those cells from the reference first, or use replace mode")
+    for cell, dst in todo:
+        dst.mkdir(parents=True, exist_ok=True)
+        for name in RUN_FILES:
+            if (cell / name).exists():
+                shutil.copyfile(cell / name, dst / name)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m erci.reference", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -74,7 +125,23 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--profile", required=True)
     ap.add_argument("--tables", type=Path, help="the runs' tables (make tables), e.g. results/tables/quick")
     ap.add_argument("--figures", type=Path, help="the runs' figures (make plots), e.g. results/figures/quick")
+    ap.add_argument("--add", action="store_true",
+                    help="add the finished runs to the committed ones (no tables or figures) instead of replacing")
     args = ap.parse_args(argv)
+    if args.add:
+        if args.tables or args.figures:
+            print("error: --add copies runs only; rebuild tables and figures with replace mode", file=sys.stderr)
+            return 2
+        try:
+            res = add(args.runs, args.reference, args.profile)
+        except ReferenceError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        print(f"reference {args.reference} ({args.profile}): added {len(res['added'])} finished run(s) from "
+              f"{args.runs}, {len(res['same'])} already committed, {len(res['unfinished'])} unfinished left out")
+        for rel in res["added"]:
+            print(f"  + {rel}")
+        return 0
     try:
         n = update(args.runs, args.reference, args.profile, args.tables, args.figures)
     except ReferenceError as exc:

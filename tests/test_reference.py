@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from erci.reference import ReferenceError, main, update
+from erci.reference import ReferenceError, add, main, update
 
 
 def _run(root: Path, cell: str, finished: bool = True) -> Path:
@@ -58,3 +58,41 @@ def test_unfinished_runs_are_refused_and_nothing_changes(tmp_path, capsys):
     assert keep.read_text() == "old"
     assert main(["--runs", str(runs), "--reference", str(ref), "--profile", "quick"]) == 2
     assert "not finished" in capsys.readouterr().err
+
+
+def test_add_keeps_committed_cells_and_leaves_unfinished_ones_out(tmp_path, capsys):
+    runs, ref = tmp_path / "raw" / "paper", tmp_path / "reference"
+    _run(runs, "reacher/td3-uniform/seed_0")
+    _run(runs, "reacher/td3-erci/seed_0", finished=False)
+    committed = ref / "raw" / "paper" / "reacher" / "ddpg-uniform" / "seed_0" / "episodes.csv"
+    committed.parent.mkdir(parents=True)
+    committed.write_text("kept")
+    tables = ref / "tables" / "paper" / "table1.csv"
+    tables.parent.mkdir(parents=True)
+    tables.write_text("t")
+
+    assert main(["--add", "--runs", str(runs), "--reference", str(ref), "--profile", "paper"]) == 0
+    out = capsys.readouterr().out
+    assert "added 1 finished run(s)" in out and "1 unfinished left out" in out
+    cell = ref / "raw" / "paper" / "reacher" / "td3-uniform" / "seed_0"
+    assert sorted(p.name for p in cell.iterdir()) == ["config.yaml", "episodes.csv", "summary.json"]
+    assert not (ref / "raw" / "paper" / "reacher" / "td3-erci").exists()
+    assert committed.read_text() == "kept" and tables.read_text() == "t"
+
+    # the same cells again: nothing to add, nothing changes
+    assert add(runs, ref, "paper") == {"added": [], "same": ["reacher/td3-uniform/seed_0"],
+                                       "unfinished": ["reacher/td3-erci/seed_0"]}
+
+
+def test_add_refuses_a_committed_cell_with_other_files_before_copying(tmp_path):
+    runs, ref = tmp_path / "raw" / "paper", tmp_path / "reference"
+    _run(runs, "reacher/td3-uniform/seed_0")
+    _run(runs, "reacher/td3-uniform/seed_1")
+    other = ref / "raw" / "paper" / "reacher" / "td3-uniform" / "seed_1"
+    other.mkdir(parents=True)
+    for name in ("episodes.csv", "config.yaml", "summary.json"):
+        (other / name).write_text("another run")
+    with pytest.raises(ReferenceError, match="seed_1"):
+        add(runs, ref, "paper")
+    assert not (ref / "raw" / "paper" / "reacher" / "td3-uniform" / "seed_0").exists()
+    assert (other / "episodes.csv").read_text() == "another run"
