@@ -6,20 +6,25 @@ the same update. Same settings for all (Reacher-v5, 256-256 MLPs, batch 256, lea
 gradient step per env step, Gaussian action noise 0.1, lr 3e-4, same torch thread count),
 run back to back in this process, alternating, several repetitions. Only the steps after
 learning starts are timed. Prints each repetition, the medians and the ratio ours / SB3,
+then where our training loop spends a step (action selection, env step, replay add, batch
+draw, batch gather, the update, priority update, everything else; medians over the reps),
 then a torch.profiler breakdown of one update (matmul kernels vs everything else) against
 the compute limit.
 
     .venv/bin/python scripts/bench_throughput.py [--steps 3000] [--reps 3] [--threads 1]
+    .venv/bin/python scripts/bench_throughput.py --loop-only [--reps 5]        # the loop breakdown
     .venv/bin/python scripts/bench_throughput.py --breakdown-only [--threads 2]   # profile of one update
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import statistics
 import sys
 import tempfile
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -52,6 +57,102 @@ f"env.learning_starts={LEARNING_STARTS}",
     start = df[df["env_steps"] == LEARNING_STARTS].iloc[0]
     end = df.iloc[-1]
     return float((end["env_steps"] - start["env_steps"]) / (end["wall_time"] - start["wall_time"]))
+
+
+# The loop's parts, in the order a step runs them: (label, owner, method). "env.step" is
+# timed on the environment instance the loop builds (erci.train.make_env's result).
+LOOP_PARTS = (("action selection", "agent", "act"), ("env step", "env", "step"),
+              ("replay add", "buffer", "add"), ("batch draw (sampler)", "buffer", "draw"),
+              ("batch gather (to tensors)", "buffer", "batch"), ("update", "agent", "update"),
+              ("priority update", "buffer", "update_priorities"))
+
+
+class LoopClock:
+    """Wall time per call of each part of the real training loop (erci.train), counted
+    from the first gradient step to the last; the rest of that window is "everything
+    else" (the loop's own Python: noise, clipping, bookkeeping, episode rows)."""
+
+    def __init__(self) -> None:
+        self.spent = {label: 0.0 for label, _, _ in LOOP_PARTS}
+        self.on = False
+        self.t_first = self.t_last = 0.0
+        self.updates = 0
+
+    def wrap(self, label: str, fn: Callable) -> Callable:
+        is_update = label == "update"
+
+        def timed(*args, **kwargs):
+            t = time.perf_counter()
+            if is_update and not self.on:
+                self.on, self.t_first = True, t
+            out = fn(*args, **kwargs)
+            t1 = time.perf_counter()
+            if self.on:
+                self.spent[label] += t1 - t
+            if is_update:
+                self.updates += 1
+                self.t_last = t1
+            return out
+        return timed
+
+    def per_step_ms(self) -> dict[str, float]:
+        window = self.t_last - self.t_first
+        out = {k: v / self.updates * 1e3 for k, v in self.spent.items()}
+        out["everything else"] = (window - sum(self.spent.values())) / self.updates * 1e3
+        out["step (total)"] = window / self.updates * 1e3
+        return out
+
+
+@contextlib.contextmanager
+def clocked_loop(clock: LoopClock) -> Iterator[None]:
+    """Patch the agent's, the replay buffer's and the environment's methods with
+    ``clock``'s timers for the duration (one call of ``train``)."""
+    import erci.train as train_mod
+    from erci.agents import TD3Agent
+    from erci.replay import ReplayBuffer
+
+    owners = {"agent": TD3Agent, "buffer": ReplayBuffer}
+    saved = [(owners[o], m, getattr(owners[o], m)) for _, o, m in LOOP_PARTS if o in owners]
+    make_env = train_mod.make_env
+
+    def timed_env(cfg):  # type: ignore[no-untyped-def]
+        env = make_env(cfg)
+        env.step = clock.wrap("env step", env.step)
+        return env
+
+    for label, owner, method in LOOP_PARTS:
+        if owner in owners:
+            setattr(owners[owner], method, clock.wrap(label, getattr(owners[owner], method)))
+    train_mod.make_env = timed_env
+    try:
+        yield
+    finally:
+        train_mod.make_env = make_env
+        for cls, method, fn in saved:
+            setattr(cls, method, fn)
+
+
+def loop_breakdown(steps: int, threads: int, reps: int) -> dict[str, float]:
+    """Medians over ``reps`` runs (seeds 0..reps-1) of :class:`LoopClock`'s ms per step for
+    our default TD3 on Reacher-v5, uniform replay."""
+    per: dict[str, list[float]] = {}
+    for rep in range(reps):
+        clock = LoopClock()
+        with clocked_loop(clock):
+            ours(steps, threads, rep)
+        for k, v in clock.per_step_ms().items():
+            per.setdefault(k, []).append(v)
+    return {k: statistics.median(v) for k, v in per.items()}
+
+
+def print_loop_breakdown(steps: int, threads: int, reps: int) -> None:
+    br = loop_breakdown(steps, threads, reps)
+    total = br["step (total)"]
+    print(f"\nwhere our loop spends a step (TD3, Reacher-v5, uniform, {threads} thread(s), "
+          f"{steps - LEARNING_STARTS} update steps, medians of {reps}):")
+    for k, v in br.items():
+        share = "" if k == "step (total)" else f"  {100 * v / total:5.1f} %"
+        print(f"  {k:26s} {v:6.3f} ms{share}")
 
 
 def sb3(steps: int, threads: int, seed: int) -> float:
@@ -156,7 +257,11 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=1, help="torch threads for both (default 1)")
     ap.add_argument("--breakdown-only", action="store_true",
                     help="only the profile of one update against the compute limit")
+    ap.add_argument("--loop-only", action="store_true", help="only where our training loop spends a step")
     args = ap.parse_args()
+    if args.loop_only:
+        print_loop_breakdown(args.steps, args.threads, args.reps)
+        return
     if args.breakdown_only:
         print_breakdown(args.threads)
         return
@@ -176,10 +281,14 @@ def main() -> None:
           f"{args.steps - LEARNING_STARTS} update steps each:")
     for k, v in med.items():
         print(f"  {k:13s} {v:7.1f} steps/s   ({1000 / v:.2f} ms/step)")
-    print(f"  ratio ours / sb3 = {m_ours / m_sb3:.2f}   (textbook path / sb3 = {med['ours-textbook'] / m_sb3:.2f})")
+    paired = [o / b for o, b in zip(res["ours"], res["sb3"], strict=True)]
+    print(f"  ratio ours / sb3 = {m_ours / m_sb3:.2f}   (textbook path / sb3 = {med['ours-textbook'] / m_sb3:.2f}); "
+          f"per rep (runs next to each other): {', '.join(f'{r:.2f}' for r in paired)}, "
+          f"median {statistics.median(paired):.2f}")
     gflops, limit = compute_limit_ms(args.threads)
     print(f"  256^3 matmul: {gflops:.0f} GFLOP/s -> compute limit {limit:.2f} ms/step ({1000 / limit:.0f} steps/s); "
           f"ours reaches {limit / (1000 / m_ours):.2f} of it")
+    print_loop_breakdown(args.steps, args.threads, args.reps)
     print_breakdown(args.threads)
 
 
