@@ -89,3 +89,82 @@ def test_lean_adam_steps_equal_torch_adam_bit_for_bit():
         for pa, pb in zip(a.parameters(), b.parameters(), strict=True):
             assert torch.equal(pa, pb)
     assert float(ref.state[next(a.parameters())]["step"]) == 6
+
+
+def _module_form_actor(self, obs: torch.Tensor) -> torch.Tensor:
+    """The actor as nn.Sequential computes it (ReLU modules, not in place)."""
+    return torch.tanh(self.net(obs))
+
+
+def _module_form_critics(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+    """EnsembleCritics through its layer modules, ReLU not in place."""
+    x = torch.cat([obs, act], dim=-1).unsqueeze(0).expand(self.n, -1, -1)
+    for i, layer in enumerate(self.layers):
+        x = layer(x)
+        if i < len(self.layers) - 1:
+            x = torch.nn.functional.relu(x)
+    return x.squeeze(-1)
+
+
+def _module_form_q1(self, obs: torch.Tensor, act: torch.Tensor, detach_params: bool = False) -> torch.Tensor:
+    x = torch.cat([obs, act], dim=-1)
+    for i, layer in enumerate(self.layers):
+        w, b = layer.weight[0], layer.bias[0]
+        if detach_params:
+            w, b = w.detach(), b.detach()
+        x = torch.addmm(b, x, w)
+        if i < len(self.layers) - 1:
+            x = torch.nn.functional.relu(x)
+    return x.squeeze(-1)
+
+
+@pytest.mark.parametrize("name", ["td3", "ddpg"])
+@pytest.mark.parametrize("threads", [1, 2])
+def test_direct_forwards_compute_the_module_form_update_bit_for_bit(name: str, threads: int, monkeypatch):
+    """The kernel-direct forwards with in-place ReLU (erci/agents/networks.py) give the same
+    updates, actions and parameters as the module form, bit for bit, at 1 and 2 threads."""
+    from erci.agents import networks
+
+    old_threads = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        def run(module_form: bool) -> tuple[list[np.ndarray], list[torch.Tensor]]:
+            with monkeypatch.context() as m:
+                if module_form:
+                    m.setattr(networks.Actor, "forward", _module_form_actor)
+                    m.setattr(networks.EnsembleCritics, "forward", _module_form_critics)
+                    m.setattr(networks.EnsembleCritics, "q1", _module_form_q1)
+                torch.manual_seed(0)
+                agent = TD3Agent(11, 3, AlgoConfig(name=name), torch.device("cpu"))
+                out = []
+                for step in range(6):
+                    batch = _batch(11, 3, seed=step)
+                    torch.manual_seed(100 + step)
+                    info = agent.update(batch)
+                    out += [info.td_abs, np.float64(info.critic_loss), agent.act(batch.obs[0].numpy())]
+                params = [p.detach().clone() for mod in (agent.actor, agent.critics, agent.actor_target,
+                                                         agent.critics_target) for p in mod.parameters()]
+            return out, params
+
+        ref_out, ref_params = run(module_form=True)
+        out, params = run(module_form=False)
+    finally:
+        torch.set_num_threads(old_threads)
+    for a, b in zip(ref_out, out, strict=True):
+        assert np.array_equal(a, b)
+    for p, q in zip(ref_params, params, strict=True):
+        assert torch.equal(p, q)
+
+
+def test_lean_adam_zero_grad_clears_the_grads():
+    from erci.agents.optim import LeanAdam
+
+    lin = torch.nn.Linear(3, 2)
+    opt = LeanAdam(lin.parameters(), lr=1e-3)
+    lin(torch.randn(4, 3)).sum().backward()
+    assert all(p.grad is not None for p in lin.parameters())
+    opt.zero_grad()
+    assert all(p.grad is None for p in lin.parameters())
+    lin(torch.randn(4, 3)).sum().backward()
+    opt.zero_grad(set_to_none=False)
+    assert all(p.grad is not None and not p.grad.any() for p in lin.parameters())

@@ -5,6 +5,13 @@ MLPs, the textbook form) and ``EnsembleCritics`` (the ``n`` critics' layers stac
 one batched matmul per layer, ``torch.baddbmm``), which is faster on small networks
 because it issues one kernel per layer instead of ``n``. ``algo.batched_critics`` picks
 one; a test checks that one update of both gives the same result to float tolerance.
+
+The forward passes call the kernels directly (no ``nn.Module`` call per layer) and apply
+ReLU in place on the fresh layer output: neither changes a bit of the result (the linear
+layers' backward needs their inputs, not their outputs, and ReLU's backward mask is the
+same read from its output), and they save the module dispatch and one allocation of an
+activation per layer, which at one thread is a measurable part of a TD3 step
+(``tests/test_fast_update.py`` checks both against the module form bit for bit).
 """
 
 from __future__ import annotations
@@ -32,9 +39,17 @@ class Actor(nn.Module):
     def __init__(self, obs_dim: int, act_dim: int, hidden: list[int]) -> None:
         super().__init__()
         self.net = mlp(obs_dim, hidden, act_dim)
+        # a plain list (the modules stay registered in self.net; deepcopy copies it along)
+        self._linears = [m for m in self.net if isinstance(m, nn.Linear)]
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return torch.tanh(self.net(obs))
+        x = obs
+        last = len(self._linears) - 1
+        for i, lin in enumerate(self._linears):
+            x = F.linear(x, lin.weight, lin.bias)
+            if i < last:
+                x = x.relu_()
+        return torch.tanh(x)
 
 
 class CriticList(nn.Module):
@@ -99,21 +114,23 @@ class EnsembleCritics(nn.Module):
 
     def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
         x = torch.cat([obs, act], dim=-1).unsqueeze(0).expand(self.n, -1, -1)
+        last = len(self.layers) - 1
         for i, layer in enumerate(self.layers):
-            x = layer(x)
-            if i < len(self.layers) - 1:
-                x = F.relu(x)
+            x = torch.baddbmm(layer.bias, x, layer.weight)
+            if i < last:
+                x = x.relu_()
         return x.squeeze(-1)
 
     def q1(self, obs: torch.Tensor, act: torch.Tensor, detach_params: bool = False) -> torch.Tensor:
         x = torch.cat([obs, act], dim=-1)
+        last = len(self.layers) - 1
         for i, layer in enumerate(self.layers):
             w, b = layer.weight[0], layer.bias[0]
             if detach_params:
                 w, b = w.detach(), b.detach()
             x = torch.addmm(b, x, w)
-            if i < len(self.layers) - 1:
-                x = F.relu(x)
+            if i < last:
+                x = x.relu_()
         return x.squeeze(-1)
 
     @torch.no_grad()

@@ -25,7 +25,13 @@ class LeanAdam:
         self._state: tuple[list[torch.Tensor], list[torch.Tensor], list[torch.Tensor]] | None = None
 
     def zero_grad(self, set_to_none: bool = True) -> None:
-        self.opt.zero_grad(set_to_none=set_to_none)
+        if not set_to_none:
+            self.opt.zero_grad(set_to_none=False)
+            return
+        # what Optimizer.zero_grad(set_to_none=True) does, without its per-call profiler
+        # hooks (it has no other effect on parameters without a grad hook)
+        for p in self.opt.param_groups[0]["params"]:
+            p.grad = None
 
     def step(self) -> None:
         group = self.opt.param_groups[0]

@@ -12,7 +12,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
-from torch import nn
 
 from erci.agents.networks import Actor, CriticList, EnsembleCritics
 from erci.agents.optim import LeanAdam
@@ -58,6 +57,10 @@ class TD3Agent:
             self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=self.cfg.actor_lr)
             self.critic_opt = torch.optim.Adam(self.critics.parameters(), lr=self.cfg.critic_lr)
         self.n_updates = 0
+        # (target, online) parameter lists for the Polyak step, gathered once: the
+        # parameters are updated in place, so these lists stay valid (also after loading)
+        self._polyak = [(list(self.actor_target.parameters()), list(self.actor.parameters())),
+                        (list(self.critics_target.parameters()), list(self.critics.parameters()))]
 
     @torch.inference_mode()
     def act(self, obs: np.ndarray) -> np.ndarray:
@@ -105,8 +108,8 @@ class TD3Agent:
             self.actor_opt.step()
             actor_loss_value = float(actor_loss.detach())
             with torch.no_grad():
-                soft_update(self.actor, self.actor_target, c.tau)
-                soft_update(self.critics, self.critics_target, c.tau)
+                for dst, src in self._polyak:
+                    torch._foreach_lerp_(dst, src, c.tau)
 
         # PER's priority for a TD3 sample: the larger of the twin critics' |TD errors|
         # (a transition is informative when either critic is wrong about it).
@@ -134,7 +137,3 @@ class TD3Agent:
         self.critic_opt.load_state_dict(state["critic_opt"])
         self.n_updates = int(state["n_updates"])
 
-
-def soft_update(src: nn.Module, dst: nn.Module, tau: float) -> None:
-    """dst <- tau * src + (1 - tau) * dst, in place."""
-    torch._foreach_lerp_(list(dst.parameters()), list(src.parameters()), tau)
