@@ -31,13 +31,15 @@ class EnvSpec:
     max_episode_steps: int | None
 
 
-def make_env(cfg: EnvConfig) -> gym.Env:
+def make_env(cfg: EnvConfig, array_observation: bool = True) -> gym.Env:
     """Create the environment described by ``cfg``.
 
     highway-env environments are configured through ``config=`` at construction (its
     ``configure`` replaces a top-level key whole, so the config files carry the full
     ``action`` dict). Deprecation warnings from highway-env are turned into errors
-    so an out-of-date version id cannot slip into a study unnoticed.
+    so an out-of-date version id cannot slip into a study unnoticed. Their kinematics
+    observation is computed without pandas (erci/highway_obs.py: the same numbers, bit for
+    bit); ``array_observation=False`` keeps the library's own, for comparisons.
     """
     env_id = cfg.fast_id if cfg.fast and cfg.fast_id else cfg.id
     kwargs: dict[str, Any] = dict(cfg.kwargs)
@@ -57,6 +59,10 @@ def make_env(cfg: EnvConfig) -> gym.Env:
     for w in caught:
         if "out of date" in str(w.message):
             raise ConfigError(f"invalid config key 'env.id': {env_id} is deprecated by its library: {w.message}")
+    if cfg.family == "highway" and array_observation:
+        from erci import highway_obs
+
+        highway_obs.install(env)
     if not isinstance(env.action_space, gym.spaces.Box):
         raise ConfigError(f"invalid config key 'env.id': {env_id} has a {type(env.action_space).__name__} action space; "
                          "DDPG/TD3 need continuous (Box) actions")

@@ -37,6 +37,41 @@ def test_env_builds_with_flat_obs_and_unit_actions(name: str):
     env.close()
 
 
+@pytest.mark.parametrize("overrides", [["env=highway"], ["env=intersection"],
+                                       ["env=intersection", "+env.highway_config.observation.order=shuffled"]])
+def test_array_observation_is_the_librarys_bit_for_bit(overrides: list[str]):
+    """erci/highway_obs.py: an environment built with and without the pandas-free kinematics
+    observation, stepped with the same random actions over several episodes (resets
+    included), gives the same observations, rewards and endings, bit for bit. Highway's
+    observation has no feature ranges configured (the library derives them from the road);
+    the shuffled order is covered too."""
+    from highway_env.envs.common.observation import KinematicObservation
+
+    from erci.highway_obs import ArrayKinematicObservation
+
+    cfg = compose_cfg(["profile=smoke", *overrides]).env
+    fast, stock = make_env(cfg), make_env(cfg, array_observation=False)
+    rng = np.random.default_rng(0)
+    steps, episodes = 0, 0
+    while steps < 60:
+        a, _ = fast.reset(seed=episodes)
+        b, _ = stock.reset(seed=episodes)
+        assert type(fast.unwrapped.observation_type) is ArrayKinematicObservation
+        assert type(stock.unwrapped.observation_type) is KinematicObservation
+        assert a.dtype == b.dtype == np.float32 and np.array_equal(a, b)
+        done = False
+        while not done:
+            action = rng.uniform(-1, 1, fast.action_space.shape).astype(np.float32)
+            ra, rb = fast.step(action), stock.step(action)
+            assert np.array_equal(ra[0], rb[0]) and ra[1:4] == rb[1:4]
+            done = bool(ra[2] or ra[3])
+            steps += 1
+        episodes += 1
+    assert episodes >= 2
+    fast.close()
+    stock.close()
+
+
 def test_highway_full_scale_id_is_highway_v0():
     cfg = compose_cfg(["profile=paper", "env=highway"])
     env = make_env(cfg.env)

@@ -1,0 +1,119 @@
+"""Where a highway-env step spends its time, and what the pandas-free observation saves.
+
+For each environment (as the training loop builds it, erci.envs.make_env), random
+actions from a fixed seed, episodes reset as they end: wall time per step split into the
+simulation (highway-env's ``_simulate``: the other vehicles' IDM/MOBIL behaviour and
+kinematics at the simulation frequency), the observation, the reward and the rest
+(wrappers, info, termination), once with the library's pandas ``KinematicObservation``
+and once with erci/highway_obs.py's array version (the same numbers, bit for bit;
+tests/test_envs.py). Runs alternate, medians over the repetitions, ratio in the same
+invocation.
+
+    .venv/bin/python scripts/bench_highway_step.py [--steps 300] [--reps 3] [--envs highway-fast,intersection]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+# name -> overrides of the study's configs (smoke profile: no episode cap of a profile)
+ENVS = {
+    "highway-fast": ["env=highway", "env.fast=true"],
+    "highway": ["env=highway", "env.fast=false"],
+    "intersection": ["env=intersection"],
+}
+PARTS = ("simulate", "observe", "reward")
+
+
+def _cfg(overrides: list[str]):  # type: ignore[no-untyped-def]
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from erci.config import load_config
+
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(Path(__file__).resolve().parents[1] / "conf"), version_base="1.3"):
+        return load_config(compose(config_name="config", overrides=["profile=smoke", *overrides]))
+
+
+def _timed(spent: dict[str, float], key: str, fn):  # type: ignore[no-untyped-def]
+    def timed(*args, **kwargs):  # type: ignore[no-untyped-def]
+        t = time.perf_counter()
+        out = fn(*args, **kwargs)
+        spent[key] += time.perf_counter() - t
+        return out
+    return timed
+
+
+def profile_steps(overrides: list[str], array_observation: bool, steps: int, seed: int) -> dict[str, float]:
+    """ms per step: total and the parts of :data:`PARTS` (the rest is total minus them)."""
+    from erci.envs import make_env
+
+    env = make_env(_cfg(overrides).env, array_observation=array_observation)
+    u = env.unwrapped
+    spent = dict.fromkeys(PARTS, 0.0)
+    u._simulate = _timed(spent, "simulate", u._simulate)
+    u._reward = _timed(spent, "reward", u._reward)
+    define_spaces = u.define_spaces
+
+    def define_spaces_timed() -> None:  # the observation object is rebuilt at every reset
+        define_spaces()
+        u.observation_type.observe = _timed(spent, "observe", u.observation_type.observe)
+
+    u.define_spaces = define_spaces_timed
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed)
+    total, n, episodes = 0.0, 0, 0
+    while n < steps:
+        t = time.perf_counter()
+        _, _, terminated, truncated, _ = env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
+        total += time.perf_counter() - t
+        n += 1
+        if terminated or truncated:
+            episodes += 1
+            before = dict(spent)  # reset's own observation is not a step's
+            env.reset(seed=seed + episodes)
+            spent.update(before)
+    env.close()
+    out = {k: v / n * 1e3 for k, v in spent.items()}
+    out["total"] = total / n * 1e3
+    out["rest"] = out["total"] - sum(out[k] for k in PARTS)
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--steps", type=int, default=300)
+    ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--envs", default="highway-fast,intersection", help=f"comma-separated, of {', '.join(ENVS)}")
+    args = ap.parse_args()
+    names = args.envs.split(",")
+    for name in names:
+        if name not in ENVS:
+            raise SystemExit(f"error: --envs: unknown environment {name!r} (known: {', '.join(ENVS)})")
+    for name in names:
+        res: dict[bool, list[dict[str, float]]] = {False: [], True: []}
+        for rep in range(args.reps):
+            for array in (False, True):
+                res[array].append(profile_steps(ENVS[name], array, args.steps, seed=rep))
+        print(f"\n{name} ({args.steps} steps, medians of {args.reps}), ms per step:")
+        print(f"  {'':28s} {'library (pandas)':>16s} {'array obs':>10s}")
+        med = {a: {k: statistics.median(r[k] for r in res[a]) for k in res[a][0]} for a in res}
+        for k in ("simulate", "observe", "reward", "rest", "total"):
+            print(f"  {k:28s} {med[False][k]:16.2f} {med[True][k]:10.2f}")
+        paired = [s["total"] / f["total"] for s, f in zip(res[False], res[True], strict=True)]
+        print(f"  step speed-up {med[False]['total'] / med[True]['total']:.2f}x "
+              f"(per rep {', '.join(f'{r:.2f}' for r in paired)}); the simulation is "
+              f"{100 * med[True]['simulate'] / med[True]['total']:.0f} % of a step with the array observation")
+
+
+if __name__ == "__main__":
+    main()
