@@ -102,6 +102,7 @@ bench: $(STAMP)
 	$(PY) scripts/bench_causal.py
 	$(PY) scripts/bench_memory.py
 	$(PY) scripts/bench_collect.py
+	$(PY) scripts/bench_highway_step.py
 
 clean-venv:
 	rm -rf .venv
