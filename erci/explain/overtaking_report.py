@@ -48,7 +48,7 @@ def explanation(record: dict, desc: dict[str, str], phases: dict[str, str], kind
         lines.append(f"- No directed path to the outcome: {', '.join(none)} (their transitions keep the mean weight; "
                      "a factor present in every instance carries no information, as the paper's F1).")
     for lat in record.get("latent", []):
-        lines.append(f"- `{lat}`: a latent confounder between the two factors; it carries no strength.")
+        lines.append(f"- `{lat}`: a hidden common cause of its two ends (no directed path between them); it carries no strength.")
     for n in record.get("notes", []):
         lines.append(f"- Temporal order: {n}.")
     return "\n".join(lines) + "\n"

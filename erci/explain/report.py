@@ -91,9 +91,14 @@ def summary_text(records: list[dict[str, Any]], config: dict[str, Any]) -> str:
         if nonzero:
             top = max(nonzero, key=lambda k: abs(nonzero[k]))
             paths = last.get("paths", {}).get(top, [])
-            via = " + ".join(" -> ".join(p["path"]) + f" ({p['strength']:+.3f})" for p in paths)
+            # the record keeps the strongest paths only; tau is the sum over all n_paths
+            n_all = last.get("n_paths", {}).get(top, len(paths))
+            listed = "; ".join(" -> ".join(p["path"]) + f" ({p['strength']:+.3f})" for p in paths)
+            via = (f"{n_all} directed path(s): {listed}" if n_all <= len(paths)
+                   else f"{n_all} directed paths, the {len(paths)} strongest: {listed}")
             direction = "raises" if nonzero[top] > 0 else "lowers"
-            lines.append(f"  {top} {direction} the return most: tau({top} -> R) = {nonzero[top]:+.3f} via {via}")
+            lines.append(f"  {top} {direction} the return most: tau({top} -> R) = {nonzero[top]:+.3f}, "
+                         f"the sum over {via}")
         else:
             lines.append("  No TSCF has a directed path to the return: all transitions keep equal weight.")
         for lat in last.get("latent", []):
