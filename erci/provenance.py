@@ -15,6 +15,7 @@ import ctypes
 import os
 import platform
 import re
+import subprocess
 from pathlib import Path
 from typing import Any
 
@@ -166,6 +167,29 @@ def fast_paths(cfg: Any) -> dict[str, Any]:
             "replay.sum_tree": "numba"}
 
 
+# What decides a run's results in the project's own tree (results/ and docs are not code).
+CODE_PATHS = ("erci", "conf", "hydra_plugins", "pyproject.toml", "requirements.lock")
+
+
+def code_version(root: Path | None = None) -> dict[str, Any]:
+    """The project's git commit and whether its code differs from it (``dirty``), for the
+    source tree this process imported ``erci`` from; ``None`` for both outside a git
+    checkout (an exported snapshot, a wheel) or without git."""
+    root = root or Path(__file__).resolve().parents[1]
+    out: dict[str, Any] = {"commit": None, "dirty": None, "root": str(root)}
+
+    def git(*args: str) -> str:
+        return subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True, check=True,
+                              timeout=10).stdout.strip()
+
+    try:
+        out["commit"] = git("rev-parse", "HEAD")
+        out["dirty"] = bool(git("status", "--porcelain", "--untracked-files=no", "--", *CODE_PATHS))
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return out
+
+
 def collect(cfg: Any = None, device: torch.device | None = None) -> dict[str, Any]:
     """Everything (beyond ``versions``) that decides this process's float results, as plain
     YAML-able values. Call it after the run's thread count is set."""
@@ -198,6 +222,7 @@ def collect(cfg: Any = None, device: torch.device | None = None) -> dict[str, An
         "env": {k: os.environ[k] for k in ENV_VARS if k in os.environ},
         "device": _device(dev),
         "fast_paths": fast_paths(cfg),
+        "code": code_version(),
     }
     return out
 

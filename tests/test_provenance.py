@@ -76,3 +76,25 @@ def test_signature_diff():
     b = {"cpu.model_name": "B", "libraries.torch": "2.13.0", "mkl.cbwr": "OFF"}
     assert provenance.signature_diff(a, b) == (["cpu.model_name: A != B"], ["mkl.cbwr"])
     assert provenance.signature_diff(a, a) == ([], ["mkl.cbwr"])
+
+
+def test_code_version_names_the_commit_and_whether_the_code_differs(tmp_path, tmp_path_factory):
+    import subprocess
+
+    def git(*args: str) -> str:
+        return subprocess.run(["git", "-C", str(tmp_path), *args], capture_output=True, text=True,
+                              check=True).stdout.strip()
+
+    (tmp_path / "erci").mkdir()
+    (tmp_path / "erci" / "a.py").write_text("x = 1\n")
+    git("init", "-q")
+    git("-c", "user.email=t@t", "-c", "user.name=t", "add", "erci")
+    git("-c", "user.email=t@t", "-c", "user.name=t", "commit", "-q", "-m", "c")
+    head = git("rev-parse", "HEAD")
+    assert provenance.code_version(tmp_path) == {"commit": head, "dirty": False, "root": str(tmp_path)}
+    (tmp_path / "results.csv").write_text("not code\n")
+    assert provenance.code_version(tmp_path)["dirty"] is False
+    (tmp_path / "erci" / "a.py").write_text("x = 2\n")
+    assert provenance.code_version(tmp_path) == {"commit": head, "dirty": True, "root": str(tmp_path)}
+    snapshot = tmp_path_factory.mktemp("snapshot")  # an exported tree: no git repository above it
+    assert provenance.code_version(snapshot) == {"commit": None, "dirty": None, "root": str(snapshot)}
