@@ -18,7 +18,7 @@ OVERRIDES ?=
 # PDFs carry no build date (matplotlib honours SOURCE_DATE_EPOCH): rebuilt figures are byte-equal.
 export SOURCE_DATE_EPOCH ?= 0
 
-.PHONY: install test test-slow test-slurm lint demo bench reproduce-table1 paper-protocol compare update-reference add-reference tables plots figure4 clean-venv
+.PHONY: install test test-slow test-slurm lint demo bench reproduce-table1 paper-protocol compare update-reference add-reference verdict tables plots figure4 clean-venv
 
 $(STAMP): pyproject.toml requirements.lock
 	python3.11 -m venv .venv || python3 -m venv .venv
@@ -87,6 +87,11 @@ update-reference: $(STAMP)
 ## (a long sweep's cells as they complete; unfinished ones are listed and left out).
 add-reference: $(STAMP)
 	$(PY) -m erci.reference --add --runs $(RESULTS)/raw/$(PROFILE) --reference $(REFERENCE) --profile $(PROFILE)
+
+## A verdict per claim (X-ERCI vs X, X-PERCI vs X-PER, ERCI vs its placebo) from PROFILE's runs;
+## e.g. `make verdict PROFILE=paper RESULTS=results/reference` for the committed paper cells.
+verdict: $(STAMP)
+	$(PY) -m erci.analysis.verdict --runs $(RESULTS)/raw/$(PROFILE) --out $(RESULTS)/tables/$(PROFILE)/verdict
 
 ## Rebuild tables / figures from the runs on disk only.
 tables: $(STAMP)
