@@ -40,7 +40,8 @@ class State:
     started: dict[str, float] = field(default_factory=dict)
     finished: dict[str, str] = field(default_factory=dict)  # cell -> COMPLETED / FAILED
     skipped: set[str] = field(default_factory=set)  # already complete when their job started
-    walls: list[float] = field(default_factory=list)  # seconds of each cell trained to its end
+    resumed: set[str] = field(default_factory=set)  # resumed from a checkpoint: their seconds are partial
+    walls: list[float] = field(default_factory=list)  # seconds of each cell trained from scratch to its end
     t0: float | None = None
 
     @property
@@ -108,9 +109,12 @@ def read_state(path: Path) -> State:
             st.started[cell] = float(ev["t"])
             if ev.get("complete"):
                 st.skipped.add(cell)
+            if ev.get("resumed"):
+                st.resumed.add(cell)
         elif kind == "end":
             st.finished[cell] = ev.get("status", "FAILED")
-            if ev.get("status") == "COMPLETED" and cell not in st.skipped and cell in st.started:
+            if (ev.get("status") == "COMPLETED" and cell in st.started and cell not in st.skipped
+                    and cell not in st.resumed):
                 st.walls.append(float(ev["t"]) - st.started[cell])
     return st
 
@@ -165,8 +169,9 @@ class SweepProgress(Callback):
     def on_job_start(self, config: DictConfig, **kwargs: Any) -> None:
         if config.hydra.mode != RunMode.MULTIRUN:
             return
+        complete, resumed = _run_state(config)
         _append(self._path(config), {"event": "start", "cell": _cell(config), "t": time.time(),
-                                     "complete": _complete(config)})
+                                     "complete": complete, "resumed": resumed})
 
     def on_job_end(self, config: DictConfig, job_return: Any, **kwargs: Any) -> None:
         if config.hydra.mode != RunMode.MULTIRUN:
@@ -182,16 +187,18 @@ class SweepProgress(Callback):
         log.info("%s%s", st.line().split(", ETA")[0], took)
 
 
-def _complete(config: DictConfig) -> bool:
-    """Whether the job's run directory held a finished run when the job started (it will
-    be skipped; its seconds say nothing about the time a cell takes)."""
+def _run_state(config: DictConfig) -> tuple[bool, bool]:
+    """Whether the job's run directory held a finished run when the job started (it will be
+    skipped) and whether it held a checkpoint (it will resume): the seconds of either say
+    nothing about the time a whole cell takes."""
     try:
         from erci.config import load_config
-        from erci.train import SUMMARY, run_directory
+        from erci.train import CHECKPOINT, SUMMARY, run_directory
 
-        return (run_directory(load_config(config)) / SUMMARY).exists()
+        run_dir = run_directory(load_config(config))
+        return (run_dir / SUMMARY).exists(), (run_dir / CHECKPOINT).exists()
     except Exception:  # a config the job itself will refuse, with its own message
-        return False
+        return False, False
 
 
 def main(argv: list[str] | None = None) -> int:

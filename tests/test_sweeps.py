@@ -90,11 +90,14 @@ def test_progress_eta_from_trained_cells_only(tmp_path):
              {"event": "start", "cell": "d", "t": 61.0, "complete": False},
              {"event": "end", "cell": "c", "t": 121.0, "status": "COMPLETED"},
              {"event": "start", "cell": "e", "t": 121.0, "complete": False},
-             {"event": "end", "cell": "e", "t": 122.0, "status": "FAILED"}]
+             {"event": "end", "cell": "e", "t": 122.0, "status": "FAILED"},
+             # resumed from a checkpoint: finished in 5 s, which is no cell's time
+             {"event": "start", "cell": "f", "t": 122.0, "complete": False, "resumed": True},
+             {"event": "end", "cell": "f", "t": 127.0, "status": "COMPLETED"}]
     path.write_text("".join(json.dumps(e) + "\n" for e in lines) + '{"event": "end", "ce')  # a line cut by a kill
     st = read_state(path)
-    assert (len(st.finished), st.running, st.failed, st.skipped) == (4, 1, 1, {"a"})
-    # 6 cells left at the mean of b and c (90 s), on 2 workers
-    assert st.walls == [60.0, 120.0] and st.eta_s() == 6 * 90.0 / 2
-    assert st.line() == "sweep: 4/10 cells finished (1 already complete, 1 failed), 1 running, ETA 4.5 min " \
+    assert (len(st.finished), st.running, st.failed, st.skipped, st.resumed) == (5, 1, 1, {"a"}, {"f"})
+    # 5 cells left at the mean of b and c (90 s), on 2 workers
+    assert st.walls == [60.0, 120.0] and st.eta_s() == 5 * 90.0 / 2
+    assert st.line() == "sweep: 5/10 cells finished (1 already complete, 1 failed), 1 running, ETA 3.8 min " \
                         "(mean 1.5 min per trained cell)"
