@@ -88,10 +88,12 @@ update-reference: $(STAMP)
 add-reference: $(STAMP)
 	$(PY) -m erci.reference --add --runs $(RESULTS)/raw/$(PROFILE) --reference $(REFERENCE) --profile $(PROFILE)
 
-## A verdict per claim (X-ERCI vs X, X-PERCI vs X-PER, ERCI vs its placebo) from PROFILE's runs;
-## e.g. `make verdict PROFILE=paper RESULTS=results/reference` for the committed paper cells.
+## A verdict per claim (X-ERCI vs X, X-PERCI vs X-PER, ERCI vs its placebo) from PROFILE's runs
+## into $(RESULTS)/tables/PROFILE/verdict; VERDICT_RUNS=results/reference/raw/paper reads the
+## committed paper cells instead (the output still goes to your results, never the reference).
+VERDICT_RUNS ?= $(RESULTS)/raw/$(PROFILE)
 verdict: $(STAMP)
-	$(PY) -m erci.analysis.verdict --runs $(RESULTS)/raw/$(PROFILE) --out $(RESULTS)/tables/$(PROFILE)/verdict
+	$(PY) -m erci.analysis.verdict --runs $(VERDICT_RUNS) --out $(RESULTS)/tables/$(PROFILE)/verdict
 
 ## Rebuild tables / figures from the runs on disk only.
 tables: $(STAMP)

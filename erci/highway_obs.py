@@ -18,6 +18,7 @@ every reset, so :func:`install` hooks its ``define_spaces``.
 
 from __future__ import annotations
 
+import types
 from typing import Any
 
 import numpy as np
@@ -41,7 +42,9 @@ class ArrayKinematicObservation(KinematicObservation):
             origin = ego if not self.absolute else None
             rows += [v.to_dict(origin, observe_intentions=self.observe_intentions)
                      for v in close[-self.vehicles_count + 1:]]
-        obs = np.array([[row[f] for f in self.features] for row in rows], dtype=np.float64)
+        # a feature an object lacks (obstacles have no heading or lane offsets) is NaN, as
+        # pandas makes it when it aligns the records
+        obs = np.array([[row.get(f, np.nan) for f in self.features] for row in rows], dtype=np.float64)
         if self.normalize:
             if not self.features_range:
                 # the library derives the default ranges from the road on first use
@@ -68,11 +71,12 @@ def install(env: Any) -> None:
     """Make a highway-env environment (its ``unwrapped``) use :class:`ArrayKinematicObservation`
     now and after every reset."""
     unwrapped = env.unwrapped
-    define_spaces = unwrapped.define_spaces
-
-    def define_spaces_then_swap() -> None:
-        define_spaces()
-        _swap(unwrapped.observation_type)
-
-    unwrapped.define_spaces = define_spaces_then_swap
+    # a method bound to the instance (not a closure over it): highway-env deep-copies
+    # environments (planners, simplify()), and a copy must rebuild its own spaces
+    unwrapped.define_spaces = types.MethodType(_define_spaces_then_swap, unwrapped)
     _swap(unwrapped.observation_type)
+
+
+def _define_spaces_then_swap(self: Any) -> None:
+    type(self).define_spaces(self)
+    _swap(self.observation_type)

@@ -172,19 +172,24 @@ CODE_PATHS = ("erci", "conf", "hydra_plugins", "pyproject.toml", "requirements.l
 
 
 def code_version(root: Path | None = None) -> dict[str, Any]:
-    """The project's git commit and whether its code differs from it (``dirty``), for the
-    source tree this process imported ``erci`` from; ``None`` for both outside a git
-    checkout (an exported snapshot, a wheel) or without git."""
-    root = root or Path(__file__).resolve().parents[1]
+    """The project's git commit and whether its code differs from it (``dirty``: a tracked
+    code file changed or an untracked one not ignored), for the source tree this process
+    imported ``erci`` from; ``None`` for both when that tree is not the top of a git
+    checkout (an exported snapshot, a wheel, a copy inside another repository) or without
+    git. A resumed run records the commit of its last start."""
+    root = (root or Path(__file__).resolve().parents[1]).resolve()
     out: dict[str, Any] = {"commit": None, "dirty": None, "root": str(root)}
 
     def git(*args: str) -> str:
-        return subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True, check=True,
-                              timeout=10).stdout.strip()
+        # --no-optional-locks: never take the index lock a developer's git command may need
+        return subprocess.run(["git", "--no-optional-locks", "-C", str(root), *args], capture_output=True,
+                              text=True, check=True, timeout=10).stdout.strip()
 
     try:
+        if Path(git("rev-parse", "--show-toplevel")).resolve() != root:
+            return out
         out["commit"] = git("rev-parse", "HEAD")
-        out["dirty"] = bool(git("status", "--porcelain", "--untracked-files=no", "--", *CODE_PATHS))
+        out["dirty"] = bool(git("status", "--porcelain", "--", *CODE_PATHS))
     except (OSError, subprocess.SubprocessError):
         pass
     return out

@@ -23,10 +23,14 @@ causal_records.jsonl); never checkpoints, models, logs, locks or Hydra's files.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import filecmp
+import os
 import shutil
 import sys
 from pathlib import Path
+
+from erci.runlock import RunLocked, run_lock
 
 RUN_FILES = ("episodes.csv", "config.yaml", "summary.json", "causal_records.jsonl")
 SUMMARY = "summary.json"
@@ -81,11 +85,16 @@ def update(runs: Path, reference: Path, profile: str, tables: Path | None = None
 def add(runs: Path, reference: Path, profile: str) -> dict[str, list[str]]:
     """Copy the finished runs under ``runs`` into ``reference/raw/<profile>`` beside the
     cells already there; return the cells ``added``, those ``same`` as committed and
-    those ``unfinished`` (left out). Refuses, before copying anything, a finished cell
-    that is committed with different files."""
+    those ``unfinished`` (left out; a run whose directory is locked by a training process
+    counts as unfinished). Refuses, before copying anything, a finished cell that is
+    committed with different files. Each cell is copied whole or not at all (into a
+    ``.partial`` folder renamed into place), under the run's lock, so a sweep that
+    retrains it meanwhile cannot mix two runs' files."""
     cells = run_dirs(runs)
     if not cells:
         raise ReferenceError(f"no runs under {runs} (no episodes.csv found)")
+    if runs.resolve() in {c.resolve() for c in cells}:
+        raise ReferenceError(f"{runs} is a run directory; --runs takes a profile's run root, e.g. results/raw/paper")
     raw = reference / "raw" / profile
     out: dict[str, list[str]] = {"added": [], "same": [], "unfinished": []}
     todo: list[tuple[Path, Path]] = []
@@ -99,8 +108,7 @@ def add(runs: Path, reference: Path, profile: str) -> dict[str, list[str]]:
         names = [n for n in RUN_FILES if (cell / n).exists()]
         if not dst.exists():
             todo.append((cell, dst))
-            out["added"].append(str(rel))
-        elif sorted(p.name for p in dst.iterdir()) == sorted(names) and all(
+        elif dst.is_dir() and sorted(p.name for p in dst.iterdir()) == sorted(names) and all(
                 filecmp.cmp(cell / n, dst / n, shallow=False) for n in names):
             out["same"].append(str(rel))
         else:
@@ -110,10 +118,30 @@ def add(runs: Path, reference: Path, profile: str) -> dict[str, list[str]]:
                              + ", ".join(conflicts[:5]) + (" ..." if len(conflicts) > 5 else "")
                              + "; delete those cells from the reference first, or use replace mode")
     for cell, dst in todo:
-        dst.mkdir(parents=True, exist_ok=True)
-        for name in RUN_FILES:
-            if (cell / name).exists():
-                shutil.copyfile(cell / name, dst / name)
+        rel = str(cell.relative_to(runs))
+        partial = dst.with_name(dst.name + ".partial")
+        try:
+            with run_lock(cell):
+                if not (cell / SUMMARY).exists():  # retrained (overwrite=true) since the check
+                    out["unfinished"].append(rel)
+                    continue
+                shutil.rmtree(partial, ignore_errors=True)
+                partial.mkdir(parents=True)
+                for name in RUN_FILES:
+                    if (cell / name).exists():
+                        shutil.copyfile(cell / name, partial / name)
+                os.replace(partial, dst)
+        except RunLocked:
+            out["unfinished"].append(rel)
+            continue
+        except OSError as exc:
+            shutil.rmtree(partial, ignore_errors=True)
+            with contextlib.suppress(OSError):
+                os.removedirs(partial.parent)  # the folders made for it, up to the first non-empty one
+            done = ", ".join(out["added"]) or "none"
+            raise ReferenceError(f"copying {rel} into {dst} failed ({exc}); nothing of it was added; "
+                                 f"cells added before it: {done}") from exc
+        out["added"].append(rel)
     return out
 
 
@@ -141,6 +169,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{args.runs}, {len(res['same'])} already committed, {len(res['unfinished'])} unfinished left out")
         for rel in res["added"]:
             print(f"  + {rel}")
+        for rel in res["unfinished"]:
+            print(f"  - {rel} (not finished: left out)")
         return 0
     try:
         n = update(args.runs, args.reference, args.profile, args.tables, args.figures)

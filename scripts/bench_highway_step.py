@@ -4,7 +4,7 @@ For each environment (as the training loop builds it, erci.envs.make_env), rando
 actions from a fixed seed, episodes reset as they end: wall time per step split into the
 simulation (highway-env's ``_simulate``: the other vehicles' IDM/MOBIL behaviour and
 kinematics at the simulation frequency), the observation, the reward and the rest
-(wrappers, info, termination), once with the library's pandas ``KinematicObservation``
+(wrappers, info with its per-term rewards, termination; "reward" is ``_reward``), once with the library's pandas ``KinematicObservation``
 and once with erci/highway_obs.py's array version (the same numbers, bit for bit;
 tests/test_envs.py). Runs alternate, medians over the repetitions, ratio in the same
 invocation.
@@ -71,6 +71,7 @@ def profile_steps(overrides: list[str], array_observation: bool, steps: int, see
     u.define_spaces = define_spaces_timed
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
+    spent.update(dict.fromkeys(PARTS, 0.0))  # the first reset's observation is not a step's
     total, n, episodes = 0.0, 0, 0
     while n < steps:
         t = time.perf_counter()

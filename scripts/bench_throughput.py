@@ -89,9 +89,9 @@ class LoopClock:
             t1 = time.perf_counter()
             if self.on:
                 self.spent[label] += t1 - t
+                self.t_last = t1  # the window ends with the last timed call (the last priority update)
             if is_update:
                 self.updates += 1
-                self.t_last = t1
             return out
         return timed
 

@@ -72,6 +72,23 @@ def test_array_observation_is_the_librarys_bit_for_bit(overrides: list[str]):
     stock.close()
 
 
+def test_array_observation_survives_a_deepcopy_of_the_environment():
+    """highway-env deep-copies environments (its planners, simplify()): a copy's reset must
+    rebuild the copy's own observation, array-based, and leave the original's alone."""
+    import copy
+
+    from erci.highway_obs import ArrayKinematicObservation
+
+    env = make_env(compose_cfg(["profile=smoke", "env=highway"]).env)
+    env.reset(seed=0)
+    original = env.unwrapped.observation_type
+    twin = copy.deepcopy(env.unwrapped)
+    twin.reset(seed=1)
+    assert env.unwrapped.observation_type is original
+    assert type(twin.observation_type) is ArrayKinematicObservation and twin.observation_type.env is twin
+    env.close()
+
+
 def test_highway_full_scale_id_is_highway_v0():
     cfg = compose_cfg(["profile=paper", "env=highway"])
     env = make_env(cfg.env)

@@ -94,7 +94,13 @@ def test_code_version_names_the_commit_and_whether_the_code_differs(tmp_path, tm
     assert provenance.code_version(tmp_path) == {"commit": head, "dirty": False, "root": str(tmp_path)}
     (tmp_path / "results.csv").write_text("not code\n")
     assert provenance.code_version(tmp_path)["dirty"] is False
+    (tmp_path / "erci" / "new.py").write_text("y = 1\n")  # untracked code counts
+    assert provenance.code_version(tmp_path)["dirty"] is True
+    (tmp_path / "erci" / "new.py").unlink()
     (tmp_path / "erci" / "a.py").write_text("x = 2\n")
     assert provenance.code_version(tmp_path) == {"commit": head, "dirty": True, "root": str(tmp_path)}
+    inner = tmp_path / "vendored"  # a tree inside another repository is not that repository's commit
+    inner.mkdir()
+    assert provenance.code_version(inner)["commit"] is None
     snapshot = tmp_path_factory.mktemp("snapshot")  # an exported tree: no git repository above it
     assert provenance.code_version(snapshot) == {"commit": None, "dirty": None, "root": str(snapshot)}

@@ -96,3 +96,28 @@ def test_add_refuses_a_committed_cell_with_other_files_before_copying(tmp_path):
         add(runs, ref, "paper")
     assert not (ref / "raw" / "paper" / "reacher" / "td3-uniform" / "seed_0").exists()
     assert (other / "episodes.csv").read_text() == "another run"
+
+
+def test_add_copies_each_cell_whole_or_not_at_all(tmp_path):
+    runs, ref = tmp_path / "raw" / "paper", tmp_path / "reference"
+    _run(runs, "reacher/td3-erci/seed_0")
+    broken = _run(runs, "reacher/td3-uniform/seed_0")
+    (broken / "causal_records.jsonl").mkdir()  # copying it fails (a directory, not a file)
+    with pytest.raises(ReferenceError, match=r"td3-uniform/seed_0.*nothing of it was added.*td3-erci/seed_0"):
+        add(runs, ref, "paper")
+    raw = ref / "raw" / "paper" / "reacher"
+    assert sorted(p.name for p in raw.iterdir()) == ["td3-erci"]  # the cell before it, whole; no .partial
+
+
+def test_add_leaves_out_a_run_a_process_is_training_and_refuses_a_run_directory(tmp_path):
+    from erci.runlock import run_lock
+
+    runs, ref = tmp_path / "raw" / "paper", tmp_path / "reference"
+    busy = _run(runs, "reacher/td3-erci/seed_0")
+    _run(runs, "reacher/td3-uniform/seed_0")
+    with run_lock(busy):  # e.g. retrained with overwrite=true right now
+        res = add(runs, ref, "paper")
+    assert res["added"] == ["reacher/td3-uniform/seed_0"] and res["unfinished"] == ["reacher/td3-erci/seed_0"]
+    assert not (ref / "raw" / "paper" / "reacher" / "td3-erci").exists()
+    with pytest.raises(ReferenceError, match="is a run directory"):
+        add(busy, ref, "paper")

@@ -95,7 +95,8 @@ def summary_text(records: list[dict[str, Any]], config: dict[str, Any]) -> str:
             n_all = last.get("n_paths", {}).get(top, len(paths))
             listed = "; ".join(" -> ".join(p["path"]) + f" ({p['strength']:+.3f})" for p in paths)
             via = (f"{n_all} directed path(s): {listed}" if n_all <= len(paths)
-                   else f"{n_all} directed paths, the {len(paths)} strongest: {listed}")
+                   else f"{n_all} directed paths, of which the record keeps {len(paths)} (the strongest, "
+                        f"and the direct edge): {listed}")
             direction = "raises" if nonzero[top] > 0 else "lowers"
             lines.append(f"  {top} {direction} the return most: tau({top} -> R) = {nonzero[top]:+.3f}, "
                          f"the sum over {via}")
