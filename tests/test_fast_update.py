@@ -121,9 +121,11 @@ def _module_form_q1(self, obs: torch.Tensor, act: torch.Tensor, detach_params: b
 @pytest.mark.parametrize("name", ["td3", "ddpg"])
 @pytest.mark.parametrize("threads", [1, 2])
 def test_direct_forwards_compute_the_module_form_update_bit_for_bit(name: str, threads: int, monkeypatch):
-    """The kernel-direct forwards with in-place ReLU (erci/agents/networks.py) give the same
-    updates, actions and parameters as the module form, bit for bit, at 1 and 2 threads."""
+    """The kernel-direct forwards with in-place ReLU (erci/agents/networks.py) and LeanAdam's
+    direct zero_grad give the same updates, actions and parameters as the module form and
+    Optimizer.zero_grad, bit for bit, at 1 and 2 threads."""
     from erci.agents import networks
+    from erci.agents.optim import LeanAdam
 
     old_threads = torch.get_num_threads()
     torch.set_num_threads(threads)
@@ -134,6 +136,9 @@ def test_direct_forwards_compute_the_module_form_update_bit_for_bit(name: str, t
                     m.setattr(networks.Actor, "forward", _module_form_actor)
                     m.setattr(networks.EnsembleCritics, "forward", _module_form_critics)
                     m.setattr(networks.EnsembleCritics, "q1", _module_form_q1)
+                    # and the optimizer's own zero_grad instead of LeanAdam's direct one
+                    m.setattr(LeanAdam, "zero_grad",
+                              lambda self, set_to_none=True: self.opt.zero_grad(set_to_none=set_to_none))
                 torch.manual_seed(0)
                 agent = TD3Agent(11, 3, AlgoConfig(name=name), torch.device("cpu"))
                 out = []
