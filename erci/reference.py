@@ -7,7 +7,8 @@ Two modes:
   are replaced by the given ones. Every run must be finished: a reference with
   half-trained cells would compare as if they differed.
 - add (``--add``, ``make add-reference``): the *finished* runs are added to the profile's
-  committed runs, the unfinished ones are listed and left out, and nothing else changes.
+  committed runs, the unfinished ones are listed and left out, and nothing else changes
+  unless ``--tables`` / ``--figures`` are given (then those replace the profile's).
   This is how a long sweep's cells are committed as they complete. A cell that is already
   committed with different files is refused (replace mode, or delete it first); one
   committed with the same files is left as it is.
@@ -56,9 +57,7 @@ def update(runs: Path, reference: Path, profile: str, tables: Path | None = None
     if unfinished:
         raise ReferenceError(f"{len(unfinished)} run(s) under {runs} are not finished (no {SUMMARY}): "
                              + ", ".join(unfinished[:5]) + (" ..." if len(unfinished) > 5 else ""))
-    for src, what in ((tables, "tables"), (figures, "figures")):
-        if src is not None and not src.is_dir():
-            raise ReferenceError(f"{what} directory {src} does not exist (build it with make {what})")
+    _check_outputs(tables, figures)
     raw = reference / "raw" / profile
     shutil.rmtree(raw, ignore_errors=True)
     n_files = 0
@@ -69,6 +68,20 @@ def update(runs: Path, reference: Path, profile: str, tables: Path | None = None
             if (cell / name).exists():
                 shutil.copyfile(cell / name, dst / name)
                 n_files += 1
+    n_files += _replace_outputs(reference, profile, tables, figures)
+    return {"runs": len(cells), "files": n_files}
+
+
+def _check_outputs(tables: Path | None, figures: Path | None) -> None:
+    for src, what in ((tables, "tables"), (figures, "figures")):
+        if src is not None and not src.is_dir():
+            raise ReferenceError(f"{what} directory {src} does not exist (build it with make {what})")
+
+
+def _replace_outputs(reference: Path, profile: str, tables: Path | None, figures: Path | None) -> int:
+    """Replace ``reference/{tables,figures}/<profile>`` by the given folders' files; return
+    how many files were copied."""
+    n_files = 0
     for src, what in ((tables, "tables"), (figures, "figures")):
         if src is None:
             continue
@@ -79,17 +92,20 @@ def update(runs: Path, reference: Path, profile: str, tables: Path | None = None
             if f.is_file():
                 shutil.copyfile(f, dst / f.name)
                 n_files += 1
-    return {"runs": len(cells), "files": n_files}
+    return n_files
 
 
-def add(runs: Path, reference: Path, profile: str) -> dict[str, list[str]]:
+def add(runs: Path, reference: Path, profile: str, tables: Path | None = None,
+        figures: Path | None = None) -> dict[str, list[str]]:
     """Copy the finished runs under ``runs`` into ``reference/raw/<profile>`` beside the
     cells already there; return the cells ``added``, those ``same`` as committed and
     those ``unfinished`` (left out; a run whose directory is locked by a training process
     counts as unfinished). Refuses, before copying anything, a finished cell that is
     committed with different files. Each cell is copied whole or not at all (into a
     ``.partial`` folder renamed into place), under the run's lock, so a sweep that
-    retrains it meanwhile cannot mix two runs' files."""
+    retrains it meanwhile cannot mix two runs' files. ``tables`` / ``figures``, when given
+    (built from the reference's runs after adding), replace the profile's committed ones."""
+    _check_outputs(tables, figures)
     cells = run_dirs(runs)
     if not cells:
         raise ReferenceError(f"no runs under {runs} (no episodes.csv found)")
@@ -142,6 +158,7 @@ def add(runs: Path, reference: Path, profile: str) -> dict[str, list[str]]:
             raise ReferenceError(f"copying {rel} into {dst} failed ({exc}); nothing of it was added; "
                                  f"cells added before it: {done}") from exc
         out["added"].append(rel)
+    _replace_outputs(reference, profile, tables, figures)
     return out
 
 
@@ -154,14 +171,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tables", type=Path, help="the runs' tables (make tables), e.g. results/tables/quick")
     ap.add_argument("--figures", type=Path, help="the runs' figures (make plots), e.g. results/figures/quick")
     ap.add_argument("--add", action="store_true",
-                    help="add the finished runs to the committed ones (no tables or figures) instead of replacing")
+                    help="add the finished runs to the committed ones instead of replacing them (with --tables/--figures "
+                         "those replace the profile's committed tables/figures)")
     args = ap.parse_args(argv)
     if args.add:
-        if args.tables or args.figures:
-            print("error: --add copies runs only; rebuild tables and figures with replace mode", file=sys.stderr)
-            return 2
         try:
-            res = add(args.runs, args.reference, args.profile)
+            res = add(args.runs, args.reference, args.profile, args.tables, args.figures)
         except ReferenceError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2

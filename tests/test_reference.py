@@ -121,3 +121,24 @@ def test_add_leaves_out_a_run_a_process_is_training_and_refuses_a_run_directory(
     assert not (ref / "raw" / "paper" / "reacher" / "td3-erci").exists()
     with pytest.raises(ReferenceError, match="is a run directory"):
         add(busy, ref, "paper")
+
+
+def test_add_with_tables_replaces_only_the_profiles_tables(tmp_path):
+    runs, ref = tmp_path / "raw" / "paper", tmp_path / "reference"
+    _run(runs, "reacher/td3-uniform/seed_0")
+    old = ref / "tables" / "paper" / "stale.csv"
+    old.parent.mkdir(parents=True)
+    old.write_text("old")
+    quick = ref / "tables" / "quick" / "table1.csv"
+    quick.parent.mkdir(parents=True)
+    quick.write_text("q")
+    tables = tmp_path / "built"
+    tables.mkdir()
+    (tables / "table1.csv").write_text("t")
+    with pytest.raises(ReferenceError, match="figures directory"):  # checked before anything is copied
+        add(runs, ref, "paper", tables=tables, figures=tmp_path / "missing")
+    assert not (ref / "raw" / "paper").exists()
+    res = add(runs, ref, "paper", tables=tables)
+    assert res["added"] == ["reacher/td3-uniform/seed_0"]
+    assert sorted(p.name for p in (ref / "tables" / "paper").iterdir()) == ["table1.csv"]
+    assert quick.read_text() == "q"
