@@ -249,3 +249,13 @@ def test_cli_on_the_committed_quick_runs(tmp_path):
     assert len(agg) == 4 and (agg["n_envs"] == 5).all() and (agg["seeds_A"] == 2).all()
     assert set(v["outcome"]) == {"not reproduced at this scale"}
     assert v["poi"].between(0, 1).all() and (v["poi_lo"] <= v["poi"]).all() and (v["poi"] <= v["poi_hi"]).all()
+
+
+def test_curve_band_is_the_range_below_the_minimum_seed_count():
+    from erci.analysis.verdict_plots import curve_range
+
+    runs = [np.array([1.0, 2.0, 3.0]), np.array([3.0, 0.0, 5.0, 9.0])]
+    mean, lo, hi = curve_range(runs)  # cut to the shortest run
+    np.testing.assert_array_equal(mean, [2.0, 1.0, 4.0])
+    np.testing.assert_array_equal(lo, [1.0, 0.0, 3.0])
+    np.testing.assert_array_equal(hi, [3.0, 2.0, 5.0])

@@ -391,7 +391,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_figures:
         from erci.analysis.verdict_plots import plot_curves
 
-        plot_curves(args.runs, args.out, args.window, args.placebo)
+        plot_curves(args.runs, args.out, args.window, args.placebo, min_seeds=args.min_seeds)
     for s in write_report(args.out, verdict, impr, norms, args.reps, args.min_seeds, figures):
         print(s)
     found = set(verdict["claim"]) if not verdict.empty else set()

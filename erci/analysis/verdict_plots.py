@@ -1,8 +1,10 @@
 """Learning curves of the verdict: per environment, one panel per algorithm, each arm's
 moving-average training return (the window of BS/SAS), mean over seeds with a 95 %
 bootstrap band over seeds (seeds resampled with replacement, the band is the 2.5-97.5
-percentile of the resampled mean at each episode). Runs of one arm are cut to the
-shortest of them so every point averages the same seeds."""
+percentile of the resampled mean at each episode). Below the verdict's minimum seed count
+(5) a bootstrap over so few seeds is no 95 % interval, so the band is then the range over
+the seeds, and the title says which. Runs of one arm are cut to the shortest of them so
+every point averages the same seeds."""
 
 from __future__ import annotations
 
@@ -36,6 +38,13 @@ def curve_band(curves: list[np.ndarray], rng: np.random.Generator, reps: int = 2
     return mean, np.percentile(boot, tail, axis=0), np.percentile(boot, 100 - tail, axis=0)
 
 
+def curve_range(curves: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean, minimum and maximum over runs at each point (cut to the shortest run)."""
+    n = min(len(c) for c in curves)
+    mat = np.stack([np.asarray(c[:n], float) for c in curves])
+    return mat.mean(axis=0), mat.min(axis=0), mat.max(axis=0)
+
+
 def load(root: Path, window: int) -> dict[tuple[str, str, str], list[np.ndarray]]:
     """(env, algo, buffer) -> the finished runs' moving-average return curves."""
     out: dict[tuple[str, str, str], list[np.ndarray]] = {}
@@ -52,21 +61,24 @@ def load(root: Path, window: int) -> dict[tuple[str, str, str], list[np.ndarray]
 
 
 def plot_curves(root: Path, out: Path, window: int = 10, placebo: str = "erci_placebo",
-                seed: int = 0) -> list[Path]:
-    """Write ``verdict_curves_<env>.png`` for every environment under ``root``; returns the paths."""
+                seed: int = 0, min_seeds: int = 5) -> list[Path]:
+    """Write ``verdict_curves_<env>.png`` for every environment under ``root``; returns the
+    paths. An environment where some arm has fewer than ``min_seeds`` seeds gets range bands."""
     curves = load(root, window)
     rng = np.random.default_rng(seed)
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for env in sorted({k[0] for k in curves}):
         algos = [a for a in ("ddpg", "td3") if any(k[0] == env and k[1] == a for k in curves)]
+        fewest = min(len(v) for k, v in curves.items() if k[0] == env)
+        bootstrap = fewest >= min_seeds
         fig, axes = plt.subplots(1, len(algos), figsize=(6 * len(algos), 4), squeeze=False, sharey=True)
         for ax, algo in zip(axes[0], algos, strict=True):
             for buffer in (*BUFFERS, placebo):
                 runs = curves.get((env, algo, buffer))
                 if not runs:
                     continue
-                mean, lo, hi = curve_band(runs, rng)
+                mean, lo, hi = curve_band(runs, rng) if bootstrap else curve_range(runs)
                 x = np.arange(mean.size) + window  # MA_t sits at the episode ending its window
                 color = COLORS["placebo" if buffer == placebo else buffer]
                 label = f"{algo.upper()}-{buffer} ({len(runs)} seeds)"
@@ -78,7 +90,9 @@ def plot_curves(root: Path, out: Path, window: int = 10, placebo: str = "erci_pl
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7, loc="best")
         axes[0][0].set_ylabel(f"return ({window}-episode moving average)")
-        fig.suptitle(f"{env}: mean over seeds, 95 % bootstrap band over seeds", fontsize=10)
+        band = ("95 % bootstrap band over seeds" if bootstrap
+                else f"band: range over seeds (an arm has {fewest} < {min_seeds} seeds: too few for a 95 % interval)")
+        fig.suptitle(f"{env}: mean over seeds, {band}", fontsize=10)
         fig.tight_layout()
         path = out / f"verdict_curves_{env}.png"
         fig.savefig(path, dpi=110, bbox_inches="tight")
