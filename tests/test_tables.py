@@ -230,6 +230,20 @@ def test_paper_changes_recomputed_from_its_table1_mark_printed_disagreements():
     assert d.loc[("DDPG-ERCI", "AS"), "rounding_lo"] < 20.70 < d.loc[("DDPG-ERCI", "AS"), "rounding_hi"]
 
 
+def test_paper_changes_over_the_environments_ours_cover():
+    """On a partial grid (the paper protocol's Reacher cells) the paper's bars average the
+    same environments as ours; its printed values (all five) are then not compared."""
+    from erci.analysis.tables import load_paper_table1
+
+    t1 = load_paper_table1().set_index(["model", "env", "metric"])["value"]
+    d = paper_changes(["reacher"]).set_index(["model", "metric"])
+    want = 100 * (t1[("TD3-ERCI", "reacher", "AS")] - t1[("TD3", "reacher", "AS")]) / abs(t1[("TD3", "reacher", "AS")])
+    assert d.loc[("TD3-ERCI", "AS"), "recomputed"] == pytest.approx(want)
+    assert not d["disagrees"].any()
+    assert d.loc[("TD3-ERCI", "AS"), "recomputed"] != pytest.approx(paper_changes().loc[
+        lambda x: (x.model == "TD3-ERCI") & (x.metric == "AS"), "recomputed"].iloc[0])
+
+
 def test_bands_say_what_they_are():
     rng = np.random.default_rng(0)
     two = np.array([[0.0, 1.0, 2.0], [2.0, 3.0, 6.0]])

@@ -169,11 +169,14 @@ def plot_curves(curves: dict, out: Path, window: int) -> None:
     _save(fig, out, "curves_all")
 
 
-def paper_changes() -> pd.DataFrame:
-    """The paper's Tables 2/3 recomputed from its own Table 1, with the interval its integer
-    rounding allows, beside its printed values: model, metric, recomputed, rounding_lo,
-    rounding_hi, printed, disagrees."""
+def paper_changes(envs: list[str] | None = None) -> pd.DataFrame:
+    """The paper's Tables 2/3 recomputed from its own Table 1 (over ``envs``, default all
+    five), with the interval its integer rounding allows, beside its printed values: model,
+    metric, recomputed, rounding_lo, rounding_hi, printed, disagrees. The printed values
+    average all five environments, so ``disagrees`` is only set when ``envs`` is all five."""
+    envs = list(envs) if envs else list(ENVS)
     t1 = load_paper_table1()
+    t1 = t1[t1["env"].isin(envs)]
     val = t1.set_index(["model", "env", "metric"])["value"]
     rows = []
     for pairs, printed in ((PAIRS_T2, PAPER_T2), (PAIRS_T3, PAPER_T3)):
@@ -181,7 +184,7 @@ def paper_changes() -> pd.DataFrame:
         for base, new in pairs:
             for m in METRICS:
                 los, his = [], []
-                for env in ENVS:
+                for env in envs:
                     b, n = val[(base, env, m)], val[(new, env, m)]
                     corners = [100.0 * (nn - bb) / abs(bb) for bb in (b - ROUNDING, b + ROUNDING)
                                for nn in (n - ROUNDING, n + ROUNDING)]
@@ -191,8 +194,20 @@ def paper_changes() -> pd.DataFrame:
                              "rounding_lo": float(np.mean(los)), "rounding_hi": float(np.mean(his)),
                              "printed": printed[new][m]})
     d = pd.DataFrame(rows)
-    d["disagrees"] = (d["printed"] < d["rounding_lo"]) | (d["printed"] > d["rounding_hi"])
+    d["disagrees"] = ((d["printed"] < d["rounding_lo"]) | (d["printed"] > d["rounding_hi"])) \
+        & (set(envs) == set(ENVS))
     return d
+
+
+def covered_envs(tables: Path) -> list[str]:
+    """The environments with at least one value in a built Table 1 (table1_long.csv), in
+    the paper's order; all five when the file is absent (a table built from a Table 1)."""
+    path = tables / "table1_long.csv"
+    if not path.exists():
+        return list(ENVS)
+    long = pd.read_csv(path)
+    have = set(long.loc[long["value"].notna(), "env"])
+    return [e for e in ENVS if e in have] or list(ENVS)
 
 
 def plot_improvements(tables: Path, out: Path) -> None:
@@ -210,8 +225,12 @@ def plot_improvements(tables: Path, out: Path) -> None:
                 frames.append({"model": r["model"], "metric": m, "ours": r[m],
                                "lo": r.get(f"{m}_lo", np.nan), "hi": r.get(f"{m}_hi", np.nan),
                                "interval": r.get(f"{m}_interval", ""), "n": r.get(f"{m}_n_seeds_min", np.nan)})
-    d = pd.DataFrame(frames).merge(paper_changes(), on=["model", "metric"])
+    envs = covered_envs(tables)
+    d = pd.DataFrame(frames).merge(paper_changes(envs), on=["model", "metric"])
     models = list(dict.fromkeys(d["model"]))
+    paper_label = ("paper (from its Table 1)" if len(envs) == len(ENVS)
+                   else f"paper (from its Table 1, same {len(envs)} env{'s' if len(envs) > 1 else ''}: "
+                        f"{', '.join(envs)})")
     fig, axes = plt.subplots(1, 4, figsize=(TEXT_W, 2.5), sharey=False)
     x = np.arange(len(models))
     for ax, m in zip(axes, METRICS, strict=True):
@@ -223,7 +242,7 @@ def plot_improvements(tables: Path, out: Path) -> None:
             ax.errorbar(x - 0.2, sub["ours"], yerr=np.where(np.isfinite(err), err, 0), fmt="none",
                         ecolor="#444444", elinewidth=0.8, capsize=2)
         ax.bar(x + 0.2, sub["recomputed"], 0.4, color="white", edgecolor=colors, hatch="////", lw=0.8,
-               label="paper (from its Table 1)")
+               label=paper_label)
         bad = sub["disagrees"].to_numpy()
         if bad.any():
             ax.scatter((x + 0.2)[bad], sub["printed"].to_numpy()[bad], marker="x", color="black", s=22, lw=1.2,
@@ -241,8 +260,9 @@ def plot_improvements(tables: Path, out: Path) -> None:
     from matplotlib.patches import Patch
 
     handles = [Patch(facecolor="#888888", label="ours"),
-               Patch(facecolor="white", edgecolor="#555555", hatch="////", label="paper (from its Table 1)"),
-               Line2D([], [], marker="x", color="black", ls="none", label="paper, printed, where it disagrees")]
+               Patch(facecolor="white", edgecolor="#555555", hatch="////", label=paper_label)]
+    if len(envs) == len(ENVS):
+        handles.append(Line2D([], [], marker="x", color="black", ls="none", label="paper, printed, where it disagrees"))
     labels = [h.get_label() for h in handles]
     fig.tight_layout()
     fig.legend(handles, labels, loc="lower center", bbox_to_anchor=(0.5, 0.98), ncol=3, fontsize=7,
