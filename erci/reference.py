@@ -88,9 +88,11 @@ def _replace_outputs(reference: Path, profile: str, tables: Path | None, figures
         dst = reference / what / profile
         shutil.rmtree(dst, ignore_errors=True)
         dst.mkdir(parents=True)
-        for f in sorted(src.iterdir()):
+        for f in sorted(src.rglob("*")):  # subfolders too (make verdict writes tables/<profile>/verdict/)
             if f.is_file():
-                shutil.copyfile(f, dst / f.name)
+                target = dst / f.relative_to(src)
+                target.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copyfile(f, target)
                 n_files += 1
     return n_files
 

@@ -135,10 +135,13 @@ def test_add_with_tables_replaces_only_the_profiles_tables(tmp_path):
     tables = tmp_path / "built"
     tables.mkdir()
     (tables / "table1.csv").write_text("t")
+    (tables / "verdict").mkdir()
+    (tables / "verdict" / "verdict.md").write_text("v")
     with pytest.raises(ReferenceError, match="figures directory"):  # checked before anything is copied
         add(runs, ref, "paper", tables=tables, figures=tmp_path / "missing")
     assert not (ref / "raw" / "paper").exists()
     res = add(runs, ref, "paper", tables=tables)
     assert res["added"] == ["reacher/td3-uniform/seed_0"]
-    assert sorted(p.name for p in (ref / "tables" / "paper").iterdir()) == ["table1.csv"]
+    assert sorted(p.name for p in (ref / "tables" / "paper").iterdir()) == ["table1.csv", "verdict"]
+    assert (ref / "tables" / "paper" / "verdict" / "verdict.md").read_text() == "v"
     assert quick.read_text() == "q"
