@@ -31,7 +31,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from erci.runlock import RunLocked, run_lock
+from erci.runlock import LOCK, RunLocked, run_lock
 
 RUN_FILES = ("episodes.csv", "config.yaml", "summary.json", "causal_records.jsonl")
 SUMMARY = "summary.json"
@@ -126,7 +126,7 @@ def add(runs: Path, reference: Path, profile: str, tables: Path | None = None,
         names = [n for n in RUN_FILES if (cell / n).exists()]
         if not dst.exists():
             todo.append((cell, dst))
-        elif dst.is_dir() and sorted(p.name for p in dst.iterdir()) == sorted(names) and all(
+        elif dst.is_dir() and [n for n in RUN_FILES if (dst / n).exists()] == names and all(
                 filecmp.cmp(cell / n, dst / n, shallow=False) for n in names):
             out["same"].append(str(rel))
         else:
@@ -139,7 +139,10 @@ def add(runs: Path, reference: Path, profile: str, tables: Path | None = None,
         rel = str(cell.relative_to(runs))
         partial = dst.with_name(dst.name + ".partial")
         try:
-            with run_lock(cell):
+            # a directory a process has trained holds its .lock; one without (copied by hand,
+            # or a reference itself) is left as it is rather than given a lock file
+            guard = run_lock(cell) if (cell / LOCK).exists() else contextlib.nullcontext()
+            with guard:
                 if not (cell / SUMMARY).exists():  # retrained (overwrite=true) since the check
                     out["unfinished"].append(rel)
                     continue

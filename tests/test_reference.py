@@ -82,6 +82,11 @@ def test_add_keeps_committed_cells_and_leaves_unfinished_ones_out(tmp_path, caps
     # the same cells again: nothing to add, nothing changes
     assert add(runs, ref, "paper") == {"added": [], "same": ["reacher/td3-uniform/seed_0"],
                                        "unfinished": ["reacher/td3-erci/seed_0"]}
+    # the reference's own cells as the source: all the same, and no lock file left in them
+    raw = ref / "raw" / "paper"
+    assert add(raw, ref, "paper") == {"added": [], "same": ["reacher/td3-uniform/seed_0"],
+                                      "unfinished": ["reacher/ddpg-uniform/seed_0"]}  # (it has no summary)
+    assert not list(raw.rglob(".lock"))
 
 
 def test_add_refuses_a_committed_cell_with_other_files_before_copying(tmp_path):
