@@ -31,15 +31,17 @@ class EnvSpec:
     max_episode_steps: int | None
 
 
-def make_env(cfg: EnvConfig, array_observation: bool = True) -> gym.Env:
+def make_env(cfg: EnvConfig, exact_speedups: bool = True) -> gym.Env:
     """Create the environment described by ``cfg``.
 
     highway-env environments are configured through ``config=`` at construction (its
     ``configure`` replaces a top-level key whole, so the config files carry the full
     ``action`` dict). Deprecation warnings from highway-env are turned into errors
-    so an out-of-date version id cannot slip into a study unnoticed. Their kinematics
-    observation is computed without pandas (erci/highway_obs.py: the same numbers, bit for
-    bit); ``array_observation=False`` keeps the library's own, for comparisons.
+    so an out-of-date version id cannot slip into a study unnoticed. Two exact speed-ups
+    are installed in them: the kinematics observation without pandas
+    (erci/highway_obs.py) and lane projections computed once per traffic decision pass
+    (erci/highway_road.py), both the same numbers bit for bit; ``exact_speedups=False``
+    keeps the library's own code, for comparisons.
     """
     env_id = cfg.fast_id if cfg.fast and cfg.fast_id else cfg.id
     kwargs: dict[str, Any] = dict(cfg.kwargs)
@@ -59,10 +61,11 @@ def make_env(cfg: EnvConfig, array_observation: bool = True) -> gym.Env:
     for w in caught:
         if "out of date" in str(w.message):
             raise ConfigError(f"invalid config key 'env.id': {env_id} is deprecated by its library: {w.message}")
-    if cfg.family == "highway" and array_observation:
-        from erci import highway_obs
+    if cfg.family == "highway" and exact_speedups:
+        from erci import highway_obs, highway_road
 
         highway_obs.install(env)
+        highway_road.install(env)
     if not isinstance(env.action_space, gym.spaces.Box):
         raise ConfigError(f"invalid config key 'env.id': {env_id} has a {type(env.action_space).__name__} action space; "
                          "DDPG/TD3 need continuous (Box) actions")

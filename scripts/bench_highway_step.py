@@ -1,12 +1,14 @@
-"""Where a highway-env step spends its time, and what the pandas-free observation saves.
+"""Where a highway-env step spends its time, and what the exact speed-ups save.
 
 For each environment (as the training loop builds it, erci.envs.make_env), random
 actions from a fixed seed, episodes reset as they end: wall time per step split into the
 simulation (highway-env's ``_simulate``: the other vehicles' IDM/MOBIL behaviour and
 kinematics at the simulation frequency), the observation, the reward and the rest
-(wrappers, info with its per-term rewards, termination; "reward" is ``_reward``), once with the library's pandas ``KinematicObservation``
-and once with erci/highway_obs.py's array version (the same numbers, bit for bit;
-tests/test_envs.py). Runs alternate, medians over the repetitions, ratio in the same
+(wrappers, info with its per-term rewards, termination; "reward" is ``_reward``), once with
+the library's own code and once with the exact speed-ups erci.envs.make_env installs
+(erci/highway_obs.py: the kinematics observation without pandas; erci/highway_road.py:
+lane projections computed once per traffic decision pass), the same numbers bit for bit
+(tests/test_envs.py). Runs alternate, medians over the repetitions, ratio in the same
 invocation.
 
     .venv/bin/python scripts/bench_highway_step.py [--steps 300] [--reps 3] [--envs highway-fast,intersection]
@@ -53,11 +55,11 @@ def _timed(spent: dict[str, float], key: str, fn):  # type: ignore[no-untyped-de
     return timed
 
 
-def profile_steps(overrides: list[str], array_observation: bool, steps: int, seed: int) -> dict[str, float]:
+def profile_steps(overrides: list[str], speedups: bool, steps: int, seed: int) -> dict[str, float]:
     """ms per step: total and the parts of :data:`PARTS` (the rest is total minus them)."""
     from erci.envs import make_env
 
-    env = make_env(_cfg(overrides).env, array_observation=array_observation)
+    env = make_env(_cfg(overrides).env, exact_speedups=speedups)
     u = env.unwrapped
     spent = dict.fromkeys(PARTS, 0.0)
     u._simulate = _timed(spent, "simulate", u._simulate)
@@ -103,17 +105,17 @@ def main() -> None:
     for name in names:
         res: dict[bool, list[dict[str, float]]] = {False: [], True: []}
         for rep in range(args.reps):
-            for array in (False, True):
-                res[array].append(profile_steps(ENVS[name], array, args.steps, seed=rep))
+            for sped in (False, True):
+                res[sped].append(profile_steps(ENVS[name], sped, args.steps, seed=rep))
         print(f"\n{name} ({args.steps} steps, medians of {args.reps}), ms per step:")
-        print(f"  {'':28s} {'library (pandas)':>16s} {'array obs':>10s}")
+        print(f"  {'':28s} {'library':>10s} {'exact speed-ups':>16s}")
         med = {a: {k: statistics.median(r[k] for r in res[a]) for k in res[a][0]} for a in res}
         for k in ("simulate", "observe", "reward", "rest", "total"):
-            print(f"  {k:28s} {med[False][k]:16.2f} {med[True][k]:10.2f}")
+            print(f"  {k:28s} {med[False][k]:10.2f} {med[True][k]:16.2f}")
         paired = [s["total"] / f["total"] for s, f in zip(res[False], res[True], strict=True)]
         print(f"  step speed-up {med[False]['total'] / med[True]['total']:.2f}x "
               f"(per rep {', '.join(f'{r:.2f}' for r in paired)}); the simulation is "
-              f"{100 * med[True]['simulate'] / med[True]['total']:.0f} % of a step with the array observation")
+              f"{100 * med[True]['simulate'] / med[True]['total']:.0f} % of a step with the speed-ups")
 
 
 if __name__ == "__main__":
