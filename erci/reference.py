@@ -64,12 +64,18 @@ def update(runs: Path, reference: Path, profile: str, tables: Path | None = None
     for cell in cells:
         dst = raw / cell.relative_to(runs)
         dst.mkdir(parents=True, exist_ok=True)
-        for name in RUN_FILES:
-            if (cell / name).exists():
-                shutil.copyfile(cell / name, dst / name)
-                n_files += 1
+        n_files += _copy_run_files(cell, dst)
     n_files += _replace_outputs(reference, profile, tables, figures)
     return {"runs": len(cells), "files": n_files}
+
+
+def _copy_run_files(cell: Path, dst: Path) -> int:
+    """Copy the reference files a run has (RUN_FILES) into the existing folder ``dst``;
+    return how many."""
+    names = [n for n in RUN_FILES if (cell / n).exists()]
+    for name in names:
+        shutil.copyfile(cell / name, dst / name)
+    return len(names)
 
 
 def _check_outputs(tables: Path | None, figures: Path | None) -> None:
@@ -148,9 +154,7 @@ def add(runs: Path, reference: Path, profile: str, tables: Path | None = None,
                     continue
                 shutil.rmtree(partial, ignore_errors=True)
                 partial.mkdir(parents=True)
-                for name in RUN_FILES:
-                    if (cell / name).exists():
-                        shutil.copyfile(cell / name, partial / name)
+                _copy_run_files(cell, partial)
                 os.replace(partial, dst)
         except RunLocked:
             out["unfinished"].append(rel)
@@ -179,28 +183,25 @@ def main(argv: list[str] | None = None) -> int:
                     help="add the finished runs to the committed ones instead of replacing them (with --tables/--figures "
                          "those replace the profile's committed tables/figures)")
     args = ap.parse_args(argv)
-    if args.add:
-        try:
+    try:
+        if args.add:
             res = add(args.runs, args.reference, args.profile, args.tables, args.figures)
-        except ReferenceError as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            return 2
+        else:
+            n = update(args.runs, args.reference, args.profile, args.tables, args.figures)
+    except ReferenceError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if args.add:
         print(f"reference {args.reference} ({args.profile}): added {len(res['added'])} finished run(s) from "
               f"{args.runs}, {len(res['same'])} already committed, {len(res['unfinished'])} unfinished left out")
         for rel in res["added"]:
             print(f"  + {rel}")
         for rel in res["unfinished"]:
             print(f"  - {rel} (not finished: left out)")
-        return 0
-    try:
-        n = update(args.runs, args.reference, args.profile, args.tables, args.figures)
-    except ReferenceError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    print(f"reference {args.reference} ({args.profile}): {n['runs']} runs, {n['files']} files from {args.runs}; "
-          f"review with `git status {args.reference}` / `git diff --stat {args.reference}`, then commit")
+    else:
+        print(f"reference {args.reference} ({args.profile}): {n['runs']} runs, {n['files']} files from {args.runs}; "
+              f"review with `git status {args.reference}` / `git diff --stat {args.reference}`, then commit")
     return 0
-
 
 if __name__ == "__main__":
     raise SystemExit(main())

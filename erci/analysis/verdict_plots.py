@@ -23,12 +23,17 @@ BUFFERS = ("uniform", "per", "erci", "perci")
 COLORS = {"uniform": "#1f77b4", "per": "#9467bd", "erci": "#d62728", "perci": "#ff7f0e", "placebo": "#7f7f7f"}
 
 
+def _stacked(curves: list[np.ndarray]) -> np.ndarray:
+    """The runs' curves as one (runs, points) array, cut to the shortest run."""
+    n = min(len(c) for c in curves)
+    return np.stack([np.asarray(c[:n], float) for c in curves])
+
+
 def curve_band(curves: list[np.ndarray], rng: np.random.Generator, reps: int = 2000,
                level: float = 0.95) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Mean over runs and the bootstrap band (over runs) at each point; the curves are cut
     to the shortest. With one run the band is the curve itself."""
-    n = min(len(c) for c in curves)
-    mat = np.stack([np.asarray(c[:n], float) for c in curves])
+    mat = _stacked(curves)
     mean = mat.mean(axis=0)
     if len(curves) < 2:
         return mean, mean, mean
@@ -40,8 +45,7 @@ def curve_band(curves: list[np.ndarray], rng: np.random.Generator, reps: int = 2
 
 def curve_range(curves: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Mean, minimum and maximum over runs at each point (cut to the shortest run)."""
-    n = min(len(c) for c in curves)
-    mat = np.stack([np.asarray(c[:n], float) for c in curves])
+    mat = _stacked(curves)
     return mat.mean(axis=0), mat.min(axis=0), mat.max(axis=0)
 
 
