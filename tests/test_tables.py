@@ -288,3 +288,33 @@ def test_placebo_runs_are_listed_but_stay_out_of_the_paper_tables(tmp_path):
     assert ("reacher", "TD3-ERCI-placebo") not in load_curves(tmp_path / "raw" / "quick", 10)
     with pytest.raises(ValueError, match="unknown model td3-foo"):
         model_name("td3", "foo")
+
+
+def _record_env(run_dir: Path, env_id: str, fast_id: str | None, fast: bool) -> None:
+    (run_dir / "config.yaml").write_text(
+        f"config:\n  env:\n    id: {env_id}\n    fast: {str(fast).lower()}\n    fast_id: {fast_id or 'null'}\n")
+
+
+def test_table1_names_the_environment_each_column_ran_and_flags_a_mixed_one(tmp_path, capsys):
+    root = tmp_path / "raw"
+    _grid(root)
+    quick = root / "quick"
+    for d in (quick / "highway").glob("*/seed_*"):
+        _record_env(d, "highway-v0", "highway-fast-v0", fast=True)
+    for d in (quick / "reacher").glob("*/seed_*"):
+        _record_env(d, "Reacher-v5", None, fast=False)
+    # one racetrack run on the fast id, one on the plain one: a mixed column
+    _record_env(quick / "racetrack" / "td3-erci" / "seed_0", "racetrack-v0", "racetrack-fast", fast=True)
+    _record_env(quick / "racetrack" / "td3-erci" / "seed_1", "racetrack-v0", "racetrack-fast", fast=False)
+    out = tmp_path / "tables"
+    assert main(["--runs", str(quick), "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "warning: the racetrack runs trained on different environments" in err
+    md = (out / "table1.md").read_text()
+    assert "Highway highway-fast-v0 (16 runs)" in md and "Reacher Reacher-v5 (16 runs)" in md
+    assert "Racetrack MIXED: not recorded (14 runs)" in md
+    assert "racetrack-fast (1 run)" in md and "racetrack-v0 (1 run)" in md
+    assert "Intersection not recorded (16 runs)" in md
+    assert "highway-fast-v0" in (out / "table1.tex").read_text()
+    runs = pd.read_csv(out / "runs.csv")
+    assert set(runs.loc[runs.env == "highway", "env_id"]) == {"highway-fast-v0"}

@@ -7,6 +7,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pandas as pd
+import yaml
 
 from erci.metrics import RunMetrics, compute
 
@@ -56,6 +57,23 @@ def load_episodes(run_dir: Path) -> pd.DataFrame:
     return df
 
 
+def recorded_config(run_dir: Path) -> dict:
+    """The resolved config a run recorded in its config.yaml (``{}`` when it has none), so
+    the analysis can tell what a run actually ran (e.g. highway-v0 or highway-fast-v0)."""
+    path = Path(run_dir) / "config.yaml"
+    if not path.exists():
+        return {}
+    saved = yaml.safe_load(path.read_text()) or {}
+    return saved.get("config", saved) or {}
+
+
+def recorded_env_id(cfg: dict) -> str | None:
+    """The Gymnasium id a run's recorded config trained on: ``fast_id`` when ``env.fast``
+    chose it (as erci.envs does), else ``id``; None when the config does not say."""
+    env = cfg.get("env") or {}
+    return env.get("fast_id") if env.get("fast") and env.get("fast_id") else env.get("id")
+
+
 def scored_runs(root: Path, window: int = 10) -> Iterator[tuple[Path, dict[str, object], pd.DataFrame, RunMetrics]]:
     """Every readable, non-empty run under ``root`` with its identifiers, episodes and
     metrics; a directory that is not a run (or has no readable episodes.csv) is skipped
@@ -77,6 +95,7 @@ def run_metrics(root: Path, window: int = 10) -> pd.DataFrame:
     rows = []
     for run_dir, ids, df, m in scored_runs(root, window):
         rows.append({**ids, "model": model_name(str(ids["algo"]), str(ids["buffer"])),
+                     "env_id": recorded_env_id(recorded_config(run_dir)),
                      "complete": (run_dir / "summary.json").exists(), **m.to_dict(),
                      "env_steps": int(df["env_steps"].iloc[-1]), "wall_time": float(df["wall_time"].iloc[-1]),
                      "run_dir": str(run_dir)})

@@ -293,8 +293,35 @@ def latex_table(header: list[str], blocks: list[tuple[str | None, list[list[str]
     return "\n".join(lines)
 
 
-def write_table1(out: Path, t1: pd.DataFrame, label: str, window: int) -> None:
-    """table1.csv (long statistics), table1.md (one table per metric), table1.tex (booktabs)."""
+def env_ids_note(per_run: pd.DataFrame) -> str:
+    """Which Gymnasium id each environment column's finished runs trained on, from their
+    recorded configs (e.g. Highway on highway-fast-v0 rather than the paper's highway-v0).
+    A column whose runs trained on different ids is named as mixed, with a warning: its
+    mean would average two tasks."""
+    if "env_id" not in per_run:
+        return ""
+    runs = per_run[per_run["complete"]]
+
+    def n_runs(n: int) -> str:
+        return f"{n} run" if n == 1 else f"{n} runs"
+
+    parts = []
+    for env in ENVS:
+        ids = runs.loc[runs["env"] == env, "env_id"].fillna("not recorded").value_counts()
+        if ids.empty:
+            continue
+        if len(ids) == 1:
+            parts.append(f"{ENV_TITLES[env]} {ids.index[0]} ({n_runs(int(ids.iloc[0]))})")
+        else:
+            listed = ", ".join(f"{i} ({n_runs(int(n))})" for i, n in ids.items())
+            print(f"warning: the {env} runs trained on different environments: {listed}", file=sys.stderr)
+            parts.append(f"{ENV_TITLES[env]} MIXED: {listed}")
+    return ("Environments as run (from each run's config.yaml): " + "; ".join(parts) + ".") if parts else ""
+
+
+def write_table1(out: Path, t1: pd.DataFrame, label: str, window: int, env_note: str = "") -> None:
+    """table1.csv (long statistics), table1.md (one table per metric), table1.tex (booktabs);
+    ``env_note`` (see :func:`env_ids_note`) is appended to the note under the tables."""
     out.mkdir(parents=True, exist_ok=True)
     t1.to_csv(out / "table1.csv", index=False)
     blocks = table1_blocks(t1)
@@ -304,7 +331,7 @@ def write_table1(out: Path, t1: pd.DataFrame, label: str, window: int) -> None:
              "(the first full window already reaches the run's mean), so SAS says nothing there.")
     note = (f"{label.capitalize()}: mean ± std over seeds{beside}; {seeds_note(t1)}; — no finished run."
             + floor + " Every statistic (n, std, min, max, t-interval where n ≥ 3, floor counts) "
-            "is in table1.csv.")
+            "is in table1.csv." + (f" {env_note}" if env_note else ""))
     md = ["# Table 1", ""]
     for metric, df in blocks.items():
         md += [f"## {metric} {ARROW[HIGHER_IS_BETTER[metric]]}", "", to_markdown(df), ""]
@@ -318,7 +345,7 @@ def write_table1(out: Path, t1: pd.DataFrame, label: str, window: int) -> None:
     seeds = seeds_note(t1, r"$^{\dagger k}$").replace("–", "--")
     caption = (f"Training performance of ERCI across environments: {label} mean $\\pm$ std over seeds"
                f"{beside}; {seeds}. $^{{\\ddagger}}$ every run at SAS's floor ({window} episodes, the "
-               "moving-average window).")
+               "moving-average window)." + (f" {_tex_escape(env_note)}" if env_note else ""))
     (out / "table1.tex").write_text(latex_table(["Model"] + list(ENV_TITLES.values()), tex_blocks, caption,
                                                 "tab:table1", "l" + "r" * len(ENVS)))
 
@@ -476,7 +503,7 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     per_run.to_csv(args.out / "runs.csv", index=False)
     t1[["model", "algo", "buffer", "env", "metric", "value"]].to_csv(args.out / "table1_long.csv", index=False)
-    write_table1(args.out, t1, "ours", args.window)
+    write_table1(args.out, t1, "ours", args.window, env_ids_note(per_run))
     build_from_table1(t1, args.out, per_run, rng, noise_floor=_noise_floor(per_run))
     print(f"tables written to {args.out}")
     return 0

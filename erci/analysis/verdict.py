@@ -44,9 +44,8 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import yaml
 
-from erci.analysis.runs import ENVS, scored_runs
+from erci.analysis.runs import ENVS, recorded_config, scored_runs
 from erci.metrics import HIGHER_IS_BETTER, METRICS
 
 LEVEL = 0.95
@@ -191,12 +190,7 @@ def load_runs(root: Path, window: int = 10) -> tuple[pd.DataFrame, pd.DataFrame]
 
 
 def _learning_starts(run_dir: Path) -> int | None:
-    path = run_dir / "config.yaml"
-    if not path.exists():
-        return None
-    cfg = yaml.safe_load(path.read_text()) or {}
-    cfg = cfg.get("config", cfg)
-    return cfg.get("env", {}).get("learning_starts")
+    return (recorded_config(run_dir).get("env") or {}).get("learning_starts")
 
 
 def normalise(runs: pd.DataFrame, norms: pd.DataFrame) -> pd.Series:
