@@ -173,3 +173,61 @@ def test_lean_adam_zero_grad_clears_the_grads():
     lin(torch.randn(4, 3)).sum().backward()
     opt.zero_grad(set_to_none=False)
     assert all(p.grad is not None and not p.grad.any() for p in lin.parameters())
+
+
+def _subnormal_count(tensors: list[torch.Tensor]) -> int:
+    tiny = torch.finfo(torch.float32).tiny
+    return int(sum(((t != 0) & (t.abs() < tiny)).sum() for t in tensors))
+
+
+@pytest.fixture
+def one_thread():
+    """One torch thread: a thousand tiny steps at two threads spend their time in OpenMP's
+    hand-offs (minutes on a busy machine instead of about a second)."""
+    prev = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(prev)
+
+
+def test_lean_adam_zeroes_subnormal_moments_and_leaves_parameters_bit_identical(one_thread):
+    """Units whose gradient is exactly zero (dead ReLUs) drive Adam's first moment into the
+    subnormal range, where it stays; LeanAdam zeroes those moments every FLUSH_EVERY steps.
+    The parameters must come out bit for bit as torch's Adam computes them, also across a
+    checkpoint round trip whose first step after loading is a flush step."""
+    from erci.agents.networks import EnsembleCritics
+    from erci.agents.optim import FLUSH_EVERY, LeanAdam
+
+    torch.manual_seed(0)
+    nets = [EnsembleCritics(5, 2, [16, 16], 2) for _ in range(3)]
+    for n in nets[1:]:
+        n.load_state_dict(nets[0].state_dict())
+    ref = torch.optim.Adam(nets[0].parameters(), lr=3e-4, fused=True)
+    lean, resumed = LeanAdam(nets[1].parameters(), lr=3e-4), LeanAdam(nets[2].parameters(), lr=3e-4)
+    g = torch.Generator().manual_seed(1)
+    n_steps = 10 * FLUSH_EVERY + 37  # 0.9^750 takes a moment of 1e-4 below 1.2e-38
+    for step in range(n_steps):
+        grads = [torch.randn(p.shape, generator=g) * 1e-3 for p in nets[0].parameters()]
+        if step >= 30:  # from here on a third of every tensor's entries get no gradient
+            for gr in grads:
+                gr.view(-1)[::3] = 0.0
+        for net in nets:
+            for p, gr in zip(net.parameters(), grads, strict=True):
+                p.grad = gr.clone()
+        ref.step()
+        lean.step()
+        resumed.step()
+        if step == 9 * FLUSH_EVERY - 2:  # the next step (the optimizer's 9*FLUSH_EVERY-th) flushes
+            state = resumed.state_dict()
+            resumed = LeanAdam(nets[2].parameters(), lr=3e-4)
+            resumed.load_state_dict(state)
+    for pa, pb, pc in zip(*(n.parameters() for n in nets), strict=True):
+        assert torch.equal(pa, pb) and torch.equal(pa, pc)
+    moments = [[s[k] for s in opt.state.values() for k in ("exp_avg", "exp_avg_sq")]
+               for opt in (ref, lean.opt, resumed.opt)]
+    assert _subnormal_count(moments[0]) > 100  # the case arises: torch's Adam keeps them
+    # the last flush was 37 steps ago; moments that entered the range since may be subnormal,
+    # but the stuck ones are gone, and the resumed run flushed on the same steps
+    assert _subnormal_count(moments[1]) < _subnormal_count(moments[0]) / 5
+    for a, b in zip(moments[1], moments[2], strict=True):
+        assert torch.equal(a, b)

@@ -7,6 +7,21 @@ itself for TD3's critics (~0.17 ms each, 1.5 calls per update). ``LeanAdam`` kee
 checkpoints are the optimizer's own ``state_dict``) and, once the state exists, calls the
 kernel that ``Adam.step`` ends in (``torch._fused_adam_``) with lists gathered once.
 ``tests/test_fast_update.py`` checks it against ``Adam.step`` bit for bit.
+
+It also zeroes *subnormal* moments every ``FLUSH_EVERY`` steps. A parameter whose gradient
+is exactly zero (a dead ReLU unit's weights, common in TD3's networks) has its first moment
+multiplied by beta1 = 0.9 every step; it falls into the subnormal range (below 1.2e-38)
+after several hundred steps and then stays there for good, because 0.9 times the smallest
+subnormal rounds back to it. x86 CPUs handle subnormal operands in microcode, so the Adam
+kernel slows down severalfold once a few percent of the moments are subnormal (measured:
+0.68 ms instead of 0.15 ms per critic step after 6000 Reacher steps; docs/benchmarks.md).
+Zeroing them is a float-level difference confined to values that cannot move a parameter:
+the step they contribute, lr * m / (sqrt(v) + eps), is below 1e-30, far under the last bit
+of any parameter of an initialised network, so the parameters stay bit for bit the same
+(``tests/test_fast_update.py`` checks this over a long run with dead units). This is done
+here rather than with the CPU's flush-to-zero mode (``torch.set_flush_denormal``) because
+that mode is per thread (torch's worker threads would keep the slow path) and would also
+change the arithmetic of everything else on the thread, the environment included.
 """
 
 from __future__ import annotations
@@ -16,6 +31,11 @@ from collections.abc import Iterable
 import torch
 from torch import nn
 
+# How often the subnormal moments are zeroed: a moment decaying through the subnormal range
+# takes ~150 steps to cross it, so at most this many steps of slow arithmetic per element.
+FLUSH_EVERY = 100
+_TINY = torch.finfo(torch.float32).tiny
+
 
 class LeanAdam:
     """Adam (no amsgrad, no weight decay) over one device's float parameters."""
@@ -23,6 +43,7 @@ class LeanAdam:
     def __init__(self, params: Iterable[nn.Parameter], lr: float) -> None:
         self.opt = torch.optim.Adam(params, lr=lr, fused=True)
         self._state: tuple[list[torch.Tensor], list[torch.Tensor], list[torch.Tensor]] | None = None
+        self._n_steps = 0  # the optimizer's step count, for the flush schedule (read from its state)
 
     def zero_grad(self, set_to_none: bool = True) -> None:
         if not set_to_none:
@@ -41,17 +62,24 @@ class LeanAdam:
         if self._state is None or missing:
             self.opt.step()  # the first step creates the state; Adam skips params without grads
             self._state = None if missing else self._gather(params)
-            return
-        exp_avgs, exp_avg_sqs, steps = self._state
-        beta1, beta2 = group["betas"]
-        torch._foreach_add_(steps, 1)
-        torch._fused_adam_(params, grads, exp_avgs, exp_avg_sqs, [], steps, amsgrad=False, lr=group["lr"],
-                           beta1=beta1, beta2=beta2, weight_decay=group["weight_decay"], eps=group["eps"],
-                           maximize=False, grad_scale=None, found_inf=None)
+        else:
+            exp_avgs, exp_avg_sqs, steps = self._state
+            beta1, beta2 = group["betas"]
+            torch._foreach_add_(steps, 1)
+            torch._fused_adam_(params, grads, exp_avgs, exp_avg_sqs, [], steps, amsgrad=False, lr=group["lr"],
+                               beta1=beta1, beta2=beta2, weight_decay=group["weight_decay"], eps=group["eps"],
+                               maximize=False, grad_scale=None, found_inf=None)
+            self._n_steps += 1
+        # the schedule follows the optimizer's own step count (also through the first step
+        # after a checkpoint is loaded), so a resumed run flushes on the same steps as an
+        # uninterrupted one
+        if self._state is not None and self._n_steps % FLUSH_EVERY == 0:
+            flush_subnormals(self._state[0] + self._state[1])
 
     def _gather(self, params: list[torch.Tensor]) -> tuple[list[torch.Tensor], list[torch.Tensor], list[torch.Tensor]]:
         """The optimizer's state tensors, in parameter order."""
         state = [self.opt.state[p] for p in params]
+        self._n_steps = int(state[0]["step"]) if state else 0
         return [s["exp_avg"] for s in state], [s["exp_avg_sq"] for s in state], [s["step"] for s in state]
 
     def state_dict(self) -> dict:
@@ -60,3 +88,10 @@ class LeanAdam:
     def load_state_dict(self, state: dict) -> None:
         self.opt.load_state_dict(state)
         self._state = None  # the state tensors were replaced
+
+
+def flush_subnormals(tensors: list[torch.Tensor]) -> None:
+    """Set the subnormal entries of float32 ``tensors`` to zero, in place (see the module
+    docstring: they cost microcode assists on every later operation and carry no value)."""
+    for t in tensors:
+        t.masked_fill_(t.abs() < _TINY, 0.0)
