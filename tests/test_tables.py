@@ -318,3 +318,25 @@ def test_table1_names_the_environment_each_column_ran_and_flags_a_mixed_one(tmp_
     assert "highway-fast-v0" in (out / "table1.tex").read_text()
     runs = pd.read_csv(out / "runs.csv")
     assert set(runs.loc[runs.env == "highway", "env_id"]) == {"highway-fast-v0"}
+
+
+def test_partial_grid_shows_the_papers_change_over_the_same_environments(tmp_path):
+    root = tmp_path / "raw"
+    for algo in ("ddpg", "td3"):
+        for buffer in ("uniform", "erci", "per", "perci"):
+            for seed in (0, 1):
+                _fake_run(root, "reacher", algo, buffer, seed, 10.0 + (3.0 if buffer in ("erci", "perci") else 0.0))
+    out = tmp_path / "tables"
+    assert main(["--runs", str(root / "quick"), "--out", str(out)]) == 0
+    paper = load_paper_table1().set_index(["model", "env", "metric"])["value"]
+    base, new = paper[("TD3", "reacher", "AS")], paper[("TD3-ERCI", "reacher", "AS")]
+    expected = 100 * (new - base) / abs(base)
+    t2 = pd.read_csv(out / "table2.csv").set_index("model")
+    assert t2.loc["TD3-ERCI", "paper_same_envs_AS"] == pytest.approx(expected)
+    md = (out / "table2.md").read_text()
+    assert expected > 0  # the paper's Reacher TD3-ERCI gain, +7.14 %
+    assert "paper, same envs (its Table 1)" in md and f"+{expected:.2f} % (1 envs)" in md
+    # a full grid has no such row: the printed values already cover the same environments
+    _grid(tmp_path / "full")
+    assert main(["--runs", str(tmp_path / "full" / "quick"), "--out", str(tmp_path / "t_full")]) == 0
+    assert "same envs" not in (tmp_path / "t_full" / "table2.md").read_text()

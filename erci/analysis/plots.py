@@ -323,7 +323,8 @@ def plot_aggregate(runs: pd.DataFrame, out: Path) -> None:
     interval = ("95 % stratified-bootstrap CI" if len(seeds) >= MIN_SEEDS_CI
                 else f"stratified-bootstrap range; {len(seeds)} seeds: not a 95 % CI")
     ax.set_xlabel(f"IQM of min-max normalised AS\n({interval})", fontsize=7)
-    ax.set_title(f"Aggregate over {len(envs)} environments × {len(seeds)} seeds", fontsize=8)
+    n_envs = f"{len(envs)} environment" + ("" if len(envs) == 1 else "s")
+    ax.set_title(f"Aggregate over {n_envs} × {len(seeds)} seeds", fontsize=8)
     ax.grid(axis="x", alpha=0.3)
     fig.tight_layout()
     _save(fig, out, "aggregate")

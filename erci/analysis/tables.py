@@ -350,10 +350,25 @@ def write_table1(out: Path, t1: pd.DataFrame, label: str, window: int, env_note:
                                                 "tab:table1", "l" + "r" * len(ENVS)))
 
 
+def paper_over_our_envs(t1: pd.DataFrame, pairs: list[tuple[str, str]]) -> pd.DataFrame | None:
+    """The paper's Table 2/3 entries recomputed from its own Table 1 over exactly the
+    environments each of our entries averages (both models of the pair present in ours);
+    None when ``t1`` carries no paper values. The printed entries average all five
+    environments, so beside a partial grid they compare different things."""
+    if "paper" not in t1:
+        return None
+    masked = t1.assign(value=np.where(np.isfinite(t1["value"].to_numpy(float)), t1["paper"], np.nan))
+    return relative_changes(masked, pairs)
+
+
 def changes_table(ours: pd.DataFrame, paper: dict[str, dict[str, float]], spread: pd.DataFrame | None,
-                  label: str = "ours", noise_floor: NoiseFloor | None = None) -> pd.DataFrame:
+                  label: str = "ours", noise_floor: NoiseFloor | None = None,
+                  paper_same: pd.DataFrame | None = None) -> pd.DataFrame:
     """Tables 2/3 as printed: a column per metric, and per model pair a row of our change,
-    then (when known) its seed interval and its noise floor, then the paper's printed value."""
+    then (when known) its seed interval and its noise floor, then the paper's printed value
+    and, where ours covers fewer than five environments, the paper's own change over the
+    same environments (``paper_same``, from :func:`paper_over_our_envs`)."""
+    partial = bool((ours[[f"{m}_n_envs" for m in METRICS]] < len(ENVS)).to_numpy().any())
     rows = []
     for _, r in ours.iterrows():
         pair = f"{r['model']} vs {r['base']}" if "base" in r else str(r["model"])
@@ -386,14 +401,25 @@ def changes_table(ours: pd.DataFrame, paper: dict[str, dict[str, float]], spread
         if noise_floor is not None:
             rows.append({"model": "", "": "noise floor", **floor})
         rows.append({"model": "", "": "paper (printed)", **printed})
+        if paper_same is not None and partial:
+            prow = paper_same[paper_same["model"] == r["model"]].iloc[0]
+            same = {f"{m} {ARROW[HIGHER_IS_BETTER[m]]}":
+                    (fmt_pct(prow[m]) + f" % ({prow[f'{m}_n_envs']} envs)") if np.isfinite(prow[m]) else "—"
+                    for m in METRICS}
+            rows.append({"model": "", "": "paper, same envs (its Table 1)", **same})
     return pd.DataFrame(rows).set_index("model")
 
 
-def changes_note(label: str, spread: pd.DataFrame | None, has_floor: bool, noise: bool) -> str:
+def changes_note(label: str, spread: pd.DataFrame | None, has_floor: bool, noise: bool,
+                 same_envs: bool = False) -> str:
     parts = [f"{label.capitalize()}: relative change (new − base) / |base| in percent, averaged over the "
              "environments; for SAS lower is better. The paper's row is its printed Table 2/3; its "
              "SAS signs disagree with its own Table 1 (e.g. TD3-ERCI: +7.28 % by the formula, printed "
              "−7.28 %): compare SAS in magnitude."]
+    if same_envs:
+        parts.append("The printed row averages all five environments; \"paper, same envs\" recomputes the "
+                     "paper's change from its own Table 1 over the environments of our entry, the row to "
+                     "compare with.")
     if spread is not None:
         n = int(min(spread[[f"{m}_n_seeds_min" for m in METRICS]].min()))
         if n >= MIN_SEEDS_CI:
@@ -413,14 +439,19 @@ def changes_note(label: str, spread: pd.DataFrame | None, has_floor: bool, noise
 
 
 def write_changes(out: Path, name: str, title: str, ours: pd.DataFrame, paper: dict[str, dict[str, float]],
-                  spread: pd.DataFrame | None, label: str, noise_floor: NoiseFloor | None = None) -> None:
+                  spread: pd.DataFrame | None, label: str, noise_floor: NoiseFloor | None = None,
+                  paper_same: pd.DataFrame | None = None) -> None:
     """<name>.csv (numbers), .md and .tex of Table 2 or 3."""
     out.mkdir(parents=True, exist_ok=True)
     raw = ours if spread is None else ours.merge(spread, on="model")
+    if paper_same is not None:
+        raw = raw.merge(paper_same[["model", *METRICS]].rename(columns={m: f"paper_same_envs_{m}" for m in METRICS}),
+                        on="model")
     raw.to_csv(out / f"{name}.csv", index=False)
-    df = changes_table(ours, paper, spread, label, noise_floor)
+    df = changes_table(ours, paper, spread, label, noise_floor, paper_same)
     has_floor = "SAS_n_floor_envs" in ours and bool(ours["SAS_n_floor_envs"].sum())
-    note = changes_note(label, spread, has_floor, noise_floor is not None)
+    note = changes_note(label, spread, has_floor, noise_floor is not None,
+                        same_envs="paper, same envs (its Table 1)" in set(df[""]))
     (out / f"{name}.md").write_text(f"# {title}\n\n" + to_markdown(df) + "\n\n" + note + "\n")
     header = ["Model", ""] + [_tex_escape(c).replace("↑", r"$\uparrow$").replace("↓", r"$\downarrow$")
                               for c in df.columns[1:]]
@@ -446,8 +477,8 @@ def build_from_table1(t1: pd.DataFrame, out: Path, per_run: pd.DataFrame | None 
     t2, t3 = relative_changes(t1, PAIRS_T2), relative_changes(t1, PAIRS_T3)
     s2 = seed_spread(per_run, PAIRS_T2, rng) if per_run is not None else None
     s3 = seed_spread(per_run, PAIRS_T3, rng) if per_run is not None else None
-    write_changes(out, "table2", TITLE_T2, t2, PAPER_T2, s2, label, noise_floor)
-    write_changes(out, "table3", TITLE_T3, t3, PAPER_T3, s3, label, noise_floor)
+    write_changes(out, "table2", TITLE_T2, t2, PAPER_T2, s2, label, noise_floor, paper_over_our_envs(t1, PAIRS_T2))
+    write_changes(out, "table3", TITLE_T3, t3, PAPER_T3, s3, label, noise_floor, paper_over_our_envs(t1, PAIRS_T3))
     return t2, t3
 
 
