@@ -44,6 +44,7 @@ class LeanAdam:
         self.opt = torch.optim.Adam(params, lr=lr, fused=True)
         self._state: tuple[list[torch.Tensor], list[torch.Tensor], list[torch.Tensor]] | None = None
         self._n_steps = 0  # the optimizer's step count, for the flush schedule (read from its state)
+        self._ones: list[torch.Tensor] = []
 
     def zero_grad(self, set_to_none: bool = True) -> None:
         if not set_to_none:
@@ -65,7 +66,9 @@ class LeanAdam:
         else:
             exp_avgs, exp_avg_sqs, steps = self._state
             beta1, beta2 = group["betas"]
-            torch._foreach_add_(steps, 1)
+            # adding a list of one-tensors skips the per-tensor wrap of a Python scalar
+            # (half the cost of this call at TD3's sizes); the sum is the same float
+            torch._foreach_add_(steps, self._ones)
             torch._fused_adam_(params, grads, exp_avgs, exp_avg_sqs, [], steps, amsgrad=False, lr=group["lr"],
                                beta1=beta1, beta2=beta2, weight_decay=group["weight_decay"], eps=group["eps"],
                                maximize=False, grad_scale=None, found_inf=None)
@@ -80,6 +83,7 @@ class LeanAdam:
         """The optimizer's state tensors, in parameter order."""
         state = [self.opt.state[p] for p in params]
         self._n_steps = int(state[0]["step"]) if state else 0
+        self._ones = [torch.ones_like(state[0]["step"])] * len(state) if state else []
         return [s["exp_avg"] for s in state], [s["exp_avg_sq"] for s in state], [s["step"] for s in state]
 
     def state_dict(self) -> dict:
