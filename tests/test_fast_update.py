@@ -180,6 +180,11 @@ def _subnormal_count(tensors: list[torch.Tensor]) -> int:
     return int(sum(((t != 0) & (t.abs() < tiny)).sum() for t in tensors))
 
 
+def _bits(t: torch.Tensor) -> torch.Tensor:
+    """The float32 bit patterns (torch.equal alone would take -0.0 for 0.0)."""
+    return t.detach().contiguous().view(torch.int32)
+
+
 @pytest.fixture
 def one_thread():
     """One torch thread: a thousand tiny steps at two threads spend their time in OpenMP's
@@ -193,8 +198,9 @@ def one_thread():
 def test_lean_adam_zeroes_subnormal_moments_and_leaves_parameters_bit_identical(one_thread):
     """Units whose gradient is exactly zero (dead ReLUs) drive Adam's first moment into the
     subnormal range, where it stays; LeanAdam zeroes those moments every FLUSH_EVERY steps.
-    The parameters must come out bit for bit as torch's Adam computes them, also across a
-    checkpoint round trip whose first step after loading is a flush step."""
+    The parameters must come out bit for bit as torch's Adam computes them, and a run that
+    goes through checkpoint round trips (one between flushes, one whose first step after
+    loading is a flush step) must flush on the same steps as an uninterrupted one."""
     from erci.agents.networks import EnsembleCritics
     from erci.agents.optim import FLUSH_EVERY, LeanAdam
 
@@ -204,30 +210,38 @@ def test_lean_adam_zeroes_subnormal_moments_and_leaves_parameters_bit_identical(
         n.load_state_dict(nets[0].state_dict())
     ref = torch.optim.Adam(nets[0].parameters(), lr=3e-4, fused=True)
     lean, resumed = LeanAdam(nets[1].parameters(), lr=3e-4), LeanAdam(nets[2].parameters(), lr=3e-4)
+    # entry j of every tensor gets no gradient from step 30 + 100 * (j % 10) on, so moments
+    # keep entering the subnormal range (~760 steps after their unit dies) all along
+    death = [30 + 100 * (torch.arange(p.numel()) % 10) for p in nets[0].parameters()]
     g = torch.Generator().manual_seed(1)
-    n_steps = 10 * FLUSH_EVERY + 37  # 0.9^750 takes a moment of 1e-4 below 1.2e-38
-    for step in range(n_steps):
+    n_steps, round_trips = 12 * FLUSH_EVERY + 37, {7 * FLUSH_EVERY + 50, 9 * FLUSH_EVERY - 1}
+    before_flush = []
+    for step in range(n_steps):  # after this iteration the optimizers have made step + 1 steps
         grads = [torch.randn(p.shape, generator=g) * 1e-3 for p in nets[0].parameters()]
-        if step >= 30:  # from here on a third of every tensor's entries get no gradient
-            for gr in grads:
-                gr.view(-1)[::3] = 0.0
+        for gr, d in zip(grads, death, strict=True):
+            gr.view(-1)[d <= step] = 0.0
         for net in nets:
             for p, gr in zip(net.parameters(), grads, strict=True):
                 p.grad = gr.clone()
         ref.step()
         lean.step()
         resumed.step()
-        if step == 9 * FLUSH_EVERY - 2:  # the next step (the optimizer's 9*FLUSH_EVERY-th) flushes
+        if step + 1 in round_trips:
             state = resumed.state_dict()
             resumed = LeanAdam(nets[2].parameters(), lr=3e-4)
             resumed.load_state_dict(state)
+        if (step + 2) % FLUSH_EVERY == 0:  # the next step flushes: what is there to flush?
+            before_flush.append(_subnormal_count([s[k] for s in lean.opt.state.values()
+                                                  for k in ("exp_avg", "exp_avg_sq")]))
+        if step + 1 >= min(round_trips):
+            for a, b in zip(lean.opt.state.values(), resumed.opt.state.values(), strict=True):
+                for k in ("exp_avg", "exp_avg_sq"):
+                    assert torch.equal(_bits(a[k]), _bits(b[k])), (step, k)
     for pa, pb, pc in zip(*(n.parameters() for n in nets), strict=True):
-        assert torch.equal(pa, pb) and torch.equal(pa, pc)
+        assert torch.equal(_bits(pa), _bits(pb)) and torch.equal(_bits(pa), _bits(pc))
     moments = [[s[k] for s in opt.state.values() for k in ("exp_avg", "exp_avg_sq")]
-               for opt in (ref, lean.opt, resumed.opt)]
+               for opt in (ref, lean.opt)]
     assert _subnormal_count(moments[0]) > 100  # the case arises: torch's Adam keeps them
-    # the last flush was 37 steps ago; moments that entered the range since may be subnormal,
-    # but the stuck ones are gone, and the resumed run flushed on the same steps
     assert _subnormal_count(moments[1]) < _subnormal_count(moments[0]) / 5
-    for a, b in zip(moments[1], moments[2], strict=True):
-        assert torch.equal(a, b)
+    # the flushes had work to do right up to the end (so the round trips test the schedule)
+    assert all(c > 0 for c in before_flush[8:]), before_flush

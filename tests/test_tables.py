@@ -306,15 +306,22 @@ def test_table1_names_the_environment_each_column_ran_and_flags_a_mixed_one(tmp_
     # one racetrack run on the fast id, one on the plain one: a mixed column
     _record_env(quick / "racetrack" / "td3-erci" / "seed_0", "racetrack-v0", "racetrack-fast", fast=True)
     _record_env(quick / "racetrack" / "td3-erci" / "seed_1", "racetrack-v0", "racetrack-fast", fast=False)
+    # a Humanoid column where some runs record their id and some do not is not mixed; a
+    # placebo run (not in Table 1) on another id changes nothing; a broken config is skipped
+    _record_env(quick / "humanoid" / "td3-erci" / "seed_0", "Humanoid-v5", None, fast=False)
+    _fake_run(root, "humanoid", "td3", "erci_placebo", 0, 10.0)
+    _record_env(quick / "humanoid" / "td3-erci_placebo" / "seed_0", "Humanoid-v4", None, fast=False)
+    (quick / "humanoid" / "td3-uniform" / "seed_1" / "config.yaml").write_text("config: [unclosed")
     out = tmp_path / "tables"
     assert main(["--runs", str(quick), "--out", str(out)]) == 0
     err = capsys.readouterr().err
     assert "warning: the racetrack runs trained on different environments" in err
     md = (out / "table1.md").read_text()
     assert "Highway highway-fast-v0 (16 runs)" in md and "Reacher Reacher-v5 (16 runs)" in md
-    assert "Racetrack MIXED: not recorded (14 runs)" in md
-    assert "racetrack-fast (1 run)" in md and "racetrack-v0 (1 run)" in md
+    assert "Racetrack MIXED: racetrack-fast (1 run), racetrack-v0 (1 run), not recorded (14 runs)" in md
     assert "Intersection not recorded (16 runs)" in md
+    assert "Humanoid Humanoid-v5 (1 run), not recorded (15 runs)" in md
+    assert "warning: the humanoid runs" not in err and "config.yaml: unreadable" in err
     assert "highway-fast-v0" in (out / "table1.tex").read_text()
     runs = pd.read_csv(out / "runs.csv")
     assert set(runs.loc[runs.env == "highway", "env_id"]) == {"highway-fast-v0"}

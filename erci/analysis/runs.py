@@ -63,14 +63,21 @@ def recorded_config(run_dir: Path) -> dict:
     path = Path(run_dir) / "config.yaml"
     if not path.exists():
         return {}
-    saved = yaml.safe_load(path.read_text()) or {}
-    return saved.get("config", saved) or {}
+    try:
+        saved = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        print(f"warning: {path}: unreadable ({exc}); its recorded config is ignored", file=sys.stderr)
+        return {}
+    cfg = saved.get("config", saved) if isinstance(saved, dict) else None
+    return cfg if isinstance(cfg, dict) else {}
 
 
 def recorded_env_id(cfg: dict) -> str | None:
     """The Gymnasium id a run's recorded config trained on: ``fast_id`` when ``env.fast``
     chose it (as erci.envs does), else ``id``; None when the config does not say."""
-    env = cfg.get("env") or {}
+    env = cfg.get("env")
+    if not isinstance(env, dict):
+        return None
     return env.get("fast_id") if env.get("fast") and env.get("fast_id") else env.get("id")
 
 

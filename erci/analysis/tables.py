@@ -300,22 +300,26 @@ def env_ids_note(per_run: pd.DataFrame) -> str:
     mean would average two tasks."""
     if "env_id" not in per_run:
         return ""
-    runs = per_run[per_run["complete"]]
+    runs = per_run[per_run["complete"] & per_run["model"].isin(MODELS)]  # Table 1's runs
 
     def n_runs(n: int) -> str:
         return f"{n} run" if n == 1 else f"{n} runs"
 
     parts = []
     for env in ENVS:
-        ids = runs.loc[runs["env"] == env, "env_id"].fillna("not recorded").value_counts()
-        if ids.empty:
+        col = runs.loc[runs["env"] == env, "env_id"]
+        if col.empty:
             continue
-        if len(ids) == 1:
-            parts.append(f"{ENV_TITLES[env]} {ids.index[0]} ({n_runs(int(ids.iloc[0]))})")
+        ids = col.dropna().value_counts()
+        listed = [f"{i} ({n_runs(int(n))})" for i, n in ids.items()]
+        if col.isna().any():
+            listed.append(f"not recorded ({n_runs(int(col.isna().sum()))})")
+        if len(ids) > 1:
+            print(f"warning: the {env} runs trained on different environments: {', '.join(listed)}",
+                  file=sys.stderr)
+            parts.append(f"{ENV_TITLES[env]} MIXED: {', '.join(listed)}")
         else:
-            listed = ", ".join(f"{i} ({n_runs(int(n))})" for i, n in ids.items())
-            print(f"warning: the {env} runs trained on different environments: {listed}", file=sys.stderr)
-            parts.append(f"{ENV_TITLES[env]} MIXED: {listed}")
+            parts.append(f"{ENV_TITLES[env]} {', '.join(listed)}")
     return ("Environments as run (from each run's config.yaml): " + "; ".join(parts) + ".") if parts else ""
 
 
