@@ -347,3 +347,15 @@ def test_partial_grid_shows_the_papers_change_over_the_same_environments(tmp_pat
     _grid(tmp_path / "full")
     assert main(["--runs", str(tmp_path / "full" / "quick"), "--out", str(tmp_path / "t_full")]) == 0
     assert "same envs" not in (tmp_path / "t_full" / "table2.md").read_text()
+
+
+def test_one_environments_directory_builds_that_environment_only(tmp_path):
+    """The README builds the committed paper tables from paper/reacher alone."""
+    _grid(tmp_path / "raw")
+    out = tmp_path / "tables"
+    assert main(["--runs", str(tmp_path / "raw" / "quick" / "reacher"), "--out", str(out)]) == 0
+    runs = pd.read_csv(out / "runs.csv")
+    assert set(runs["env"]) == {"reacher"} and set(runs["profile"]) == {"quick"} and len(runs) == 16
+    t1 = pd.read_csv(out / "table1.csv")
+    assert t1.loc[t1.env != "reacher", "n_seeds"].eq(0).all()
+    assert t1.loc[t1.env == "reacher", "n_seeds"].eq(2).all()
