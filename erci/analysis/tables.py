@@ -354,6 +354,9 @@ def write_table1(out: Path, t1: pd.DataFrame, label: str, window: int, env_note:
                                                 "tab:table1", "l" + "r" * len(ENVS)))
 
 
+SAME_ENVS_ROW = "paper, same envs (its Table 1)"
+
+
 def paper_over_our_envs(t1: pd.DataFrame, pairs: list[tuple[str, str]]) -> pd.DataFrame | None:
     """The paper's Table 2/3 entries recomputed from its own Table 1 over exactly the
     environments each of our entries averages (both models of the pair present in ours);
@@ -410,7 +413,7 @@ def changes_table(ours: pd.DataFrame, paper: dict[str, dict[str, float]], spread
             same = {f"{m} {ARROW[HIGHER_IS_BETTER[m]]}":
                     (fmt_pct(prow[m]) + f" % ({prow[f'{m}_n_envs']} envs)") if np.isfinite(prow[m]) else "—"
                     for m in METRICS}
-            rows.append({"model": "", "": "paper, same envs (its Table 1)", **same})
+            rows.append({"model": "", "": SAME_ENVS_ROW, **same})
     return pd.DataFrame(rows).set_index("model")
 
 
@@ -455,7 +458,7 @@ def write_changes(out: Path, name: str, title: str, ours: pd.DataFrame, paper: d
     df = changes_table(ours, paper, spread, label, noise_floor, paper_same)
     has_floor = "SAS_n_floor_envs" in ours and bool(ours["SAS_n_floor_envs"].sum())
     note = changes_note(label, spread, has_floor, noise_floor is not None,
-                        same_envs="paper, same envs (its Table 1)" in set(df[""]))
+                        same_envs=SAME_ENVS_ROW in set(df[""]))
     (out / f"{name}.md").write_text(f"# {title}\n\n" + to_markdown(df) + "\n\n" + note + "\n")
     header = ["Model", ""] + [_tex_escape(c).replace("↑", r"$\uparrow$").replace("↓", r"$\downarrow$")
                               for c in df.columns[1:]]
