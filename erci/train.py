@@ -401,6 +401,14 @@ def _wandb(cfg: RunConfig, run_dir: Path, semantic: dict, created: Path | None):
                           f"({type(exc).__name__}: {exc})") from exc
 
 
+def _in_multirun() -> bool:
+    """Whether this process runs one job of a Hydra sweep (``-m``)."""
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    return HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN
+
+
 def _hydra_main() -> None:
     import hydra
     from hydra.utils import get_original_cwd
@@ -424,6 +432,11 @@ def _hydra_main() -> None:
             raise SystemExit(2) from None
         except RunLocked as exc:
             print(f"error: {exc}", file=sys.stderr)
+            if _in_multirun():
+                # A SystemExit would abort the whole sweep (Hydra records only Exceptions
+                # as a failed job): this cell is left to the process that holds it, the
+                # others still train, and the sweep exits non-zero at its end.
+                raise RunLocked(f"cell left to the process that trains it: {exc}") from None
             raise SystemExit(LOCKED_EXIT) from None
         except Preempted as exc:
             saved = "checkpoint saved in" if (run_dir / CHECKPOINT).exists() else "nothing to save yet in"

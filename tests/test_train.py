@@ -178,6 +178,20 @@ def test_second_process_on_a_running_run_exits_naming_the_holder(tmp_path):
         assert (out / RUN / ".lock").read_text().split()[0] == str(os.getpid())
 
 
+def test_sweep_leaves_a_locked_cell_to_its_holder_and_trains_the_others(tmp_path):
+    # Two sweeps over one grid (or a sweep beside a single run) must not abort each other:
+    # the locked cell fails alone, the rest of the grid trains, the exit status says so.
+    out = tmp_path / "sweep"
+    args = ["-m", *FAST, "seed=0,1", f"results_dir={out}", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2"]
+    with run_lock(out / RUN):
+        proc = run_cli(args, timeout=300)
+    assert proc.returncode != 0
+    assert f"{out / RUN} is being trained by another process (pid {os.getpid()}" in proc.stderr
+    assert not (out / RUN / "episodes.csv").exists()
+    other = out / RUN.parent / "seed_1"
+    assert (other / "summary.json").exists() and len(read_episodes(other / "episodes.csv")) == 8
+
+
 def test_lock_is_refused_in_process_while_held(tmp_path):
     with run_lock(tmp_path), pytest.raises(RunLocked, match=f"pid {os.getpid()}"):
         train(smoke_cfg(*FAST[1:]), run_dir=tmp_path)
