@@ -76,8 +76,14 @@ def plot_curves(root: Path, out: Path, window: int = 10, placebo: str = "erci_pl
         algos = [a for a in ("ddpg", "td3") if any(k[0] == env and k[1] == a for k in curves)]
         fewest = min(len(v) for k, v in curves.items() if k[0] == env)
         bootstrap = fewest >= min_seeds
-        fig, axes = plt.subplots(1, len(algos), figsize=(6 * len(algos), 4), squeeze=False, sharey=True)
-        for ax, algo in zip(axes[0], algos, strict=True):
+        zoom_from = (max(len(c) for k, v in curves.items() if k[0] == env for c in v) + window) // 5
+        # Row 1: the whole run. Row 2: the same curves from the first fifth of the episodes
+        # on, with the y-axis fitted to them: the random warm-up spans most of row 1's
+        # y-range and flattens the differences the verdict is about.
+        fig, axes = plt.subplots(2, len(algos), figsize=(6 * len(algos), 7), squeeze=False)
+        for ax in axes[0][1:]:
+            ax.sharey(axes[0][0])  # the zoomed row keeps one y-range per algorithm
+        for j, algo in enumerate(algos):
             for buffer in (*BUFFERS, placebo):
                 runs = curves.get((env, algo, buffer))
                 if not runs:
@@ -86,14 +92,20 @@ def plot_curves(root: Path, out: Path, window: int = 10, placebo: str = "erci_pl
                 x = np.arange(mean.size) + window  # MA_t sits at the episode ending its window
                 color = COLORS["placebo" if buffer == placebo else buffer]
                 label = f"{algo.upper()}-{buffer} ({len(runs)} seeds)"
-                ax.plot(x, mean, color=color, lw=1.4, label=label,
-                        ls=":" if buffer == placebo else "-" if buffer in ("erci", "perci") else "--")
-                ax.fill_between(x, lo, hi, color=color, alpha=0.15, lw=0)
-            ax.set_title(algo.upper())
-            ax.set_xlabel("episode")
-            ax.grid(alpha=0.3)
-            ax.legend(fontsize=7, loc="best")
-        axes[0][0].set_ylabel(f"return ({window}-episode moving average)")
+                ls = ":" if buffer == placebo else "-" if buffer in ("erci", "perci") else "--"
+                tail = x >= zoom_from
+                for ax, keep in ((axes[0][j], slice(None)), (axes[1][j], tail)):
+                    ax.plot(x[keep], mean[keep], color=color, lw=1.4, label=label, ls=ls)
+                    ax.fill_between(x[keep], lo[keep], hi[keep], color=color, alpha=0.15, lw=0)
+            axes[0][j].set_title(algo.upper())
+            axes[1][j].set_title(f"{algo.upper()}, from episode {zoom_from} on (y zoomed)",
+                                 fontsize=9)
+            for ax in axes[:, j]:
+                ax.set_xlabel("episode")
+                ax.grid(alpha=0.3)
+            axes[0][j].legend(fontsize=7, loc="best")
+        for ax in axes[:, 0]:
+            ax.set_ylabel(f"return ({window}-episode moving average)")
         band = ("95 % bootstrap band over seeds" if bootstrap
                 else f"band: range over seeds (an arm has {fewest} < {min_seeds} seeds: too few for a 95 % interval)")
         fig.suptitle(f"{env}: mean over seeds, {band}", fontsize=10)
