@@ -66,6 +66,19 @@ def test_damaged_record_names_file_and_line(erci_run, tmp_path):
         write_report(copy)
 
 
+def test_unreadable_config_is_named_and_the_report_still_written(erci_run, tmp_path):
+    # the config only labels the report (its buffer); the records are what it explains
+    import shutil
+
+    copy = tmp_path / "run"
+    shutil.copytree(erci_run, copy)
+    (copy / "config.yaml").write_text("config: {buffer: [unclosed\n")
+    proc = _explain(str(copy), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 0, proc.stderr
+    assert f"{copy / 'config.yaml'}: unreadable" in proc.stderr
+    assert "### Refresh 0" in (tmp_path / "out" / "explain.md").read_text()
+
+
 def _rec(refresh: int, cents: dict[str, np.ndarray]) -> dict:
     return {"refresh": refresh, "fallback": None,
             "tscfs": [{"name": n, "centroid": c.tolist()} for n, c in cents.items()]}

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from erci.analysis.runs import recorded_config
 from erci.explain.tracks import track_tscfs
 
 RECORDS = "causal_records.jsonl"
@@ -32,11 +33,7 @@ def load_records(run_dir: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     run_dir = Path(run_dir)
     if not run_dir.is_dir() or not (run_dir / "episodes.csv").exists():
         raise ExplainError(f"{run_dir} is not a run directory (no episodes.csv)")
-    config: dict[str, Any] = {}
-    if (run_dir / "config.yaml").exists():
-        import yaml
-
-        config = (yaml.safe_load((run_dir / "config.yaml").read_text()) or {}).get("config", {})
+    config: dict[str, Any] = recorded_config(run_dir)
     path = run_dir / RECORDS
     if not path.exists():
         buffer = config.get("buffer", {}).get("name", "?")
