@@ -18,7 +18,7 @@ OVERRIDES ?=
 # PDFs carry no build date (matplotlib honours SOURCE_DATE_EPOCH): rebuilt figures are byte-equal.
 export SOURCE_DATE_EPOCH ?= 0
 
-.PHONY: install test test-slow test-slurm lint demo bench reproduce-table1 paper-protocol compare update-reference add-reference verdict tables plots figure4 clean-venv
+.PHONY: install test test-slow test-slurm lint demo bench reproduce-table1 paper-protocol paper-tables paper-reference compare update-reference add-reference verdict tables plots figure4 clean-venv
 
 $(STAMP): pyproject.toml requirements.lock
 	python3.11 -m venv .venv || python3 -m venv .venv
@@ -69,6 +69,26 @@ paper-protocol: $(STAMP)
 			buffer=uniform,per,erci,perci,erci_placebo results_dir=$(RESULTS)/raw \
 			hydra/launcher=joblib hydra.launcher.n_jobs=$(JOBS) $(OVERRIDES) || exit $$?; \
 	done
+
+## The committed paper-protocol cells' tables, figures and verdict: over PAPER_TABLE_ENVS
+## together (the environments whose 50 cells are all committed; an environment whose sweep
+## is still running stays out) and each of them alone in <env>/, into $(RESULTS)/tables/paper
+## and $(RESULTS)/figures/paper (both replaced). `make paper-reference` makes them the committed ones.
+PAPER_RUNS ?= $(REFERENCE)/raw/paper
+PAPER_TABLE_ENVS ?= reacher,highway
+paper-tables: $(STAMP)
+	rm -rf $(RESULTS)/tables/paper $(RESULTS)/figures/paper
+	$(PY) -m erci.analysis.tables --runs $(PAPER_RUNS) --envs $(PAPER_TABLE_ENVS) --out $(RESULTS)/tables/paper --seeds $(SEEDS_paper)
+	$(PY) -m erci.analysis.plots --runs $(PAPER_RUNS) --envs $(PAPER_TABLE_ENVS) --tables $(RESULTS)/tables/paper --out $(RESULTS)/figures/paper
+	$(PY) -m erci.analysis.verdict --runs $(PAPER_RUNS) --envs $(PAPER_TABLE_ENVS) --out $(RESULTS)/tables/paper/verdict
+	for env in $$(echo $(PAPER_TABLE_ENVS) | tr , ' '); do \
+		$(PY) -m erci.analysis.tables --runs $(PAPER_RUNS)/$$env --out $(RESULTS)/tables/paper/$$env --seeds $(SEEDS_paper) || exit $$?; \
+		$(PY) -m erci.analysis.verdict --runs $(PAPER_RUNS)/$$env --out $(RESULTS)/tables/paper/$$env/verdict || exit $$?; \
+	done
+
+paper-reference: paper-tables
+	$(PY) -m erci.reference --add --runs $(PAPER_RUNS) --reference $(REFERENCE) --profile paper \
+		--tables $(RESULTS)/tables/paper --figures $(RESULTS)/figures/paper
 
 ## Which cells of $(RESULTS) equal the committed reference, which differ and by how much.
 compare: $(STAMP)

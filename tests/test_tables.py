@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -359,3 +360,58 @@ def test_one_environments_directory_builds_that_environment_only(tmp_path):
     t1 = pd.read_csv(out / "table1.csv")
     assert t1.loc[t1.env != "reacher", "n_seeds"].eq(0).all()
     assert t1.loc[t1.env == "reacher", "n_seeds"].eq(2).all()
+
+
+def test_envs_option_builds_the_named_environments_only(tmp_path, capsys):
+    """--envs leaves out an environment whose sweep is still running (the paper protocol's
+    joint tables over the complete environments), in the tables and the figures alike."""
+    from erci.analysis import plots
+    from erci.analysis.runs import find_runs
+
+    _grid(tmp_path / "raw", skip={("humanoid", "td3", "erci", 1)})
+    raw = tmp_path / "raw" / "quick"
+    out = tmp_path / "tables"
+    assert main(["--runs", str(raw), "--out", str(out), "--envs", "reacher,highway"]) == 0
+    err = capsys.readouterr().err
+    # the missing humanoid cell is outside the selection: not reported, and the count is of 2 envs
+    assert "missing" not in err
+    runs = pd.read_csv(out / "runs.csv")
+    assert set(runs["env"]) == {"reacher", "highway"} and len(runs) == 32
+    t1 = pd.read_csv(out / "table1.csv")
+    assert t1.loc[~t1.env.isin(["reacher", "highway"]), "n_seeds"].eq(0).all()
+    t3 = pd.read_csv(out / "table3.csv").set_index("model")
+    assert t3.loc["DDPG-PERCI", "AS_n_envs"] == 2
+    # the same tables as from a root that holds only those two environments
+    only = tmp_path / "only" / "quick"
+    only.mkdir(parents=True)
+    for env in ("reacher", "highway"):
+        (raw / env).rename(only / env)
+    assert main(["--runs", str(only), "--out", str(tmp_path / "t_only")]) == 0
+    for name in ("table1.csv", "table2.csv", "table3.csv"):
+        assert (out / name).read_text() == (tmp_path / "t_only" / name).read_text()
+    assert len(find_runs(raw)) == 3 * 8 * 2 - 1 and find_runs(raw, ["reacher"]) == []
+    curves = plots.load_curves(only, 10, ["highway"])
+    assert {k[0] for k in curves} == {"highway"}
+    assert plots.main(["--runs", str(only), "--tables", str(out), "--out", str(tmp_path / "f"),
+                       "--envs", "highway"]) == 0
+    assert (tmp_path / "f" / "curves_highway.png").exists() and not (tmp_path / "f" / "curves_reacher.png").exists()
+
+
+@pytest.mark.parametrize("bad, msg", [("reacher,hopper", "unknown environment.*hopper"), (",", "empty")])
+def test_envs_option_rejects_unknown_names(tmp_path, capsys, bad, msg):
+    _grid(tmp_path / "raw")
+    with pytest.raises(SystemExit):
+        main(["--runs", str(tmp_path / "raw" / "quick"), "--out", str(tmp_path / "t"), "--envs", bad])
+    err = capsys.readouterr().err
+    assert re.search(msg, err) and "argument --envs" in err
+    assert not (tmp_path / "t").exists()
+
+
+def test_envs_option_warns_about_an_environment_with_no_runs(tmp_path, capsys):
+    _grid(tmp_path / "raw")
+    root = tmp_path / "raw" / "quick"
+    shutil.rmtree(root / "racetrack")
+    assert main(["--runs", str(root), "--out", str(tmp_path / "t"), "--envs", "reacher,racetrack"]) == 0
+    assert "--envs racetrack: no runs of it" in capsys.readouterr().err
+    with pytest.raises(SystemExit, match="of --envs racetrack"):
+        main(["--runs", str(root), "--out", str(tmp_path / "t2"), "--envs", "racetrack"])

@@ -259,3 +259,39 @@ def test_curve_band_is_the_range_below_the_minimum_seed_count():
     np.testing.assert_array_equal(mean, [2.0, 1.0, 4.0])
     np.testing.assert_array_equal(lo, [1.0, 0.0, 3.0])
     np.testing.assert_array_equal(hi, [3.0, 2.0, 5.0])
+
+
+def test_cli_envs_option_leaves_out_an_unfinished_environment(tmp_path, capsys):
+    """The verdict over the complete environments while another one's sweep runs: --envs
+    gives the same verdict as a run root holding only those environments."""
+    _synthetic(tmp_path)
+    # humanoid's sweep half done: its ERCI runs would flip the aggregate if they counted
+    for s in range(5):
+        (tmp_path / "paper" / "humanoid" / "td3-erci" / f"seed_{s}").rename(
+            tmp_path / "paper" / "humanoid" / "td3-erci" / f"old_{s}")
+    _write_run(tmp_path, "humanoid", "td3-erci", 0, [0.0, 0.0] + [-50.0] * 18, 20)
+    out = tmp_path / "out"
+    assert V.main(["--runs", str(tmp_path / "paper"), "--out", str(out), "--reps", "500",
+                   "--envs", "reacher"]) == 0
+    v = pd.read_csv(out / "verdict.csv")
+    assert set(v["scope"]) == {"reacher", "all"}
+    agg = v[v["scope"] == "all"].set_index("claim")
+    assert agg.loc["TD3-ERCI vs TD3", "n_envs"] == 1 and agg.loc["TD3-ERCI vs TD3", "outcome"] == "reproduced"
+    assert sorted(p.name for p in out.glob("verdict_curves_*.png")) == ["verdict_curves_reacher.png"]
+    norms = pd.read_csv(out / "normalisation.csv")
+    assert norms["env"].tolist() == ["reacher"]
+    # the same numbers as from a root with reacher alone
+    alone = tmp_path / "alone"
+    alone.mkdir()
+    (tmp_path / "paper").rename(alone / "paper")
+    (alone / "paper" / "humanoid").rename(tmp_path / "humanoid_elsewhere")
+    assert V.main(["--runs", str(alone / "paper"), "--out", str(tmp_path / "out2"), "--reps", "500",
+                   "--no-figures"]) == 0
+    assert (out / "verdict.csv").read_text() == (tmp_path / "out2" / "verdict.csv").read_text()
+    # without --envs the half-done humanoid would enter the aggregate
+    (tmp_path / "humanoid_elsewhere").rename(alone / "paper" / "humanoid")
+    V.main(["--runs", str(alone / "paper"), "--out", str(tmp_path / "out3"), "--reps", "500", "--no-figures"])
+    assert "humanoid" in set(pd.read_csv(tmp_path / "out3" / "verdict.csv")["scope"])
+    with pytest.raises(SystemExit):
+        V.main(["--runs", str(alone / "paper"), "--out", str(tmp_path / "o4"), "--envs", "hopper"])
+    assert "unknown environment(s) hopper" in capsys.readouterr().err

@@ -33,10 +33,12 @@ from erci.analysis.runs import (  # noqa: E402
     ENVS,
     MODEL_NAMES,
     MODELS,
+    add_envs_option,
     find_runs,
     load_episodes,
     model_name,
     parse_run_dir,
+    warn_absent_envs,
 )
 from erci.analysis.tables import (  # noqa: E402
     MIN_SEEDS_CI,
@@ -79,10 +81,10 @@ def save_figure(fig, out: Path, name: str, dpi: int = 200) -> None:  # noqa: ANN
     plt.close(fig)
 
 
-def load_curves(root: Path, window: int) -> dict[tuple[str, str], list[np.ndarray]]:
-    """(env, model) -> the moving-average return curve of every run."""
+def load_curves(root: Path, window: int, envs: list[str] | None = None) -> dict[tuple[str, str], list[np.ndarray]]:
+    """(env, model) -> the moving-average return curve of every run (of ``envs``, default all)."""
     curves: dict[tuple[str, str], list[np.ndarray]] = {}
-    for run_dir in find_runs(root):
+    for run_dir in find_runs(root, envs):
         ids = parse_run_dir(run_dir)
         df = load_episodes(run_dir)
         if len(df) == 0:
@@ -338,17 +340,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tables", type=Path, required=True, help="directory written by erci.analysis.tables")
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--window", type=int, default=10)
+    add_envs_option(ap)
     args = ap.parse_args(argv)
     if not args.runs.exists():
         raise SystemExit(f"error: {args.runs}: no such directory")
-    curves = load_curves(args.runs, args.window)
+    warn_absent_envs(args.runs, args.envs)
+    curves = load_curves(args.runs, args.window, args.envs)
     if not curves:
-        raise SystemExit(f"error: no runs (episodes.csv) under {args.runs}")
+        raise SystemExit(f"error: no runs (episodes.csv) under {args.runs}"
+                         + (f" of --envs {','.join(args.envs)}" if args.envs else ""))
     plot_curves(curves, args.out, args.window)
     plot_improvements(args.tables, args.out)
     runs_csv = args.tables / "runs.csv"
     if runs_csv.exists():
-        plot_aggregate(pd.read_csv(runs_csv), args.out)
+        per_run = pd.read_csv(runs_csv)
+        plot_aggregate(per_run[per_run["env"].isin(args.envs)] if args.envs else per_run, args.out)
     print(f"figures written to {args.out}")
     return 0
 

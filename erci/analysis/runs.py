@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
-from collections.abc import Iterator
+from collections.abc import Collection, Iterator
 from pathlib import Path
 
 import pandas as pd
@@ -31,9 +32,42 @@ def model_name(algo: str, buffer: str) -> str:
                          "or their placebo controls") from None
 
 
-def find_runs(root: Path) -> list[Path]:
-    """Run directories (those holding an episodes.csv) under ``root``, sorted."""
-    return sorted(p.parent for p in Path(root).glob("**/episodes.csv"))
+def find_runs(root: Path, envs: Collection[str] | None = None) -> list[Path]:
+    """Run directories (those holding an episodes.csv) under ``root``, sorted; with ``envs``
+    only those of these environments (the <env> part of <profile>/<env>/<algo>-<buffer>/seed_<n>),
+    so an analysis can leave out an environment whose sweep is still running."""
+    runs = sorted(p.parent for p in Path(root).glob("**/episodes.csv"))
+    if envs is None:
+        return runs
+    return [r for r in runs if len(r.parts) >= 3 and r.parts[-3] in envs]
+
+
+def parse_envs(text: str | None) -> list[str] | None:
+    """An ``--envs`` option (comma-separated environment names) as a list, None when not
+    given; an unknown name is an argparse error naming it, before any run is read."""
+    if text is None:
+        return None
+    envs = [e.strip() for e in text.split(",") if e.strip()]
+    unknown = [e for e in envs if e not in ENVS]
+    if not envs or unknown:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: {'unknown environment(s) ' + ', '.join(unknown) if unknown else 'empty'}; "
+            f"choose from {', '.join(ENVS)}")
+    return envs
+
+
+def add_envs_option(ap: argparse.ArgumentParser) -> None:
+    """The analysis CLIs' shared ``--envs`` option."""
+    ap.add_argument("--envs", type=parse_envs, default=None,
+                    help="only these environments' runs, comma-separated (e.g. reacher,highway; "
+                         "default: every environment under --runs)")
+
+
+def warn_absent_envs(root: Path, envs: Collection[str] | None) -> None:
+    """Warn about each environment asked for by ``--envs`` that has no run under ``root``."""
+    for env in envs or ():
+        if not find_runs(root, [env]):
+            print(f"warning: --envs {env}: no runs of it under {root}", file=sys.stderr)
 
 
 def parse_run_dir(run_dir: Path) -> dict[str, object]:
@@ -81,11 +115,12 @@ def recorded_env_id(cfg: dict) -> str | None:
     return env.get("fast_id") if env.get("fast") and env.get("fast_id") else env.get("id")
 
 
-def scored_runs(root: Path, window: int = 10) -> Iterator[tuple[Path, dict[str, object], pd.DataFrame, RunMetrics]]:
-    """Every readable, non-empty run under ``root`` with its identifiers, episodes and
-    metrics; a directory that is not a run (or has no readable episodes.csv) is skipped
-    with a warning."""
-    for run_dir in find_runs(root):
+def scored_runs(root: Path, window: int = 10, envs: Collection[str] | None = None
+                ) -> Iterator[tuple[Path, dict[str, object], pd.DataFrame, RunMetrics]]:
+    """Every readable, non-empty run under ``root`` (of ``envs``, default all) with its
+    identifiers, episodes and metrics; a directory that is not a run (or has no readable
+    episodes.csv) is skipped with a warning."""
+    for run_dir in find_runs(root, envs):
         try:
             ids = parse_run_dir(run_dir)
             df = load_episodes(run_dir)
@@ -97,10 +132,11 @@ def scored_runs(root: Path, window: int = 10) -> Iterator[tuple[Path, dict[str, 
         yield run_dir, ids, df, compute(df["return"].to_numpy(), df["env_steps"].to_numpy(), window)
 
 
-def run_metrics(root: Path, window: int = 10) -> pd.DataFrame:
-    """One row per run: identifiers, completeness and AS/BS/SAS/SAS_steps/ACS."""
+def run_metrics(root: Path, window: int = 10, envs: Collection[str] | None = None) -> pd.DataFrame:
+    """One row per run (of ``envs``, default all): identifiers, completeness and
+    AS/BS/SAS/SAS_steps/ACS."""
     rows = []
-    for run_dir, ids, df, m in scored_runs(root, window):
+    for run_dir, ids, df, m in scored_runs(root, window, envs):
         rows.append({**ids, "model": model_name(str(ids["algo"]), str(ids["buffer"])),
                      "env_id": recorded_env_id(recorded_config(run_dir)),
                      "complete": (run_dir / "summary.json").exists(), **m.to_dict(),

@@ -33,7 +33,14 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from erci.analysis.runs import ENVS, MODEL_NAMES, MODELS, run_metrics
+from erci.analysis.runs import (
+    ENVS,
+    MODEL_NAMES,
+    MODELS,
+    add_envs_option,
+    run_metrics,
+    warn_absent_envs,
+)
 from erci.metrics import HIGHER_IS_BETTER, METRICS
 
 PAIRS_T2 = [("DDPG", "DDPG-ERCI"), ("TD3", "TD3-ERCI")]
@@ -87,15 +94,17 @@ def t_interval(values: np.ndarray) -> tuple[float, float]:
 
 
 def table1_from_runs(per_run: pd.DataFrame, seeds: list[int], paper: pd.DataFrame | None,
-                     window: int = 10) -> tuple[pd.DataFrame, list[str]]:
-    """Long-form Table 1 with its statistics, and the list of missing (model, env, seed) cells."""
+                     window: int = 10, envs: list[str] | None = None) -> tuple[pd.DataFrame, list[str]]:
+    """Long-form Table 1 with its statistics, and the list of missing (model, env, seed)
+    cells (of ``envs`` when given: the environments the table was asked for)."""
     rows, missing = [], []
     for model in MODELS:
         algo, buffer = next(k for k, v in MODEL_NAMES.items() if v == model)
         for env in ENVS:
             cell = per_run[(per_run["model"] == model) & (per_run["env"] == env) & per_run["complete"]]
             have = set(cell["seed"].tolist())
-            missing += [f"{model} {env} seed {s}" for s in seeds if s not in have]
+            if envs is None or env in envs:
+                missing += [f"{model} {env} seed {s}" for s in seeds if s not in have]
             for metric in METRICS:
                 vals = cell[metric].to_numpy(dtype=float)
                 finite = vals[np.isfinite(vals)]
@@ -509,6 +518,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--paper", type=Path, default=PAPER_TABLE1, help="the paper's Table 1 (long form)")
     ap.add_argument("--seeds", default=None, help="expected seeds, e.g. 0,1 (default: those found)")
     ap.add_argument("--window", type=int, default=10, help="moving-average window of BS/SAS")
+    add_envs_option(ap)
     args = ap.parse_args(argv)
     rng = np.random.default_rng(0)
     if args.table1 is not None:
@@ -528,13 +538,15 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(f"error: {e}") from None
     if not args.runs.exists():
         raise SystemExit(f"error: {args.runs}: no such directory")
-    per_run = run_metrics(args.runs, args.window)
+    warn_absent_envs(args.runs, args.envs)
+    per_run = run_metrics(args.runs, args.window, args.envs)
     if per_run.empty:
-        raise SystemExit(f"error: no runs (episodes.csv) under {args.runs}")
+        raise SystemExit(f"error: no runs (episodes.csv) under {args.runs}"
+                         + (f" of --envs {','.join(args.envs)}" if args.envs else ""))
     seeds = [int(s) for s in args.seeds.split(",")] if args.seeds else sorted(per_run["seed"].unique().tolist())
-    t1, missing = table1_from_runs(per_run, seeds, paper, args.window)
+    t1, missing = table1_from_runs(per_run, seeds, paper, args.window, args.envs)
     if missing:
-        print(f"warning: {len(missing)} of {len(MODELS) * len(ENVS) * len(seeds)} cells are missing or "
+        print(f"warning: {len(missing)} of {len(MODELS) * len(args.envs or ENVS) * len(seeds)} cells are missing or "
               f"unfinished (marked {FEW_SEEDS_MARK}n=k where some seeds exist, — where none):", file=sys.stderr)
         for m in missing:
             print(f"  missing: {m}", file=sys.stderr)

@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from erci.analysis.runs import ENVS, recorded_config, scored_runs
+from erci.analysis.runs import ENVS, add_envs_option, recorded_config, scored_runs, warn_absent_envs
 from erci.metrics import HIGHER_IS_BETTER, METRICS
 
 LEVEL = 0.95
@@ -151,12 +151,13 @@ def outcome(lo: float, hi: float, min_seeds_met: bool) -> str:
 # ----------------------------------------------------------------- runs on disk
 
 
-def load_runs(root: Path, window: int = 10) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """Per finished run: env, arm (``<algo>-<buffer>``), seed and AS/BS/SAS/ACS; and per
-    environment the normalisation's random floor (warm-up episodes) and its source."""
+def load_runs(root: Path, window: int = 10, envs: list[str] | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Per finished run (of ``envs``, default all): env, arm (``<algo>-<buffer>``), seed and
+    AS/BS/SAS/ACS; and per environment the normalisation's random floor (warm-up episodes)
+    and its source."""
     rows, warm = [], []
     profiles: set[str] = set()
-    for run_dir, ids, df, m in scored_runs(root, window):
+    for run_dir, ids, df, m in scored_runs(root, window, envs):
         if not (run_dir / "summary.json").exists():
             print(f"warning: {run_dir}: unfinished (no summary.json), left out", file=sys.stderr)
             continue
@@ -365,6 +366,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="fewest seeds per arm and environment for a decided verdict")
     ap.add_argument("--window", type=int, default=10, help="moving-average window of BS/SAS and the curves")
     ap.add_argument("--no-figures", action="store_true")
+    add_envs_option(ap)
     args = ap.parse_args(argv)
     if not args.runs.is_dir():
         raise SystemExit(f"error: --runs {args.runs}: no such directory")
@@ -373,11 +375,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.min_seeds < 1:
         raise SystemExit(f"error: --min-seeds {args.min_seeds}: must be at least 1")
     try:
-        runs, norms = load_runs(args.runs, args.window)
+        warn_absent_envs(args.runs, args.envs)
+        runs, norms = load_runs(args.runs, args.window, args.envs)
     except ValueError as e:
         raise SystemExit(f"error: {e}") from None
     if runs.empty:
-        raise SystemExit(f"error: no finished runs (episodes.csv + summary.json) under {args.runs}")
+        raise SystemExit(f"error: no finished runs (episodes.csv + summary.json) under {args.runs}"
+                         + (f" of --envs {','.join(args.envs)}" if args.envs else ""))
     cl = claims(args.placebo)
     verdict = evaluate(runs, norms, cl, args.metric, args.reps, args.min_seeds)
     impr = improvements(runs, cl, args.reps)
@@ -385,7 +389,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_figures:
         from erci.analysis.verdict_plots import plot_curves
 
-        plot_curves(args.runs, args.out, args.window, args.placebo, min_seeds=args.min_seeds)
+        plot_curves(args.runs, args.out, args.window, args.placebo, min_seeds=args.min_seeds, envs=args.envs)
     for s in write_report(args.out, verdict, impr, norms, args.reps, args.min_seeds, figures):
         print(s)
     found = set(verdict["claim"]) if not verdict.empty else set()

@@ -8,6 +8,7 @@ every point averages the same seeds."""
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from pathlib import Path
 
 import matplotlib
@@ -49,10 +50,11 @@ def curve_range(curves: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.nd
     return mat.mean(axis=0), mat.min(axis=0), mat.max(axis=0)
 
 
-def load(root: Path, window: int) -> dict[tuple[str, str, str], list[np.ndarray]]:
-    """(env, algo, buffer) -> the finished runs' moving-average return curves."""
+def load(root: Path, window: int, envs: Collection[str] | None = None) -> dict[tuple[str, str, str], list[np.ndarray]]:
+    """(env, algo, buffer) -> the finished runs' moving-average return curves (of ``envs``,
+    default all)."""
     out: dict[tuple[str, str, str], list[np.ndarray]] = {}
-    for run_dir in find_runs(root):
+    for run_dir in find_runs(root, envs):
         if not (run_dir / "summary.json").exists():
             continue
         ids = parse_run_dir(run_dir)
@@ -65,10 +67,11 @@ def load(root: Path, window: int) -> dict[tuple[str, str, str], list[np.ndarray]
 
 
 def plot_curves(root: Path, out: Path, window: int = 10, placebo: str = "erci_placebo",
-                seed: int = 0, min_seeds: int = 5) -> list[Path]:
-    """Write ``verdict_curves_<env>.png`` for every environment under ``root``; returns the
-    paths. An environment where some arm has fewer than ``min_seeds`` seeds gets range bands."""
-    curves = load(root, window)
+                seed: int = 0, min_seeds: int = 5, envs: Collection[str] | None = None) -> list[Path]:
+    """Write ``verdict_curves_<env>.png`` for every environment under ``root`` (of ``envs``,
+    default all); returns the paths. An environment where some arm has fewer than
+    ``min_seeds`` seeds gets range bands."""
+    curves = load(root, window, envs)
     rng = np.random.default_rng(seed)
     out.mkdir(parents=True, exist_ok=True)
     written = []
