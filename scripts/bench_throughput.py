@@ -14,6 +14,7 @@ the compute limit.
     .venv/bin/python scripts/bench_throughput.py [--steps 3000] [--reps 3] [--threads 1]
     .venv/bin/python scripts/bench_throughput.py --loop-only [--reps 5]        # the loop breakdown
     .venv/bin/python scripts/bench_throughput.py --breakdown-only [--threads 2]   # profile of one update
+    .venv/bin/python scripts/bench_throughput.py --backward-ab [--reps 9]      # autograd vs hand-derived backward
 """
 
 from __future__ import annotations
@@ -250,6 +251,45 @@ def update_breakdown(threads: int, n: int = 100, reps: int = 5) -> dict[str, flo
     return {k: statistics.median(v) for k, v in out.items()}
 
 
+def backward_ab(threads: int, reps: int, n: int = 200) -> dict[str, list[float]]:
+    """ms per update of the default agent with autograd's backward and with the
+    hand-derived one (``TD3Agent.manual_backward``; the same bits), two agents alternating
+    in blocks of ``n`` updates on the same Reacher-sized batch, ``reps`` blocks each."""
+    from erci.agents.td3 import TD3Agent
+    from erci.config import AlgoConfig
+    from erci.replay.storage import Batch
+
+    torch.set_num_threads(threads)
+    b = 256
+    g = torch.Generator().manual_seed(0)
+    batch = Batch(torch.randn(b, 10, generator=g), torch.rand(b, 2, generator=g) * 2 - 1, torch.randn(b, generator=g),
+                  torch.randn(b, 10, generator=g), torch.zeros(b), torch.ones(b), np.arange(b))
+    agents = {}
+    for label, manual in (("autograd", False), ("hand-derived", True)):
+        torch.manual_seed(0)
+        agents[label] = TD3Agent(10, 2, AlgoConfig(), torch.device("cpu"))
+        agents[label].manual_backward = manual
+        for _ in range(50):
+            agents[label].update(batch)
+    out: dict[str, list[float]] = {k: [] for k in agents}
+    for rep in range(reps):
+        for label in (list(agents) if rep % 2 == 0 else list(agents)[::-1]):
+            t = time.perf_counter()
+            for _ in range(n):
+                agents[label].update(batch)
+            out[label].append((time.perf_counter() - t) / n * 1e3)
+    return out
+
+
+def print_backward_ab(threads: int, reps: int) -> None:
+    res = backward_ab(threads, reps)
+    med = {k: statistics.median(v) for k, v in res.items()}
+    paired = [h / a for a, h in zip(res["autograd"], res["hand-derived"], strict=True)]
+    print(f"one update, {threads} thread(s), medians of {reps} blocks of 200 (order alternated): autograd backward "
+          f"{med['autograd']:.3f} ms, hand-derived {med['hand-derived']:.3f} ms: ratio {med['hand-derived'] / med['autograd']:.3f}"
+          f" (per block {', '.join(f'{r:.3f}' for r in paired)}; median {statistics.median(paired):.3f})")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--steps", type=int, default=3000)
@@ -258,7 +298,12 @@ def main() -> None:
     ap.add_argument("--breakdown-only", action="store_true",
                     help="only the profile of one update against the compute limit")
     ap.add_argument("--loop-only", action="store_true", help="only where our training loop spends a step")
+    ap.add_argument("--backward-ab", action="store_true",
+                    help="only one update with autograd's backward against the hand-derived one")
     args = ap.parse_args()
+    if args.backward_ab:
+        print_backward_ab(args.threads, args.reps)
+        return
     if args.loop_only:
         print_loop_breakdown(args.steps, args.threads, args.reps)
         return

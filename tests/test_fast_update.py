@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -91,6 +93,30 @@ def test_lean_adam_steps_equal_torch_adam_bit_for_bit():
     assert float(ref.state[next(a.parameters())]["step"]) == 6
 
 
+@contextlib.contextmanager
+def _torch_threads(n: int) -> Iterator[None]:
+    old = torch.get_num_threads()
+    torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(old)
+
+
+def _all_params(agent: TD3Agent) -> list[torch.Tensor]:
+    """Every parameter of the agent's four networks, copied."""
+    return [p.detach().clone() for mod in (agent.actor, agent.critics, agent.actor_target, agent.critics_target)
+            for p in mod.parameters()]
+
+
+def _assert_bit_identical(ref: tuple[list[np.ndarray], list[torch.Tensor]],
+                          new: tuple[list[np.ndarray], list[torch.Tensor]]) -> None:
+    for a, b in zip(ref[0], new[0], strict=True):
+        assert a.shape == b.shape and np.array_equal(a, b)
+    for p, q in zip(ref[1], new[1], strict=True):
+        assert torch.equal(p, q)
+
+
 def _module_form_actor(self, obs: torch.Tensor) -> torch.Tensor:
     """The actor as nn.Sequential computes it (ReLU modules, not in place)."""
     return torch.tanh(self.net(obs))
@@ -121,44 +147,36 @@ def _module_form_q1(self, obs: torch.Tensor, act: torch.Tensor, detach_params: b
 @pytest.mark.parametrize("name", ["td3", "ddpg"])
 @pytest.mark.parametrize("threads", [1, 2])
 def test_direct_forwards_compute_the_module_form_update_bit_for_bit(name: str, threads: int, monkeypatch):
-    """The kernel-direct forwards with in-place ReLU (erci/agents/networks.py) and LeanAdam's
-    direct zero_grad give the same updates, actions and parameters as the module form and
-    Optimizer.zero_grad, bit for bit, at 1 and 2 threads."""
+    """The kernel-direct forwards with in-place ReLU (erci/agents/networks.py), the
+    hand-derived backward and LeanAdam's direct zero_grad give the same updates, actions and
+    parameters as the module form through autograd and Optimizer.zero_grad, bit for bit, at
+    1 and 2 threads."""
     from erci.agents import networks
     from erci.agents.optim import LeanAdam
 
-    old_threads = torch.get_num_threads()
-    torch.set_num_threads(threads)
-    try:
-        def run(module_form: bool) -> tuple[list[np.ndarray], list[torch.Tensor]]:
-            with monkeypatch.context() as m:
-                if module_form:
-                    m.setattr(networks.Actor, "forward", _module_form_actor)
-                    m.setattr(networks.EnsembleCritics, "forward", _module_form_critics)
-                    m.setattr(networks.EnsembleCritics, "q1", _module_form_q1)
-                    # and the optimizer's own zero_grad instead of LeanAdam's direct one
-                    m.setattr(LeanAdam, "zero_grad",
-                              lambda self, set_to_none=True: self.opt.zero_grad(set_to_none=set_to_none))
-                torch.manual_seed(0)
-                agent = TD3Agent(11, 3, AlgoConfig(name=name), torch.device("cpu"))
-                out = []
-                for step in range(6):
-                    batch = _batch(11, 3, seed=step)
-                    torch.manual_seed(100 + step)
-                    info = agent.update(batch)
-                    out += [info.td_abs, np.float64(info.critic_loss), agent.act(batch.obs[0].numpy())]
-                params = [p.detach().clone() for mod in (agent.actor, agent.critics, agent.actor_target,
-                                                         agent.critics_target) for p in mod.parameters()]
-            return out, params
+    def run(module_form: bool) -> tuple[list[np.ndarray], list[torch.Tensor]]:
+        with monkeypatch.context() as m:
+            if module_form:
+                m.setattr(networks.Actor, "forward", _module_form_actor)
+                m.setattr(networks.EnsembleCritics, "forward", _module_form_critics)
+                m.setattr(networks.EnsembleCritics, "q1", _module_form_q1)
+                # and the optimizer's own zero_grad instead of LeanAdam's direct one
+                m.setattr(LeanAdam, "zero_grad",
+                          lambda self, set_to_none=True: self.opt.zero_grad(set_to_none=set_to_none))
+            torch.manual_seed(0)
+            agent = TD3Agent(11, 3, AlgoConfig(name=name), torch.device("cpu"))
+            # the module form through autograd, the fast form with its hand-derived backward
+            agent.manual_backward = not module_form
+            out = []
+            for step in range(6):
+                batch = _batch(11, 3, seed=step)
+                torch.manual_seed(100 + step)
+                info = agent.update(batch)
+                out += [info.td_abs, np.float64(info.critic_loss), agent.act(batch.obs[0].numpy())]
+            return out, _all_params(agent)
 
-        ref_out, ref_params = run(module_form=True)
-        out, params = run(module_form=False)
-    finally:
-        torch.set_num_threads(old_threads)
-    for a, b in zip(ref_out, out, strict=True):
-        assert np.array_equal(a, b)
-    for p, q in zip(ref_params, params, strict=True):
-        assert torch.equal(p, q)
+    with _torch_threads(threads):
+        _assert_bit_identical(run(module_form=True), run(module_form=False))
 
 
 def test_lean_adam_zero_grad_clears_the_grads():
@@ -245,3 +263,34 @@ def test_lean_adam_zeroes_subnormal_moments_and_leaves_parameters_bit_identical(
     assert _subnormal_count(moments[1]) < _subnormal_count(moments[0]) / 5
     # the flushes had work to do right up to the end (so the round trips test the schedule)
     assert all(c > 0 for c in before_flush[8:]), before_flush
+
+
+@pytest.mark.parametrize("name", ["td3", "ddpg"])
+@pytest.mark.parametrize("threads,batch_size", [(1, 256), (1, 100), (2, 256)])
+def test_gradients_without_autograd_are_autograds_bit_for_bit(name: str, threads: int, batch_size: int):
+    """The hand-derived backward of both steps (EnsembleCritics.set_grads, q1_action_grad,
+    Actor.set_grads and the losses' gradients in TD3Agent.update) gives the autograd update
+    bit for bit: critic and actor gradients, losses,
+    TD errors and every parameter after several steps, with importance weights that are not
+    ones, a batch size that is not a power of two, and dead ReLU units (zero gradients)."""
+    def run(manual: bool) -> tuple[list[np.ndarray], list[torch.Tensor]]:
+        torch.manual_seed(0)
+        agent = TD3Agent(11, 3, AlgoConfig(name=name, hidden_sizes=[64, 48]), torch.device("cpu"))
+        agent.manual_backward = manual
+        with torch.no_grad():  # some units dead for every input: exactly zero gradients
+            agent.critics.layers[0].bias[:, :, :8] = -100.0
+        out = []
+        for step in range(5):
+            batch = _batch(11, 3, n=batch_size, seed=step)
+            torch.manual_seed(100 + step)
+            info = agent.update(batch)
+            out += [info.td_abs, np.float64(info.critic_loss)]
+            out += [p.grad.numpy().copy() for p in agent.critics.parameters()]
+            if info.actor_loss is not None:
+                out += [np.float64(info.actor_loss)] + [p.grad.numpy().copy() for p in agent.actor.parameters()]
+        return out, _all_params(agent)
+
+    with _torch_threads(threads):
+        ref, new = run(manual=False), run(manual=True)
+    assert any((g == 0).any() for g in new[0] if g.ndim == 3)
+    _assert_bit_identical(ref, new)

@@ -12,6 +12,12 @@ layers' backward needs their inputs, not their outputs, and ReLU's backward mask
 same read from its output), and they save the module dispatch and one allocation of an
 activation per layer, which at one thread is a measurable part of a TD3 step
 (``tests/test_fast_update.py`` checks both against the module form bit for bit).
+
+The actor and the stacked critics also have their backward written out
+(``*_keeping_inputs`` forwards, ``set_grads``, ``q1_action_grad``): the operations
+PyTorch's derivative formulas run for these forwards, in the same order, without the
+autograd engine's graph and buffers. ``TD3Agent.update`` uses them with the stacked
+critics; a test checks every gradient and parameter against autograd bit for bit.
 """
 
 from __future__ import annotations
@@ -50,6 +56,33 @@ class Actor(nn.Module):
             if i < last:
                 x = x.relu_()
         return torch.tanh(x)
+
+    @torch.no_grad()
+    def forward_keeping_inputs(self, obs: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
+        """``forward`` without autograd, returning also each layer's input, for ``set_grads``."""
+        x, inputs = obs, []
+        last = len(self._linears) - 1
+        for i, lin in enumerate(self._linears):
+            inputs.append(x)
+            x = F.linear(x, lin.weight, lin.bias)
+            if i < last:
+                x = x.relu_()
+        return torch.tanh(x), inputs
+
+    @torch.no_grad()
+    def set_grads(self, grad_action: torch.Tensor, action: torch.Tensor, inputs: list[torch.Tensor]) -> None:
+        """Set every weight's and bias's ``.grad`` from d loss / d action, given the action and
+        the layer inputs of ``forward_keeping_inputs``: autograd's operations for ``forward``
+        in its order (tanh's backward from its output; ``F.linear`` is ``addmm(b, x, W.T)``,
+        whose weight gradient autograd forms as grad.T @ x because W.T is column-major), so
+        the same bits (``tests/test_fast_update.py``)."""
+        g = torch.ops.aten.tanh_backward(grad_action, action)
+        for i in range(len(self._linears) - 1, -1, -1):
+            lin, x = self._linears[i], inputs[i]
+            lin.weight.grad = g.t().mm(x)
+            lin.bias.grad = g.sum(0)
+            if i > 0:
+                g = torch.ops.aten.threshold_backward(g.mm(lin.weight), x, 0)
 
 
 class CriticList(nn.Module):
@@ -120,6 +153,64 @@ class EnsembleCritics(nn.Module):
             if i < last:
                 x = x.relu_()
         return x.squeeze(-1)
+
+    @torch.no_grad()
+    def forward_keeping_inputs(self, obs: torch.Tensor, act: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
+        """``forward`` without autograd, returning also each layer's input, for
+        ``set_grads``: the critic step's backward without the autograd engine."""
+        x = torch.cat([obs, act], dim=-1).unsqueeze(0).expand(self.n, -1, -1)
+        inputs = []
+        last = len(self.layers) - 1
+        for i, layer in enumerate(self.layers):
+            inputs.append(x)
+            x = torch.baddbmm(layer.bias, x, layer.weight)
+            if i < last:
+                x = x.relu_()
+        return x.squeeze(-1), inputs
+
+    @torch.no_grad()
+    def set_grads(self, grad_q: torch.Tensor, inputs: list[torch.Tensor]) -> None:
+        """Set every weight's and bias's ``.grad`` to d loss / d parameter, given d loss / d q
+        (shape (n, batch)) and the layer inputs of ``forward_keeping_inputs``.
+
+        Each gradient is computed by the operations autograd runs for ``forward`` (PyTorch's
+        derivative formulas for baddbmm and in-place ReLU, the bias's broadcast summed over the
+        batch), in the same order, so the results are the same bits
+        (``tests/test_fast_update.py``); what is saved is the autograd engine's own work (its
+        graph, nodes and gradient buffers), about 0.15 ms of a 2 ms critic step at one thread."""
+        g = grad_q.unsqueeze(-1)
+        for i in range(len(self.layers) - 1, -1, -1):
+            layer, x = self.layers[i], inputs[i]
+            layer.weight.grad = torch.bmm(x.transpose(1, 2), g)
+            layer.bias.grad = g.sum(1, keepdim=True)
+            if i > 0:
+                # x is the previous layer's in-place ReLU output: its mask is x > 0
+                g = torch.ops.aten.threshold_backward(torch.bmm(g, layer.weight.transpose(1, 2)), x, 0)
+
+    @torch.no_grad()
+    def q1_keeping_inputs(self, obs: torch.Tensor, act: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
+        """``q1`` without autograd, returning also each layer's input, for ``q1_action_grad``."""
+        x, inputs = torch.cat([obs, act], dim=-1), []
+        last = len(self.layers) - 1
+        for i, layer in enumerate(self.layers):
+            inputs.append(x)
+            x = torch.addmm(layer.bias[0], x, layer.weight[0])
+            if i < last:
+                x = x.relu_()
+        return x.squeeze(-1), inputs
+
+    @torch.no_grad()
+    def q1_action_grad(self, grad_q: torch.Tensor, inputs: list[torch.Tensor], act_dim: int) -> torch.Tensor:
+        """d loss / d action through the first critic, given d loss / d q1 and the inputs of
+        ``q1_keeping_inputs``; the critic's own gradients are not formed (the actor step
+        does not need them), as with ``q1(..., detach_params=True)``. Autograd's operations
+        (addmm's input gradient grad @ W.T, in-place ReLU, the concatenation's slice)."""
+        g = grad_q.unsqueeze(-1)
+        for i in range(len(self.layers) - 1, -1, -1):
+            g = g.mm(self.layers[i].weight[0].t())
+            if i > 0:
+                g = torch.ops.aten.threshold_backward(g, inputs[i], 0)
+        return g[:, g.shape[1] - act_dim:]
 
     def q1(self, obs: torch.Tensor, act: torch.Tensor, detach_params: bool = False) -> torch.Tensor:
         x = torch.cat([obs, act], dim=-1)

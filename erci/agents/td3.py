@@ -57,6 +57,10 @@ class TD3Agent:
             self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=self.cfg.actor_lr)
             self.critic_opt = torch.optim.Adam(self.critics.parameters(), lr=self.cfg.critic_lr)
         self.n_updates = 0
+        # With the stacked critics both steps form their gradients without autograd (the
+        # same bits: EnsembleCritics.set_grads, Actor.set_grads); the textbook CriticList
+        # goes through autograd.
+        self.manual_backward = isinstance(self.critics, EnsembleCritics)
         # (target, online) parameter lists for the Polyak step, gathered once: the
         # parameters are updated in place, so these lists stay valid (also after loading)
         self._polyak = [(list(self.actor_target.parameters()), list(self.actor.parameters())),
@@ -86,11 +90,22 @@ class TD3Agent:
 
         # 2. Critic step on the importance-weighted squared TD error (the weights are
         #    ones for uniform replay, so this is the ordinary MSE there).
-        q = self.critics(batch.obs, batch.actions)  # (n_critics, batch)
-        td = q - target.unsqueeze(0)
-        critic_loss = (batch.weights.unsqueeze(0) * td.pow(2)).mean(dim=1).sum()
-        self.critic_opt.zero_grad(set_to_none=True)
-        critic_loss.backward()
+        weights = batch.weights.unsqueeze(0)
+        if self.manual_backward:
+            # The same gradients, computed without the autograd engine: d loss / d q as
+            # autograd derives it (the mean's 1/B, times the weight, times pow's 2 * td,
+            # in that order), then the critics' own backward.
+            q, inputs = self.critics.forward_keeping_inputs(batch.obs, batch.actions)
+            td = q - target.unsqueeze(0)
+            critic_loss = (weights * td.pow(2)).mean(dim=1).sum()
+            grad_q = torch.ones_like(td).div_(td.shape[1]).mul_(weights).mul_(2.0 * td)
+            self.critics.set_grads(grad_q, inputs)
+        else:
+            q = self.critics(batch.obs, batch.actions)  # (n_critics, batch)
+            td = q - target.unsqueeze(0)
+            critic_loss = (weights * td.pow(2)).mean(dim=1).sum()
+            self.critic_opt.zero_grad(set_to_none=True)
+            critic_loss.backward()
         self.critic_opt.step()
 
         # 3. Delayed actor step: ascend Q_1(s, pi(s)); then move the targets by Polyak
@@ -101,10 +116,19 @@ class TD3Agent:
             # On the fast path the critic's weights are detached, so backward computes
             # gradients for the actor only (the actor's gradient is the same; the critic's
             # would be discarded by its next zero_grad anyway).
-            actor_loss = -self.critics.q1(batch.obs, self.actor(batch.obs),
-                                          detach_params=c.batched_critics).mean()
-            self.actor_opt.zero_grad(set_to_none=True)
-            actor_loss.backward()
+            if self.manual_backward:
+                # d loss / d q1 as autograd derives it: the negation's -1, then the mean's 1/B
+                action, actor_inputs = self.actor.forward_keeping_inputs(batch.obs)
+                q1, critic_inputs = self.critics.q1_keeping_inputs(batch.obs, action)
+                actor_loss = -q1.mean()
+                grad_q1 = torch.full_like(q1, -1.0).div_(q1.shape[0])
+                self.actor.set_grads(self.critics.q1_action_grad(grad_q1, critic_inputs, action.shape[1]),
+                                     action, actor_inputs)
+            else:
+                actor_loss = -self.critics.q1(batch.obs, self.actor(batch.obs),
+                                              detach_params=c.batched_critics).mean()
+                self.actor_opt.zero_grad(set_to_none=True)
+                actor_loss.backward()
             self.actor_opt.step()
             actor_loss_value = float(actor_loss.detach())
             with torch.no_grad():
