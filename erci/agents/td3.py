@@ -90,20 +90,20 @@ class TD3Agent:
 
         # 2. Critic step on the importance-weighted squared TD error (the weights are
         #    ones for uniform replay, so this is the ordinary MSE there).
+        if self.manual_backward:
+            q, inputs = self.critics.forward_keeping_inputs(batch.obs, batch.actions)
+        else:
+            q = self.critics(batch.obs, batch.actions)  # (n_critics, batch)
+        td = q - target.unsqueeze(0)
         weights = batch.weights.unsqueeze(0)
+        critic_loss = (weights * td.pow(2)).mean(dim=1).sum()
         if self.manual_backward:
             # The same gradients, computed without the autograd engine: d loss / d q as
             # autograd derives it (the mean's 1/B, times the weight, times pow's 2 * td,
             # in that order), then the critics' own backward.
-            q, inputs = self.critics.forward_keeping_inputs(batch.obs, batch.actions)
-            td = q - target.unsqueeze(0)
-            critic_loss = (weights * td.pow(2)).mean(dim=1).sum()
             grad_q = torch.ones_like(td).div_(td.shape[1]).mul_(weights).mul_(2.0 * td)
             self.critics.set_grads(grad_q, inputs)
         else:
-            q = self.critics(batch.obs, batch.actions)  # (n_critics, batch)
-            td = q - target.unsqueeze(0)
-            critic_loss = (weights * td.pow(2)).mean(dim=1).sum()
             self.critic_opt.zero_grad(set_to_none=True)
             critic_loss.backward()
         self.critic_opt.step()
@@ -113,9 +113,6 @@ class TD3Agent:
         self.n_updates += 1
         actor_loss_value: float | None = None
         if self.n_updates % c.policy_delay == 0:
-            # On the fast path the critic's weights are detached, so backward computes
-            # gradients for the actor only (the actor's gradient is the same; the critic's
-            # would be discarded by its next zero_grad anyway).
             if self.manual_backward:
                 # d loss / d q1 as autograd derives it: the negation's -1, then the mean's 1/B
                 action, actor_inputs = self.actor.forward_keeping_inputs(batch.obs)
@@ -125,6 +122,9 @@ class TD3Agent:
                 self.actor.set_grads(self.critics.q1_action_grad(grad_q1, critic_inputs, action.shape[1]),
                                      action, actor_inputs)
             else:
+                # With stacked critics the critic's weights are detached, so backward computes
+                # gradients for the actor only (the actor's gradient is the same; the critic's
+                # would be discarded by its next zero_grad anyway).
                 actor_loss = -self.critics.q1(batch.obs, self.actor(batch.obs),
                                               detach_params=c.batched_critics).mean()
                 self.actor_opt.zero_grad(set_to_none=True)

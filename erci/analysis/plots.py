@@ -37,6 +37,7 @@ from erci.analysis.runs import (  # noqa: E402
     find_runs,
     load_episodes,
     model_name,
+    of_envs,
     parse_run_dir,
     warn_absent_envs,
 )
@@ -348,7 +349,7 @@ def main(argv: list[str] | None = None) -> int:
     curves = load_curves(args.runs, args.window, args.envs)
     if not curves:
         raise SystemExit(f"error: no runs (episodes.csv) under {args.runs}"
-                         + (f" of --envs {','.join(args.envs)}" if args.envs else ""))
+                         + of_envs(args.envs))
     plot_curves(curves, args.out, args.window)
     plot_improvements(args.tables, args.out)
     runs_csv = args.tables / "runs.csv"

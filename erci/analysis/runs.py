@@ -65,9 +65,17 @@ def add_envs_option(ap: argparse.ArgumentParser) -> None:
 
 def warn_absent_envs(root: Path, envs: Collection[str] | None) -> None:
     """Warn about each environment asked for by ``--envs`` that has no run under ``root``."""
-    for env in envs or ():
-        if not find_runs(root, [env]):
+    if not envs:
+        return
+    have = {r.parts[-3] for r in find_runs(root, envs)}
+    for env in envs:
+        if env not in have:
             print(f"warning: --envs {env}: no runs of it under {root}", file=sys.stderr)
+
+
+def of_envs(envs: Collection[str] | None) -> str:
+    """`` of --envs a,b`` for an error message about an --envs selection ('' without one)."""
+    return f" of --envs {','.join(envs)}" if envs else ""
 
 
 def parse_run_dir(run_dir: Path) -> dict[str, object]:

@@ -38,6 +38,7 @@ from erci.analysis.runs import (
     MODEL_NAMES,
     MODELS,
     add_envs_option,
+    of_envs,
     run_metrics,
     warn_absent_envs,
 )
@@ -542,7 +543,7 @@ def main(argv: list[str] | None = None) -> int:
     per_run = run_metrics(args.runs, args.window, args.envs)
     if per_run.empty:
         raise SystemExit(f"error: no runs (episodes.csv) under {args.runs}"
-                         + (f" of --envs {','.join(args.envs)}" if args.envs else ""))
+                         + of_envs(args.envs))
     seeds = [int(s) for s in args.seeds.split(",")] if args.seeds else sorted(per_run["seed"].unique().tolist())
     t1, missing = table1_from_runs(per_run, seeds, paper, args.window, args.envs)
     if missing:

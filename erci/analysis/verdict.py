@@ -45,7 +45,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from erci.analysis.runs import ENVS, add_envs_option, recorded_config, scored_runs, warn_absent_envs
+from erci.analysis.runs import (
+    ENVS,
+    add_envs_option,
+    of_envs,
+    recorded_config,
+    scored_runs,
+    warn_absent_envs,
+)
 from erci.metrics import HIGHER_IS_BETTER, METRICS
 
 LEVEL = 0.95
@@ -381,7 +388,7 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(f"error: {e}") from None
     if runs.empty:
         raise SystemExit(f"error: no finished runs (episodes.csv + summary.json) under {args.runs}"
-                         + (f" of --envs {','.join(args.envs)}" if args.envs else ""))
+                         + of_envs(args.envs))
     cl = claims(args.placebo)
     verdict = evaluate(runs, norms, cl, args.metric, args.reps, args.min_seeds)
     impr = improvements(runs, cl, args.reps)
