@@ -7,6 +7,11 @@ end, logs the sweep's state read back from that file; it works the same for ever
 launcher, since the file is the only state the jobs share (joblib workers, submitit or
 SLURM jobs on other nodes of a shared filesystem). ``python -m erci.sweep_progress
 RESULTS_DIR`` prints the state of a sweep at any time, e.g. while SLURM jobs run.
+
+Several sweeps may share one results_dir (e.g. one per environment, started side by side).
+Each sweep's lines carry its id, which the launching process hands to its jobs through the
+environment variable ``ERCI_SWEEP_ID`` (inherited by joblib workers, submitit's local
+processes and SLURM jobs alike), so one sweep's progress is never mixed with another's.
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ import fcntl
 import json
 import logging
 import os
+import socket
 import sys
 import time
 from dataclasses import dataclass, field
@@ -29,6 +35,7 @@ from omegaconf import DictConfig
 log = logging.getLogger("erci.sweep")
 
 PROGRESS = "sweep_progress.jsonl"
+SWEEP_ID_VAR = "ERCI_SWEEP_ID"
 
 
 @dataclass
@@ -43,6 +50,7 @@ class State:
     resumed: set[str] = field(default_factory=set)  # resumed from a checkpoint: their seconds are partial
     walls: list[float] = field(default_factory=list)  # seconds of each cell trained from scratch to its end
     t0: float | None = None
+    sweep_id: str | None = None
 
     @property
     def running(self) -> int:
@@ -92,19 +100,20 @@ def _fmt_s(s: float) -> str:
     return f"{s / 3600:.1f} h"
 
 
-def read_state(path: Path) -> State:
-    """Replay a progress file (the lines of the latest sweep started in it)."""
-    st = State()
-    if not path.exists():
-        return st
-    for raw in path.read_text().splitlines():
-        try:
-            ev = json.loads(raw)
-        except json.JSONDecodeError:
-            continue  # a line cut by a kill
+def read_state(path: Path, sweep_id: str | None = None) -> State:
+    """Replay a progress file: the lines of the sweep ``sweep_id``, by default of the latest
+    sweep started in it. Lines of other sweeps writing to the same file are left out."""
+    events = _events(path)
+    if sweep_id is None:
+        ids = [ev.get("sweep") for ev in events if ev.get("event") == "sweep"]
+        sweep_id = ids[-1] if ids else None
+    st = State(sweep_id=sweep_id)
+    for ev in events:
+        if ev.get("sweep") != sweep_id:
+            continue
         kind, cell = ev.get("event"), ev.get("cell", "")
         if kind == "sweep":
-            st = State(total=ev.get("total"), parallel=ev.get("parallel"), t0=ev.get("t"))
+            st = State(total=ev.get("total"), parallel=ev.get("parallel"), t0=ev.get("t"), sweep_id=sweep_id)
         elif kind == "start":
             st.started[cell] = float(ev["t"])
             if ev.get("complete"):
@@ -117,6 +126,30 @@ def read_state(path: Path) -> State:
                     and cell not in st.resumed):
                 st.walls.append(float(ev["t"]) - st.started[cell])
     return st
+
+
+def sweep_ids(path: Path) -> list[str | None]:
+    """The ids of the sweeps started in a progress file, oldest first (None for lines written
+    before sweeps had ids)."""
+    ids: list[str | None] = []
+    for ev in _events(path):
+        if ev.get("event") == "sweep" and ev.get("sweep") not in ids:
+            ids.append(ev.get("sweep"))
+    return ids
+
+
+def _events(path: Path) -> list[dict[str, Any]]:
+    if not path.exists():
+        return []
+    events = []
+    for raw in path.read_text().splitlines():
+        try:
+            ev = json.loads(raw)
+        except json.JSONDecodeError:
+            continue  # a line cut by a kill
+        if isinstance(ev, dict):
+            events.append(ev)
+    return events
 
 
 def _append(path: Path, event: dict[str, Any]) -> None:
@@ -163,26 +196,31 @@ class SweepProgress(Callback):
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         path = self._path(config)
         total = count_jobs(config)
-        _append(path, {"event": "sweep", "total": total, "parallel": _parallel(config), "t": time.time()})
+        sweep_id = f"{socket.gethostname()}-{os.getpid()}-{time.time_ns()}"
+        os.environ[SWEEP_ID_VAR] = sweep_id  # before any job exists, so every job inherits it
+        _append(path, {"event": "sweep", "sweep": sweep_id, "total": total, "parallel": _parallel(config),
+                       "t": time.time()})
         log.info("sweep: %s cells; progress in %s", "?" if total is None else total, path)
 
     def on_job_start(self, config: DictConfig, **kwargs: Any) -> None:
         if config.hydra.mode != RunMode.MULTIRUN:
             return
         complete, resumed = _run_state(config)
-        _append(self._path(config), {"event": "start", "cell": _cell(config), "t": time.time(),
+        _append(self._path(config), {"event": "start", "sweep": os.environ.get(SWEEP_ID_VAR),
+                                     "cell": _cell(config), "t": time.time(),
                                      "complete": complete, "resumed": resumed})
 
     def on_job_end(self, config: DictConfig, job_return: Any, **kwargs: Any) -> None:
         if config.hydra.mode != RunMode.MULTIRUN:
             return
         path = self._path(config)
-        _append(path, {"event": "end", "cell": _cell(config), "t": time.time(),
+        sweep_id = os.environ.get(SWEEP_ID_VAR)
+        _append(path, {"event": "end", "sweep": sweep_id, "cell": _cell(config), "t": time.time(),
                        "status": getattr(job_return.status, "name", str(job_return.status))})
-        log.info(read_state(path).line())
+        log.info(read_state(path, sweep_id).line())
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
-        st = read_state(self._path(config))
+        st = read_state(self._path(config), os.environ.get(SWEEP_ID_VAR))
         took = f" in {_fmt_s(time.time() - st.t0)}" if st.t0 is not None else ""
         log.info("%s%s", st.line().split(", ETA")[0], took)
 
@@ -204,12 +242,20 @@ def _run_state(config: DictConfig) -> tuple[bool, bool]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("results_dir", type=Path, help="the sweep's results_dir, e.g. results/raw")
+    ap.add_argument("--all", action="store_true",
+                    help="one line per sweep started in this results_dir (default: the latest sweep)")
     args = ap.parse_args(argv)
     path = args.results_dir / ".hydra" / PROGRESS
     if not path.exists():
         print(f"no sweep progress in {path}", file=sys.stderr)
         return 1
-    print(read_state(path).line())
+    if not args.all:
+        print(read_state(path).line())
+        return 0
+    for sweep_id in sweep_ids(path):
+        st = read_state(path, sweep_id)
+        began = "?" if st.t0 is None else time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(st.t0))
+        print(f"started {began}: {st.line()}")
     return 0
 
 

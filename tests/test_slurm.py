@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pytest
 
+from erci.sweep_progress import PROGRESS, read_state
 from tests.conftest import ROOT, read_episodes, run_cli
 
 pytestmark = pytest.mark.slurm
@@ -121,6 +122,9 @@ def test_finished_cells_are_not_submitted(cluster, tmp_path):
     assert "seed_1" in job_log(job) and "seed_0" not in job_log(job)
     assert (results / RUN / "seed_1" / "summary.json").exists()
     assert summary.stat().st_mtime_ns == stamp
+    # the SLURM job inherited its sweep's id, so its cell counts in that sweep's progress
+    state = read_state(results / ".hydra" / PROGRESS)
+    assert state.sweep_id and list(state.finished.values()) == ["COMPLETED"], state
 
     log = tmp_path / "again.log"
     text = finish(multirun(CELL + SLURM + ["seed=0,1", f"results_dir={results}"], log), log, 600)

@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from erci.config import n_episodes
-from erci.sweep_progress import PROGRESS, read_state
+from erci.sweep_progress import PROGRESS, main, read_state, sweep_ids
 from tests.conftest import CONF, ROOT, compose_cfg
 
 
@@ -71,6 +71,9 @@ def test_launcher_multirun_of_two_smoke_jobs(launcher: list[str], tmp_path):
     state = read_state(tmp_path / ".hydra" / PROGRESS)
     assert (state.total, len(state.finished), state.running, state.failed) == (2, 2, 0, 0)
     assert len(state.walls) == 2 and not state.skipped
+    # every job, in whichever process the launcher ran it, wrote its lines under its sweep's id
+    events = [json.loads(line) for line in (tmp_path / ".hydra" / PROGRESS).read_text().splitlines()]
+    assert state.sweep_id and {e["sweep"] for e in events} == {state.sweep_id} and len(events) == 5
     if "joblib" in launcher[0]:
         assert "sweep: 1/2 cells finished" in out and "per trained cell" in out
     # running the sweep again skips the finished cells
@@ -101,3 +104,26 @@ def test_progress_eta_from_trained_cells_only(tmp_path):
     assert st.walls == [60.0, 120.0] and st.eta_s() == 5 * 90.0 / 2
     assert st.line() == "sweep: 5/10 cells finished (1 already complete, 1 failed), 1 running, ETA 3.8 min " \
                         "(mean 1.5 min per trained cell)"
+
+
+def test_two_sweeps_in_one_results_dir_keep_their_own_progress(tmp_path, capsys):
+    """Sweeps started side by side into one results_dir (their lines interleave in one file):
+    each one's state counts only its own cells, and the older one is not reset by the newer."""
+    path = tmp_path / ".hydra" / PROGRESS
+    path.parent.mkdir()
+    lines = [{"event": "sweep", "sweep": "A", "total": 3, "parallel": 1, "t": 0.0},
+             {"event": "start", "sweep": "A", "cell": "a0", "t": 0.0, "complete": False},
+             {"event": "sweep", "sweep": "B", "total": 2, "parallel": 1, "t": 5.0},
+             {"event": "start", "sweep": "B", "cell": "b0", "t": 5.0, "complete": False},
+             {"event": "end", "sweep": "A", "cell": "a0", "t": 100.0, "status": "COMPLETED"},
+             {"event": "start", "sweep": "A", "cell": "a1", "t": 100.0, "complete": False},
+             {"event": "end", "sweep": "B", "cell": "b0", "t": 25.0, "status": "FAILED"}]
+    path.write_text("".join(json.dumps(e) + "\n" for e in lines))
+    a, b = read_state(path, "A"), read_state(path, "B")
+    assert (a.total, len(a.finished), a.running, a.failed, a.walls) == (3, 1, 1, 0, [100.0])
+    assert (b.total, len(b.finished), b.running, b.failed, b.walls) == (2, 1, 0, 1, [])
+    assert sweep_ids(path) == ["A", "B"] and read_state(path).sweep_id == "B"  # the latest by default
+    assert main([str(tmp_path), "--all"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert len(out) == 2 and out[0].endswith(a.line()) and out[1].endswith(b.line())
+    assert "sweep: 1/3 cells finished, 1 running, ETA 3.3 min" in out[0]
