@@ -11,7 +11,8 @@ RESULTS_DIR`` prints the state of a sweep at any time, e.g. while SLURM jobs run
 Several sweeps may share one results_dir (e.g. one per environment, started side by side).
 Each sweep's lines carry its id, which the launching process hands to its jobs through the
 environment variable ``ERCI_SWEEP_ID`` (inherited by joblib workers, submitit's local
-processes and SLURM jobs alike), so one sweep's progress is never mixed with another's.
+processes and SLURM jobs alike), so one sweep's progress is not mixed with another's. A job
+started without it counts in the sweep started last in the file, with a warning.
 """
 
 from __future__ import annotations
@@ -100,13 +101,17 @@ def _fmt_s(s: float) -> str:
     return f"{s / 3600:.1f} h"
 
 
-def read_state(path: Path, sweep_id: str | None = None) -> State:
+LATEST = object()  # read_state's default: the sweep started last (None is the id of old, id-less lines)
+
+
+def read_state(path: Path, sweep_id: object = LATEST) -> State:
     """Replay a progress file: the lines of the sweep ``sweep_id``, by default of the latest
-    sweep started in it. Lines of other sweeps writing to the same file are left out."""
+    sweep started in it (``None``: lines written before sweeps had ids). Lines of other
+    sweeps writing to the same file are left out."""
     events = _events(path)
-    if sweep_id is None:
-        ids = [ev.get("sweep") for ev in events if ev.get("event") == "sweep"]
-        sweep_id = ids[-1] if ids else None
+    if sweep_id is LATEST:
+        sweep_id = _latest(events)
+    assert sweep_id is None or isinstance(sweep_id, str)
     st = State(sweep_id=sweep_id)
     for ev in events:
         if ev.get("sweep") != sweep_id:
@@ -136,6 +141,24 @@ def sweep_ids(path: Path) -> list[str | None]:
         if ev.get("event") == "sweep" and ev.get("sweep") not in ids:
             ids.append(ev.get("sweep"))
     return ids
+
+
+def _latest(events: list[dict[str, Any]]) -> str | None:
+    ids = [ev.get("sweep") for ev in events if ev.get("event") == "sweep"]
+    return ids[-1] if ids else None
+
+
+def _job_sweep_id(path: Path) -> str | None:
+    """The id of the sweep this job belongs to, from the environment its launcher gave it.
+    A job started without it (e.g. a cluster that runs jobs with ``--export=NONE``) counts
+    in the sweep started last in the file, which is then said in a warning."""
+    sweep_id = os.environ.get(SWEEP_ID_VAR)
+    if sweep_id is None:
+        sweep_id = _latest(_events(path))
+        os.environ[SWEEP_ID_VAR] = sweep_id or ""
+        log.warning("%s is not set in this job's environment: its progress counts in the sweep started "
+                    "last in %s (%s)", SWEEP_ID_VAR, path, sweep_id)
+    return sweep_id or None
 
 
 def _events(path: Path) -> list[dict[str, Any]]:
@@ -206,21 +229,21 @@ class SweepProgress(Callback):
         if config.hydra.mode != RunMode.MULTIRUN:
             return
         complete, resumed = _run_state(config)
-        _append(self._path(config), {"event": "start", "sweep": os.environ.get(SWEEP_ID_VAR),
-                                     "cell": _cell(config), "t": time.time(),
-                                     "complete": complete, "resumed": resumed})
+        path = self._path(config)
+        _append(path, {"event": "start", "sweep": _job_sweep_id(path), "cell": _cell(config), "t": time.time(),
+                       "complete": complete, "resumed": resumed})
 
     def on_job_end(self, config: DictConfig, job_return: Any, **kwargs: Any) -> None:
         if config.hydra.mode != RunMode.MULTIRUN:
             return
         path = self._path(config)
-        sweep_id = os.environ.get(SWEEP_ID_VAR)
+        sweep_id = _job_sweep_id(path)
         _append(path, {"event": "end", "sweep": sweep_id, "cell": _cell(config), "t": time.time(),
                        "status": getattr(job_return.status, "name", str(job_return.status))})
         log.info(read_state(path, sweep_id).line())
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
-        st = read_state(self._path(config), os.environ.get(SWEEP_ID_VAR))
+        st = read_state(self._path(config), os.environ.get(SWEEP_ID_VAR) or None)
         took = f" in {_fmt_s(time.time() - st.t0)}" if st.t0 is not None else ""
         log.info("%s%s", st.line().split(", ETA")[0], took)
 

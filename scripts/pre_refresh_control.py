@@ -1,15 +1,17 @@
-"""ERCI before and after its first causal weights: a null control built into every run.
+"""ERCI before and after its first causal weights: a control window inside every run.
 
-Until its first refresh that yields a non-zero strength, an ERCI (or placebo) run samples
-its replay uniformly: all causal weights are equal, so p_i = (1 - mu)/N + mu/N = 1/N (the
-share mu of a batch drawn from the weights is drawn stratified, one per slice of the sum
-tree: the same 1/N per draw, a batch spread more evenly). Any difference from the uniform
-baseline over those episodes is chance (the runs' random streams differ) or that
-stratification, not the causal module. This script compares each ERCI / placebo run with
-the same seed's uniform run over the episodes before that refresh and over those after it,
-so the chance-level gap on one side can be set beside the gap the weights could cause.
-PERCI has no such window (before its first refresh it still mixes uniform draws into PER)
-and is left out.
+Until its first analysis whose strengths are not all zero, an ERCI (or placebo) run's
+causal weights are all equal, so every element of a replay batch is equally likely to be
+any stored transition, as in uniform replay: p_i = (1 - mu)/N + mu/N = 1/N. Two things
+still differ from the uniform run of the same seed: chance (the runs share their random
+stream, so they are identical through the warm-up and part from the first update on) and
+the share mu of each batch that ERCI draws from its weights, which the sum tree draws
+stratified (one draw per slice), so that part of the batch is spread evenly over the
+buffer (over transition age, before the buffer wraps). So the gap over these episodes is
+chance plus that stratification, never the causal weights; the placebo's window is ERCI's,
+bit for bit. This script sets each ERCI / placebo run beside the same seed's uniform run
+over the episodes before the weights and over the episodes from then on. PERCI has no such
+window (before its weights it still mixes uniform draws into PER) and is left out.
 
     .venv/bin/python scripts/pre_refresh_control.py results/reference/raw/paper/humanoid
 """
@@ -25,14 +27,24 @@ import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from erci.analysis.runs import find_runs, load_episodes, model_name, parse_run_dir  # noqa: E402
+from erci.analysis.runs import (  # noqa: E402
+    find_runs,
+    load_episodes,
+    model_name,
+    parse_run_dir,
+    recorded_config,
+)
 
 VARIANTS = ("erci", "erci_placebo")
 
 
-def first_weighted_episode(records_path: Path) -> int | None:
-    """The episode during which the run's causal weights first became non-uniform (the
-    last episode of the first analysis whose strengths are not all zero); None if never."""
+def first_weighted_episode(records_path: Path, env_steps: pd.Series, temp_capacity: int) -> int | None:
+    """The first episode that trains with non-uniform causal weights; None if the run has none.
+
+    Analysis k runs when the temporary buffer fills for the (k+1)-th time, at env step
+    (k+1) * temp_capacity. Its episode is the one holding that step (the record's last
+    episode id). If that step ends the episode, the episode trained before the weights
+    (but for its last update), so the next one is the first with them."""
     if not records_path.exists():
         return None
     for n, line in enumerate(records_path.read_text().splitlines(), 1):
@@ -42,45 +54,57 @@ def first_weighted_episode(records_path: Path) -> int | None:
             raise SystemExit(f"error: {records_path}:{n}: not a JSON record ({exc})") from exc
         z = record.get("weight_strength")
         values = z.values() if isinstance(z, dict) else (z or [])
-        if any(abs(float(v)) > 0 for v in values):
-            return int(record["episode_ids"][1])
+        if not any(abs(float(v)) > 0 for v in values):
+            continue
+        step = (int(record["refresh"]) + 1) * temp_capacity
+        episode = int(record["episode_ids"][1])
+        ends = env_steps.get(episode)
+        if ends is None or not env_steps.get(episode - 1, 0) < step <= ends:
+            raise SystemExit(f"error: {records_path}:{n}: analysis {record['refresh']} at env step {step} "
+                             f"is not in episode {episode}, its last episode id (temp_capacity {temp_capacity})")
+        return episode + 1 if step == ends else episode
     return None
 
 
 def windows(root: Path) -> pd.DataFrame:
-    """One row per ERCI / placebo run with a seed-matched uniform run: the episode its
-    weights began, and both runs' mean return before and from that episode."""
+    """One row per finished ERCI / placebo run with a finished uniform run of its profile,
+    environment and seed: the first episode with causal weights, and both runs' mean return
+    before it and from it on."""
     runs = {}
     for run in find_runs(root):
         ids = parse_run_dir(run)
-        runs[(ids["env"], ids["algo"], ids["buffer"], ids["seed"])] = run
+        runs[(ids["profile"], ids["env"], ids["algo"], ids["buffer"], ids["seed"])] = run
     rows = []
-    for (env, algo, buffer, seed), run in sorted(runs.items()):
-        base = runs.get((env, algo, "uniform", seed))
-        if buffer not in VARIANTS or base is None or not (run / "summary.json").exists():
+    for (profile, env, algo, buffer, seed), run in sorted(runs.items()):
+        base = runs.get((profile, env, algo, "uniform", seed))
+        if buffer not in VARIANTS or base is None or not all((r / "summary.json").exists() for r in (run, base)):
             continue
-        start = first_weighted_episode(run / "causal_records.jsonl")
+        ours = load_episodes(run).set_index("episode")
+        temp_capacity = recorded_config(run).get("buffer", {}).get("temp_capacity")
+        if not isinstance(temp_capacity, int):
+            raise SystemExit(f"error: {run / 'config.yaml'}: no buffer.temp_capacity recorded")
+        start = first_weighted_episode(run / "causal_records.jsonl", ours["env_steps"], temp_capacity)
         if start is None:
             continue
-        ours = load_episodes(run).set_index("episode")["return"]
         theirs = load_episodes(base).set_index("episode")["return"]
-        rows.append({"env": env, "model": model_name(str(algo), str(buffer)), "seed": seed, "start": start,
-                     "pre": ours.loc[:start - 1].mean(), "pre_base": theirs.loc[:start - 1].mean(),
+        ours = ours["return"]
+        rows.append({"profile": profile, "env": env, "model": model_name(str(algo), str(buffer)), "seed": seed,
+                     "start": start, "pre": ours.loc[:start - 1].mean(), "pre_base": theirs.loc[:start - 1].mean(),
                      "post": ours.loc[start:].mean(), "post_base": theirs.loc[start:].mean()})
     if not rows:
-        raise SystemExit(f"error: no finished ERCI / placebo run with a uniform run of its seed under {root}")
+        raise SystemExit(f"error: no finished ERCI / placebo run with a finished uniform run of its seed under {root}")
     return pd.DataFrame(rows)
 
 
 def summary(df: pd.DataFrame) -> pd.DataFrame:
-    """Per environment and model: the relative change of the mean return over seeds, in
-    percent of the uniform runs' mean over the same episodes, before and after."""
+    """Per profile, environment and model: the relative change of the mean return over
+    seeds, in percent of the uniform runs' mean over the same episodes, before and after."""
     def change(a: pd.Series, b: pd.Series) -> float:
         return 100.0 * (a.mean() - b.mean()) / abs(b.mean())
 
     out = []
-    for (env, model), g in df.groupby(["env", "model"], sort=True):
-        out.append({"env": env, "model": model, "seeds": len(g),
+    for (profile, env, model), g in df.groupby(["profile", "env", "model"], sort=True):
+        out.append({"profile": profile, "env": env, "model": model, "seeds": len(g),
                     "first weighted episode": f"{g.start.min()}-{g.start.max()}",
                     "before: change %": round(change(g.pre, g.pre_base), 1),
                     "before: seeds above": f"{int((g.pre > g.pre_base).sum())}/{len(g)}",
@@ -98,9 +122,10 @@ def main() -> None:
     if args.per_seed:
         print(df.round(1).to_string(index=False), end="\n\n")
     print(summary(df).to_string(index=False))
-    print("\nbefore: episodes before the run's first non-uniform causal weights, where ERCI samples "
-          "uniformly (chance only); after: from that episode on. Change: of the mean return over seeds, "
-          "against the same seed's uniform run over the same episodes.")
+    print("\nbefore: the episodes before the run's first non-uniform causal weights (each batch element "
+          "is any transition with probability 1/N, as in uniform replay; the gap is chance plus ERCI's "
+          "stratified draws); after: from that episode on. Change: of the mean return over seeds, against "
+          "the same seed's uniform run over the same episodes.")
 
 
 if __name__ == "__main__":

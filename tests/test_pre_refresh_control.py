@@ -7,6 +7,7 @@ import json
 
 import pandas as pd
 import pytest
+import yaml
 
 from tests.conftest import ROOT
 
@@ -14,40 +15,60 @@ spec = importlib.util.spec_from_file_location("pre_refresh_control", ROOT / "scr
 prc = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(prc)
 
+STEPS = [2, 4, 6, 8, 10, 12]  # every episode 2 env steps long
+
 
 def _run(root, model: str, seed: int, returns: list[float], records: list[dict] | None = None,
-         finished: bool = True) -> None:
-    run = root / "paper" / "highway" / model / f"seed_{seed}"
+         finished: bool = True, temp_capacity: int = 3, profile: str = "paper") -> None:
+    run = root / profile / "highway" / model / f"seed_{seed}"
     run.mkdir(parents=True)
-    pd.DataFrame({"episode": range(len(returns)), "env_steps": range(1, len(returns) + 1),
+    pd.DataFrame({"episode": range(len(returns)), "env_steps": STEPS[:len(returns)],
                   "return": returns}).to_csv(run / "episodes.csv", index=False)
+    (run / "config.yaml").write_text(yaml.safe_dump({"config": {"buffer": {"temp_capacity": temp_capacity}}}))
     if records is not None:
         (run / "causal_records.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
     if finished:
         (run / "summary.json").write_text("{}")
 
 
+# temp_capacity 3: analysis k runs at env step 3(k+1), in episode 1 (mid), 2 (its last step), 4 (mid)
+RECORDS = [{"refresh": 0, "episode_ids": [0, 1]},  # fell back: no strengths
+           {"refresh": 1, "episode_ids": [1, 2], "weight_strength": {"0": 0.0, "1": 0.0}},  # uniform again
+           {"refresh": 2, "episode_ids": [3, 4], "weight_strength": {"0": 0.0, "1": -0.7}}]
+
+
 def test_windows_start_at_the_first_non_zero_strengths(tmp_path):
-    records = [{"refresh": 0, "episode_ids": [0, 1]},  # fell back: no strengths
-               {"refresh": 1, "episode_ids": [1, 2], "weight_strength": {"0": 0.0, "1": 0.0}},  # uniform again
-               {"refresh": 2, "episode_ids": [2, 4], "weight_strength": {"0": 0.0, "1": -0.7}}]
     _run(tmp_path, "td3-uniform", 0, [1, 1, 1, 1, 4, 4])
-    _run(tmp_path, "td3-erci", 0, [2, 2, 2, 2, 2, 2], records)
-    _run(tmp_path, "td3-erci_placebo", 0, [2, 2, 2, 2, 2, 2], records, finished=False)  # still running: left out
-    _run(tmp_path, "td3-erci", 1, [2, 2, 2, 2, 2, 2], records)  # no uniform run of seed 1: left out
-    _run(tmp_path, "td3-perci", 0, [2, 2, 2, 2, 2, 2], records)  # no uniform window: left out
+    _run(tmp_path, "td3-erci", 0, [2, 2, 2, 2, 2, 2], RECORDS)
+    _run(tmp_path, "td3-erci_placebo", 0, [2, 2, 2, 2, 2, 2], RECORDS, finished=False)  # still running: left out
+    _run(tmp_path, "td3-erci", 1, [2, 2, 2, 2, 2, 2], RECORDS)  # no uniform run of seed 1: left out
+    _run(tmp_path, "td3-uniform", 2, [1, 1, 1, 1], finished=False)  # its uniform run still running: left out
+    _run(tmp_path, "td3-erci", 2, [2, 2, 2, 2, 2, 2], RECORDS)
+    _run(tmp_path, "td3-perci", 0, [2, 2, 2, 2, 2, 2], RECORDS)  # no uniform window: left out
+    # another profile's runs of the same env, model and seed stay apart from these
+    _run(tmp_path, "td3-uniform", 0, [9, 9, 9, 9, 9, 9], profile="quick")
+    _run(tmp_path, "td3-erci", 0, [3, 3, 3, 3, 3, 3], RECORDS, profile="quick")
     df = prc.windows(tmp_path)
-    assert df[["model", "seed", "start", "pre", "pre_base", "post", "post_base"]].values.tolist() == \
-        [["TD3-ERCI", 0, 4, 2.0, 1.0, 2.0, 4.0]]
+    assert df[["profile", "model", "seed", "start", "pre", "pre_base", "post", "post_base"]].values.tolist() == \
+        [["paper", "TD3-ERCI", 0, 4, 2.0, 1.0, 2.0, 4.0], ["quick", "TD3-ERCI", 0, 4, 3.0, 9.0, 3.0, 9.0]]
     s = prc.summary(df).iloc[0]
-    assert (s["before: change %"], s["before: seeds above"], s["after: change %"], s["after: seeds above"]) == \
-        (100.0, "1/1", -50.0, "0/1")
+    assert (s["profile"], s["before: change %"], s["before: seeds above"], s["after: change %"],
+            s["after: seeds above"]) == ("paper", 100.0, "1/1", -50.0, "0/1")
+
+
+def test_weights_from_an_episodes_last_step_start_with_the_next_episode(tmp_path):
+    records = [{"refresh": 0, "episode_ids": [0, 1], "weight_strength": [0.4]}]  # step 4 = episode 1's last
+    _run(tmp_path, "ddpg-erci", 0, [2, 2, 2, 2], records, temp_capacity=4)
+    steps = pd.Series(STEPS[:4], index=range(4))
+    path = tmp_path / "paper" / "highway" / "ddpg-erci" / "seed_0" / "causal_records.jsonl"
+    assert prc.first_weighted_episode(path, steps, 4) == 2
+    # a record whose step is not in the episode it names: refused, naming the file and line
+    with pytest.raises(SystemExit, match=r"causal_records.jsonl:1: analysis 0 at env step 6 is not in episode 1"):
+        prc.first_weighted_episode(path, steps, 6)
 
 
 def test_a_run_that_never_weights_is_left_out(tmp_path):
     _run(tmp_path, "ddpg-uniform", 0, [1, 1])
     _run(tmp_path, "ddpg-erci", 0, [2, 2], [{"refresh": 0, "episode_ids": [0, 1], "weight_strength": [0.0]}])
-    assert prc.first_weighted_episode(tmp_path / "paper" / "highway" / "ddpg-erci" / "seed_0" /
-                                      "causal_records.jsonl") is None
     with pytest.raises(SystemExit, match="no finished ERCI"):
         prc.windows(tmp_path)

@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from erci.config import n_episodes
-from erci.sweep_progress import PROGRESS, main, read_state, sweep_ids
+from erci.sweep_progress import PROGRESS, SWEEP_ID_VAR, _job_sweep_id, main, read_state, sweep_ids
 from tests.conftest import CONF, ROOT, compose_cfg
 
 
@@ -111,7 +111,10 @@ def test_two_sweeps_in_one_results_dir_keep_their_own_progress(tmp_path, capsys)
     each one's state counts only its own cells, and the older one is not reset by the newer."""
     path = tmp_path / ".hydra" / PROGRESS
     path.parent.mkdir()
-    lines = [{"event": "sweep", "sweep": "A", "total": 3, "parallel": 1, "t": 0.0},
+    lines = [{"event": "sweep", "total": 1, "parallel": 1, "t": -9.0},  # written before sweeps had ids
+             {"event": "start", "cell": "o", "t": -9.0, "complete": True},
+             {"event": "end", "cell": "o", "t": -9.0, "status": "COMPLETED"},
+             {"event": "sweep", "sweep": "A", "total": 3, "parallel": 1, "t": 0.0},
              {"event": "start", "sweep": "A", "cell": "a0", "t": 0.0, "complete": False},
              {"event": "sweep", "sweep": "B", "total": 2, "parallel": 1, "t": 5.0},
              {"event": "start", "sweep": "B", "cell": "b0", "t": 5.0, "complete": False},
@@ -122,8 +125,22 @@ def test_two_sweeps_in_one_results_dir_keep_their_own_progress(tmp_path, capsys)
     a, b = read_state(path, "A"), read_state(path, "B")
     assert (a.total, len(a.finished), a.running, a.failed, a.walls) == (3, 1, 1, 0, [100.0])
     assert (b.total, len(b.finished), b.running, b.failed, b.walls) == (2, 1, 0, 1, [])
-    assert sweep_ids(path) == ["A", "B"] and read_state(path).sweep_id == "B"  # the latest by default
+    assert sweep_ids(path) == [None, "A", "B"] and read_state(path).sweep_id == "B"  # the latest by default
     assert main([str(tmp_path), "--all"]) == 0
     out = capsys.readouterr().out.splitlines()
-    assert len(out) == 2 and out[0].endswith(a.line()) and out[1].endswith(b.line())
-    assert "sweep: 1/3 cells finished, 1 running, ETA 3.3 min" in out[0]
+    assert len(out) == 3 and [line.split(": ", 1)[1] for line in out] == \
+        [read_state(path, None).line(), a.line(), b.line()]
+    assert "sweep: 1/1 cells finished (1 already complete), 0 running" in out[0]  # the id-less sweep
+    assert "sweep: 1/3 cells finished, 1 running, ETA 3.3 min" in out[1]
+
+
+def test_a_job_without_its_sweep_id_counts_in_the_latest_sweep(tmp_path, monkeypatch, caplog):
+    path = tmp_path / PROGRESS
+    path.write_text(json.dumps({"event": "sweep", "sweep": "A", "t": 0.0}) + "\n"
+                    + json.dumps({"event": "sweep", "sweep": "B", "t": 1.0}) + "\n")
+    monkeypatch.delenv(SWEEP_ID_VAR, raising=False)
+    with caplog.at_level("WARNING", logger="erci.sweep"):
+        assert _job_sweep_id(path) == "B"
+    assert f"{SWEEP_ID_VAR} is not set" in caplog.text
+    monkeypatch.setenv(SWEEP_ID_VAR, "A")
+    assert _job_sweep_id(path) == "A"
