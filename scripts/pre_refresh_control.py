@@ -90,10 +90,20 @@ def windows(root: Path) -> pd.DataFrame:
         ours = ours["return"]
         rows.append({"profile": profile, "env": env, "model": model_name(str(algo), str(buffer)), "seed": seed,
                      "start": start, "pre": ours.loc[:start - 1].mean(), "pre_base": theirs.loc[:start - 1].mean(),
-                     "post": ours.loc[start:].mean(), "post_base": theirs.loc[start:].mean()})
+                     "post": ours.loc[start:].mean(), "post_base": theirs.loc[start:].mean(),
+                     "n_post": len(ours.loc[start:])})
     if not rows:
         raise SystemExit(f"error: no finished ERCI / placebo run with a finished uniform run of its seed under {root}")
     return pd.DataFrame(rows)
+
+
+def share_before(g: pd.DataFrame) -> float:
+    """How much of the runs' whole difference in summed return (over all episodes and
+    seeds) accrues before the weights, in percent; NaN when the two parts differ in sign
+    (then no share of a whole is meant)."""
+    before = ((g.pre - g.pre_base) * g.start).sum()
+    after = ((g.post - g.post_base) * g.n_post).sum()
+    return 100.0 * before / (before + after) if before * after > 0 else float("nan")
 
 
 def summary(df: pd.DataFrame) -> pd.DataFrame:
@@ -109,7 +119,8 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
                     "before: change %": round(change(g.pre, g.pre_base), 1),
                     "before: seeds above": f"{int((g.pre > g.pre_base).sum())}/{len(g)}",
                     "after: change %": round(change(g.post, g.post_base), 1),
-                    "after: seeds above": f"{int((g.post > g.post_base).sum())}/{len(g)}"})
+                    "after: seeds above": f"{int((g.post > g.post_base).sum())}/{len(g)}",
+                    "gap before, % of the run's": round(share_before(g), 0)})
     return pd.DataFrame(out)
 
 
@@ -125,7 +136,9 @@ def main() -> None:
     print("\nbefore: the episodes before the run's first non-uniform causal weights (each batch element "
           "is any transition with probability 1/N, as in uniform replay; the gap is chance plus ERCI's "
           "stratified draws); after: from that episode on. Change: of the mean return over seeds, against "
-          "the same seed's uniform run over the same episodes.")
+          "the same seed's uniform run over the same episodes. Gap before: the share of the whole-run "
+          "difference in summed return (all episodes and seeds) that accrues before the weights "
+          "(NaN where the two parts differ in sign).")
 
 
 if __name__ == "__main__":

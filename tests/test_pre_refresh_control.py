@@ -54,6 +54,11 @@ def test_windows_start_at_the_first_non_zero_strengths(tmp_path):
     s = prc.summary(df).iloc[0]
     assert (s["profile"], s["before: change %"], s["before: seeds above"], s["after: change %"],
             s["after: seeds above"]) == ("paper", 100.0, "1/1", -50.0, "0/1")
+    assert pd.isna(s["gap before, % of the run's"])  # +4 before, -4 after: no share of one whole
+    # a deficit of 1 per episode over 4 episodes before and 3 per episode over 2 after: 4 of 10
+    g = pd.DataFrame({"pre": [1.0], "pre_base": [2.0], "start": [4], "post": [1.0], "post_base": [4.0],
+                      "n_post": [2]})
+    assert prc.share_before(g) == pytest.approx(40.0)
 
 
 def test_weights_from_an_episodes_last_step_start_with_the_next_episode(tmp_path):
