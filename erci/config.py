@@ -66,7 +66,9 @@ class BufferConfig:
     # refresh's standard deviation of the return (scale-free); none keeps tau in return units.
     strength_scale: str = "outcome_sd"
     # causal: the analysis' strengths; shuffled: the placebo control, the same strengths
-    # deranged across TSCFs (same weight distribution, causal information destroyed).
+    # deranged across TSCFs (same weight distribution, causal information destroyed);
+    # zero: the flat control, every strength 0 (the same analyses, equal weights: ERCI's
+    # sampler, curriculum and stratified draws without any reweighting).
     strengths: str = "causal"
 
 
@@ -152,7 +154,9 @@ ALGOS = ("ddpg", "td3")
 BUFFERS = ("uniform", "per", "erci", "perci")
 ENV_FAMILIES = ("gym", "highway")
 STRENGTH_SCALES = ("outcome_sd", "none")
-STRENGTH_SOURCES = ("causal", "shuffled")
+STRENGTH_SOURCES = ("causal", "shuffled", "zero")
+# run-directory suffix of each control (so a control never shares a directory with ERCI)
+CONTROL_SUFFIX = {"shuffled": "_placebo", "zero": "_flat"}
 # Keys that change nothing for a sampler that does not use them (left out of its semantic config).
 _CAUSAL_ONLY = ("eta", "temperature", "temp_capacity", "importance_sampling", "signed_strength",
                 "strength_scale", "strengths")
@@ -238,7 +242,7 @@ def validate(c: RunConfig) -> None:
     _check(b.strengths in STRENGTH_SOURCES, "buffer.strengths",
            f"must be one of {STRENGTH_SOURCES}, got {b.strengths!r}")
     _check(b.strengths == "causal" or b.name in ("erci", "perci"), "buffer.strengths",
-           f"the placebo ({b.strengths!r}) needs buffer=erci or buffer=perci, got buffer={b.name}")
+           f"a control ({b.strengths!r}) needs buffer=erci or buffer=perci, got buffer={b.name}")
     temp = b.temp_capacity
     _check(temp > 0, "buffer.temp_capacity", f"must be > 0, got {temp}")
     if b.name in ("erci", "perci"):
@@ -307,9 +311,9 @@ def semantic_dict(c: RunConfig) -> dict[str, Any]:
 
 
 def buffer_label(c: RunConfig) -> str:
-    """The replay variant's name in run directories and tables (``erci_placebo`` for the
-    placebo control, so it never shares a directory with the real ERCI run)."""
-    return c.buffer.name + ("_placebo" if c.buffer.strengths == "shuffled" else "")
+    """The replay variant's name in run directories and tables (``erci_placebo``,
+    ``erci_flat`` for the controls, so they never share a directory with the real ERCI run)."""
+    return c.buffer.name + CONTROL_SUFFIX.get(c.buffer.strengths, "")
 
 
 SCHEMA_NAME = "erci_schema"

@@ -8,9 +8,12 @@ stream, so they are identical through the warm-up and part from the first update
 the share mu of each batch that ERCI draws from its weights, which the sum tree draws
 stratified (one draw per slice), so that part of the batch is spread evenly over the
 buffer (over transition age, before the buffer wraps). So the gap over these episodes is
-chance plus that stratification, never the causal weights; the placebo's window is ERCI's,
-bit for bit. This script sets each ERCI / placebo run beside the same seed's uniform run
-over the episodes before the weights and over the episodes from then on. PERCI has no such
+chance plus that stratification, never the causal weights. The placebo's window is
+ERCI's, bit for bit, and so is the flat control's (buffer=erci_flat: every strength 0, so
+its weights never become non-uniform; its window is the ERCI run's of the same seed).
+
+This script sets each ERCI / placebo / flat run beside the same seed's uniform run over
+the episodes before the weights and over the episodes from then on. PERCI has no such
 window (before its weights it still mixes uniform draws into PER) and is left out.
 
     .venv/bin/python scripts/pre_refresh_control.py results/reference/raw/paper/humanoid
@@ -35,7 +38,7 @@ from erci.analysis.runs import (  # noqa: E402
     recorded_config,
 )
 
-VARIANTS = ("erci", "erci_placebo")
+VARIANTS = ("erci", "erci_placebo", "erci_flat")
 
 
 def first_weighted_episode(records_path: Path, env_steps: pd.Series, temp_capacity: int) -> int | None:
@@ -66,10 +69,18 @@ def first_weighted_episode(records_path: Path, env_steps: pd.Series, temp_capaci
     return None
 
 
+def _start(run: Path) -> int | None:
+    temp_capacity = recorded_config(run).get("buffer", {}).get("temp_capacity")
+    if not isinstance(temp_capacity, int):
+        raise SystemExit(f"error: {run / 'config.yaml'}: no buffer.temp_capacity recorded")
+    steps = load_episodes(run).set_index("episode")["env_steps"]
+    return first_weighted_episode(run / "causal_records.jsonl", steps, temp_capacity)
+
+
 def windows(root: Path) -> pd.DataFrame:
-    """One row per finished ERCI / placebo run with a finished uniform run of its profile,
-    environment and seed: the first episode with causal weights, and both runs' mean return
-    before it and from it on."""
+    """One row per finished ERCI / placebo / flat run with a finished uniform run of its
+    profile, environment and seed: the first episode with causal weights, and both runs'
+    mean return before it and from it on."""
     runs = {}
     for run in find_runs(root):
         ids = parse_run_dir(run)
@@ -79,15 +90,13 @@ def windows(root: Path) -> pd.DataFrame:
         base = runs.get((profile, env, algo, "uniform", seed))
         if buffer not in VARIANTS or base is None or not all((r / "summary.json").exists() for r in (run, base)):
             continue
-        ours = load_episodes(run).set_index("episode")
-        temp_capacity = recorded_config(run).get("buffer", {}).get("temp_capacity")
-        if not isinstance(temp_capacity, int):
-            raise SystemExit(f"error: {run / 'config.yaml'}: no buffer.temp_capacity recorded")
-        start = first_weighted_episode(run / "causal_records.jsonl", ours["env_steps"], temp_capacity)
+        # the flat control is the ERCI run of its seed until that run's weights: its window
+        weighted = runs.get((profile, env, algo, "erci", seed)) if buffer == "erci_flat" else run
+        start = None if weighted is None else _start(weighted)
         if start is None:
             continue
+        ours = load_episodes(run).set_index("episode")["return"]
         theirs = load_episodes(base).set_index("episode")["return"]
-        ours = ours["return"]
         rows.append({"profile": profile, "env": env, "model": model_name(str(algo), str(buffer)), "seed": seed,
                      "start": start, "pre": ours.loc[:start - 1].mean(), "pre_base": theirs.loc[:start - 1].mean(),
                      "post": ours.loc[start:].mean(), "post_base": theirs.loc[start:].mean(),

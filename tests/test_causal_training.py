@@ -61,3 +61,21 @@ def test_erci_kill_and_resume_equals_uninterrupted(tmp_path):
         return keep
 
     assert records(out / rel / RECORDS) == records(tmp_path / "full" / rel / RECORDS)
+
+
+@pytest.mark.slow  # two Reacher runs, about 2 min; the sampler-level check is in test_causal_weights.py
+def test_flat_control_is_erci_without_reweighting(tmp_path):
+    """buffer=erci_flat runs ERCI's analyses but weights nothing: it trains exactly as an
+    ERCI run whose temporary buffer never fills (no analysis at all)."""
+    flat_dir = train(smoke_cfg("algo=td3", *REACHER, "buffer=erci_flat", tmp=tmp_path / "flat"))
+    never_dir = train(smoke_cfg("algo=td3", *REACHER, "buffer=erci", "buffer.temp_capacity=100000",
+                                tmp=tmp_path / "never"))
+    assert flat_dir.parent.name == "td3-erci_flat" and never_dir.parent.name == "td3-erci"
+    flat, never = (pd.read_csv(d / "episodes.csv") for d in (flat_dir, never_dir))
+    records = [json.loads(ln) for ln in (flat_dir / RECORDS).read_text().splitlines()]
+    assert len(records) == 2 and flat["causal_refreshes"].iloc[-1] + flat["failed_refreshes"].iloc[-1] == 2
+    assert not (never_dir / RECORDS).exists()
+    analysed = [r for r in records if r["fallback"] is None]
+    assert analysed and all(set(r["weight_strength"].values()) == {0.0} for r in analysed)
+    training = ["episode", "env_steps", "return", "critic_loss", "actor_loss"]
+    pd.testing.assert_frame_equal(flat[training], never[training])

@@ -13,7 +13,7 @@ import pytest
 
 from erci.causal.provider import CausalProvider, derangement, weight_strengths
 from erci.config import CausalConfig
-from erci.replay.samplers import CausalWeights
+from erci.replay.samplers import CausalWeights, ERCISampler
 from erci.replay.storage import TransitionStorage
 from tests.test_causal_pipeline import planted_effect_episodes
 
@@ -97,6 +97,32 @@ def test_placebo_runs_the_same_analysis_and_records_its_mapping():
     assert p_real.n_calls == p_fake.n_calls == 1
 
 
+def test_flat_control_weights_nothing_and_samples_as_if_never_analysed():
+    """strengths=zero: the same analysis, every strength 0; the sampler's tree, and so every
+    draw from the same random stream, equals that of an ERCI sampler that never refreshed."""
+    tau = {"F1": 0.0, "F2": 4.0, "F3": -2.0}
+    z, mapping = weight_strengths(tau, 2.0, "outcome_sd", "zero", np.random.default_rng(0))
+    assert z == {"F1": 0.0, "F2": 0.0, "F3": 0.0} and mapping is None
+    real, p_real = provider_output(1.0)
+    flat, p_flat = provider_output(1.0, strengths="zero")
+    assert np.abs(real).max() > 0.5 and np.all(flat == 0.0) and p_flat.n_calls == p_real.n_calls == 1
+    n = len(flat)
+    refreshed = ERCISampler(n + 8, lambda idx: flat, eta=0.5, temperature=1.0, temp_capacity=n)
+    never = ERCISampler(n + 8, lambda idx: pytest.fail("never called"), eta=0.5, temperature=1.0,
+                        temp_capacity=n + 8)
+    for i in range(n + 4):  # the flat refresh runs at the n-th add; four more land after it
+        refreshed.on_add(i, min(i + 1, n + 8))
+        never.on_add(i, min(i + 1, n + 8))
+    assert refreshed.causal.n_refreshes == 1 and never.causal.n_refreshes == 0
+    np.testing.assert_array_equal(refreshed.causal.tree.leaves, never.causal.tree.leaves)
+    a, b = np.random.default_rng(5), np.random.default_rng(5)
+    for _ in range(3):
+        ia, wa = refreshed.sample(64, n + 4, a)
+        ib, wb = never.sample(64, n + 4, b)
+        np.testing.assert_array_equal(ia, ib)
+        np.testing.assert_array_equal(wa, wb)
+
+
 def test_derangement_is_uniform_over_derangements():
     rng = np.random.default_rng(1)
     counts = Counter(tuple(derangement(3, rng)) for _ in range(4000))
@@ -132,8 +158,12 @@ def test_placebo_config_has_its_own_run_directory():
     assert buffer_label(placebo) == "erci_placebo"
     assert run_directory(placebo).parent.name == "td3-erci_placebo"
     assert run_directory(real).parent.name == "td3-erci"
-    with pytest.raises(ConfigError, match="buffer.strengths"):
-        compose_cfg(["buffer=uniform", "buffer.strengths=shuffled"])
+    flat = compose_cfg(["buffer=erci_flat", "algo=td3"])
+    assert flat.buffer.name == "erci" and flat.buffer.strengths == "zero"
+    assert run_directory(flat).parent.name == "td3-erci_flat"
+    for control in ("shuffled", "zero"):
+        with pytest.raises(ConfigError, match="buffer.strengths"):
+            compose_cfg(["buffer=uniform", f"buffer.strengths={control}"])
     with pytest.raises(ConfigError, match="buffer.strength_scale"):
         compose_cfg(["buffer=erci", "buffer.strength_scale=percent"])
 

@@ -45,12 +45,16 @@ def test_windows_start_at_the_first_non_zero_strengths(tmp_path):
     _run(tmp_path, "td3-uniform", 2, [1, 1, 1, 1], finished=False)  # its uniform run still running: left out
     _run(tmp_path, "td3-erci", 2, [2, 2, 2, 2, 2, 2], RECORDS)
     _run(tmp_path, "td3-perci", 0, [2, 2, 2, 2, 2, 2], RECORDS)  # no uniform window: left out
+    flat = [{**r, "weight_strength": dict.fromkeys(r["weight_strength"], 0.0)} if "weight_strength" in r else r
+            for r in RECORDS]
+    _run(tmp_path, "td3-erci_flat", 0, [3, 3, 3, 3, 3, 3], flat)  # never weighted: its ERCI run's window
     # another profile's runs of the same env, model and seed stay apart from these
     _run(tmp_path, "td3-uniform", 0, [9, 9, 9, 9, 9, 9], profile="quick")
     _run(tmp_path, "td3-erci", 0, [3, 3, 3, 3, 3, 3], RECORDS, profile="quick")
     df = prc.windows(tmp_path)
     assert df[["profile", "model", "seed", "start", "pre", "pre_base", "post", "post_base"]].values.tolist() == \
-        [["paper", "TD3-ERCI", 0, 4, 2.0, 1.0, 2.0, 4.0], ["quick", "TD3-ERCI", 0, 4, 3.0, 9.0, 3.0, 9.0]]
+        [["paper", "TD3-ERCI", 0, 4, 2.0, 1.0, 2.0, 4.0], ["paper", "TD3-ERCI-flat", 0, 4, 3.0, 1.0, 3.0, 4.0],
+         ["quick", "TD3-ERCI", 0, 4, 3.0, 9.0, 3.0, 9.0]]
     s = prc.summary(df).iloc[0]
     assert (s["profile"], s["before: change %"], s["before: seeds above"], s["after: change %"],
             s["after: seeds above"]) == ("paper", 100.0, "1/1", -50.0, "0/1")

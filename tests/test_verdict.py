@@ -216,13 +216,13 @@ def test_cli_min_seeds_blocks_a_verdict(tmp_path, capsys):
 def test_cli_placebo_name_is_a_parameter(tmp_path):
     _synthetic(tmp_path)
     src = tmp_path / "paper" / "reacher" / "td3-erci_placebo"
-    src.rename(src.with_name("td3-erci_shuffled"))
+    src.rename(src.with_name("td3-erci_flat"))  # the flat control in the placebo's place
     out = tmp_path / "out"
-    V.main(["--runs", str(tmp_path / "paper"), "--out", str(out), "--reps", "500", "--placebo", "erci_shuffled",
+    V.main(["--runs", str(tmp_path / "paper"), "--out", str(out), "--reps", "500", "--placebo", "erci_flat",
             "--no-figures"])
     v = pd.read_csv(out / "verdict.csv")
-    rows = v[v["claim"] == "TD3-ERCI vs TD3-ERCI placebo"]
-    assert rows["scope"].tolist() == ["reacher", "all"] and set(rows["B"]) == {"td3-erci_shuffled"}
+    rows = v[v["claim"] == "TD3-ERCI vs TD3-ERCI flat"]  # the claim is named after the control
+    assert rows["scope"].tolist() == ["reacher", "all"] and set(rows["B"]) == {"td3-erci_flat"}
 
 
 def test_cli_bad_input(tmp_path):

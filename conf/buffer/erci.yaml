@@ -13,4 +13,4 @@ beta_start: 0.4
 beta_end: 1.0
 signed_strength: false       # false: priority from |z| (factors behind drops count too)
 strength_scale: outcome_sd   # outcome_sd: z = tau / sd(return) per refresh; none: raw tau (collapses)
-strengths: causal            # causal | shuffled (the placebo control, buffer=erci_placebo)
+strengths: causal            # causal | shuffled (the placebo, buffer=erci_placebo) | zero (the flat control, buffer=erci_flat)

@@ -16,20 +16,20 @@ MODEL_NAMES = {("ddpg", "uniform"): "DDPG", ("ddpg", "erci"): "DDPG-ERCI", ("td3
                ("td3", "erci"): "TD3-ERCI", ("ddpg", "per"): "DDPG-PER", ("ddpg", "perci"): "DDPG-PERCI",
                ("td3", "per"): "TD3-PER", ("td3", "perci"): "TD3-PERCI"}
 MODELS = list(MODEL_NAMES.values())
-# The placebo controls (buffer=erci_placebo, or perci with buffer.strengths=shuffled): not
-# models of the paper's tables, compared with ERCI by erci.analysis.verdict.
-PLACEBO_NAMES = {(a, f"{b}_placebo"): f"{MODEL_NAMES[(a, b)]}-placebo"
-                 for a in ("ddpg", "td3") for b in ("erci", "perci")}
+# The controls (buffer=erci_placebo / erci_flat, or perci with buffer.strengths=shuffled /
+# zero): not models of the paper's tables, compared with ERCI by erci.analysis.verdict.
+CONTROL_NAMES = {(a, f"{b}_{control}"): f"{MODEL_NAMES[(a, b)]}-{control}"
+                 for a in ("ddpg", "td3") for b in ("erci", "perci") for control in ("placebo", "flat")}
 ENVS = ["highway", "intersection", "racetrack", "reacher", "humanoid"]
 
 
 def model_name(algo: str, buffer: str) -> str:
     """Display name of a run directory's <algo>-<buffer> (e.g. TD3-ERCI, TD3-ERCI-placebo)."""
     try:
-        return {**MODEL_NAMES, **PLACEBO_NAMES}[(algo, buffer)]
+        return {**MODEL_NAMES, **CONTROL_NAMES}[(algo, buffer)]
     except KeyError:
         raise ValueError(f"unknown model {algo}-{buffer}: not one of the paper's eight models "
-                         "or their placebo controls") from None
+                         "or their placebo / flat controls") from None
 
 
 def find_runs(root: Path, envs: Collection[str] | None = None) -> list[Path]:

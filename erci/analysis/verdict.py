@@ -222,11 +222,14 @@ class Claim:
 
 
 def claims(placebo: str = "erci_placebo") -> list[Claim]:
+    """The six claims; the control ERCI is set against is the run directories' ``placebo``
+    buffer part (``erci_flat`` for the flat control), named after its suffix."""
+    control = placebo.removeprefix("erci_").replace("_", " ")
     out = []
     for algo, label in (("ddpg", "DDPG"), ("td3", "TD3")):
         out += [Claim(f"{label}-ERCI vs {label}", f"{algo}-erci", f"{algo}-uniform"),
                 Claim(f"{label}-PERCI vs {label}-PER", f"{algo}-perci", f"{algo}-per"),
-                Claim(f"{label}-ERCI vs {label}-ERCI placebo", f"{algo}-erci", f"{algo}-{placebo}")]
+                Claim(f"{label}-ERCI vs {label}-ERCI {control}", f"{algo}-erci", f"{algo}-{placebo}")]
     return out
 
 

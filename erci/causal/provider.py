@@ -72,10 +72,13 @@ def weight_strengths(tau: dict[str, float], outcome_sd: float, scale: str, sourc
     of the return: the weights then do not change when every return is multiplied by a
     constant, and strengths from refreshes with wide and narrow return spreads are on one
     scale (DESIGN §3). ``source="shuffled"`` (the placebo) gives TSCF i the strength of
-    TSCF p(i) for a random derangement p."""
+    TSCF p(i) for a random derangement p; ``source="zero"`` (the flat control) gives every
+    TSCF 0, so the weights stay equal."""
     names = sorted(tau, key=lambda k: int(k[1:]))
     div = outcome_sd if scale == "outcome_sd" else 1.0
     z = {k: tau[k] / div for k in names}
+    if source == "zero":
+        return {k: 0.0 for k in names}, None
     if source != "shuffled":
         return z, None
     perm = derangement(len(names), rng)
