@@ -17,6 +17,8 @@ the episodes before the weights and over the episodes from then on. PERCI has no
 window (before its weights it still mixes uniform draws into PER) and is left out.
 
     .venv/bin/python scripts/pre_refresh_control.py results/reference/raw/paper/humanoid
+    .venv/bin/python scripts/pre_refresh_control.py results/reference/raw/paper/highway \
+        results/reference/controls/raw/paper/highway     # with the flat control's runs
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -37,6 +40,7 @@ from erci.analysis.runs import (  # noqa: E402
     parse_run_dir,
     recorded_config,
 )
+from erci.analysis.verdict import stratified_poi, stratified_relative_change  # noqa: E402
 
 VARIANTS = ("erci", "erci_placebo", "erci_flat")
 
@@ -77,14 +81,18 @@ def _start(run: Path) -> int | None:
     return first_weighted_episode(run / "causal_records.jsonl", steps, temp_capacity)
 
 
-def windows(root: Path) -> pd.DataFrame:
+def windows(*roots: Path) -> pd.DataFrame:
     """One row per finished ERCI / placebo / flat run with a finished uniform run of its
     profile, environment and seed: the first episode with causal weights, and both runs'
     mean return before it and from it on."""
-    runs = {}
-    for run in find_runs(root):
-        ids = parse_run_dir(run)
-        runs[(ids["profile"], ids["env"], ids["algo"], ids["buffer"], ids["seed"])] = run
+    runs: dict[tuple, Path] = {}
+    for root in roots:
+        for run in find_runs(root):
+            ids = parse_run_dir(run)
+            key = (ids["profile"], ids["env"], ids["algo"], ids["buffer"], ids["seed"])
+            if key in runs:
+                raise SystemExit(f"error: {run} and {runs[key]}: the same run in two trees")
+            runs[key] = run
     rows = []
     for (profile, env, algo, buffer, seed), run in sorted(runs.items()):
         base = runs.get((profile, env, algo, "uniform", seed))
@@ -100,9 +108,10 @@ def windows(root: Path) -> pd.DataFrame:
         rows.append({"profile": profile, "env": env, "model": model_name(str(algo), str(buffer)), "seed": seed,
                      "start": start, "pre": ours.loc[:start - 1].mean(), "pre_base": theirs.loc[:start - 1].mean(),
                      "post": ours.loc[start:].mean(), "post_base": theirs.loc[start:].mean(),
-                     "n_post": len(ours.loc[start:])})
+                     "n_post": len(ours.loc[start:]), "AS": ours.mean(), "AS_base": theirs.mean()})
     if not rows:
-        raise SystemExit(f"error: no finished ERCI / placebo run with a finished uniform run of its seed under {root}")
+        raise SystemExit("error: no finished ERCI / placebo / flat run with a finished uniform run of its seed "
+                         f"under {', '.join(map(str, roots))}")
     return pd.DataFrame(rows)
 
 
@@ -133,15 +142,43 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
+def whole_runs(df: pd.DataFrame, reps: int = 10_000) -> pd.DataFrame:
+    """Whole-run AS, per profile and environment: each variant against uniform replay and,
+    where the flat control ran, ERCI and its placebo against the flat control (the weights'
+    effect, given a history shared up to them): P(A > B) and the relative AS change, with
+    95 % bootstrap intervals over seeds (erci.analysis.verdict's)."""
+    rng = np.random.default_rng(0)
+    out = []
+    for (profile, env), g in df.groupby(["profile", "env"], sort=True):
+        arms = {m: h.set_index("seed")["AS"] for m, h in g.groupby("model")}
+        pairs = [(m, "uniform", h.set_index("seed")["AS_base"]) for m, h in g.groupby("model")]
+        for m in sorted(arms):
+            flat = f"{m.split('-')[0]}-ERCI-flat"
+            if flat in arms and m != flat:
+                pairs.append((m, flat, arms[flat]))
+        for a, b_name, b in pairs:
+            x, y = arms[a].to_numpy(), b.to_numpy()
+            poi, lo, hi = stratified_poi([x], [y], rng, reps)
+            ch, clo, chi = stratified_relative_change([x], [y], rng, reps)
+            out.append({"profile": profile, "env": env, "A": a, "B": b_name, "seeds": f"{len(x)}/{len(y)}",
+                        "P(A > B)": f"{poi:.2f} [{lo:.2f}, {hi:.2f}]",
+                        "AS change %": f"{ch:+.1f} [{clo:+.1f}, {chi:+.1f}]"})
+    return pd.DataFrame(out)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("runs", type=Path, help="a tree of runs, e.g. results/reference/raw/paper")
+    ap.add_argument("runs", type=Path, nargs="+",
+                    help="trees of runs, taken together, e.g. results/reference/raw/paper/highway "
+                         "results/reference/controls/raw/paper/highway")
     ap.add_argument("--per-seed", action="store_true", help="also print every run's windows")
     args = ap.parse_args()
-    df = windows(args.runs)
+    df = windows(*args.runs)
     if args.per_seed:
         print(df.round(1).to_string(index=False), end="\n\n")
     print(summary(df).to_string(index=False))
+    print("\nwhole runs (AS):")
+    print(whole_runs(df).to_string(index=False))
     print("\nbefore: the episodes before the run's first non-uniform causal weights (each batch element "
           "is any transition with probability 1/N, as in uniform replay; the gap is chance plus ERCI's "
           "stratified draws); after: from that episode on. Change: of the mean return over seeds, against "

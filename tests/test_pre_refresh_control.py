@@ -47,11 +47,13 @@ def test_windows_start_at_the_first_non_zero_strengths(tmp_path):
     _run(tmp_path, "td3-perci", 0, [2, 2, 2, 2, 2, 2], RECORDS)  # no uniform window: left out
     flat = [{**r, "weight_strength": dict.fromkeys(r["weight_strength"], 0.0)} if "weight_strength" in r else r
             for r in RECORDS]
-    _run(tmp_path, "td3-erci_flat", 0, [3, 3, 3, 3, 3, 3], flat)  # never weighted: its ERCI run's window
+    _run(tmp_path / "controls", "td3-erci_flat", 0, [3, 3, 3, 3, 3, 3], flat)  # its seed's ERCI window
     # another profile's runs of the same env, model and seed stay apart from these
     _run(tmp_path, "td3-uniform", 0, [9, 9, 9, 9, 9, 9], profile="quick")
     _run(tmp_path, "td3-erci", 0, [3, 3, 3, 3, 3, 3], RECORDS, profile="quick")
-    df = prc.windows(tmp_path)
+    with pytest.raises(SystemExit, match="the same run in two trees"):
+        prc.windows(tmp_path, tmp_path / "paper")
+    df = prc.windows(tmp_path / "paper", tmp_path / "quick", tmp_path / "controls")
     assert df[["profile", "model", "seed", "start", "pre", "pre_base", "post", "post_base"]].values.tolist() == \
         [["paper", "TD3-ERCI", 0, 4, 2.0, 1.0, 2.0, 4.0], ["paper", "TD3-ERCI-flat", 0, 4, 3.0, 1.0, 3.0, 4.0],
          ["quick", "TD3-ERCI", 0, 4, 3.0, 9.0, 3.0, 9.0]]
@@ -59,6 +61,12 @@ def test_windows_start_at_the_first_non_zero_strengths(tmp_path):
     assert (s["profile"], s["before: change %"], s["before: seeds above"], s["after: change %"],
             s["after: seeds above"]) == ("paper", 100.0, "1/1", -50.0, "0/1")
     assert pd.isna(s["gap before, % of the run's"])  # +4 before, -4 after: no share of one whole
+    whole = prc.whole_runs(df, reps=200).set_index(["profile", "A", "B"])
+    # whole-run AS: ERCI 2, uniform 2 (four 1s and two 4s), flat 3
+    assert whole.loc[("paper", "TD3-ERCI", "uniform"), "P(A > B)"] == "0.50 [0.50, 0.50]"
+    assert whole.loc[("paper", "TD3-ERCI-flat", "uniform"), "AS change %"] == "+50.0 [+50.0, +50.0]"
+    assert whole.loc[("paper", "TD3-ERCI", "TD3-ERCI-flat"), "AS change %"] == "-33.3 [-33.3, -33.3]"
+    assert ("quick", "TD3-ERCI", "TD3-ERCI-flat") not in whole.index  # no flat run in that profile
     # a deficit of 1 per episode over 4 episodes before and 3 per episode over 2 after: 4 of 10
     g = pd.DataFrame({"pre": [1.0], "pre_base": [2.0], "start": [4], "post": [1.0], "post_base": [4.0],
                       "n_post": [2]})
@@ -79,5 +87,5 @@ def test_weights_from_an_episodes_last_step_start_with_the_next_episode(tmp_path
 def test_a_run_that_never_weights_is_left_out(tmp_path):
     _run(tmp_path, "ddpg-uniform", 0, [1, 1])
     _run(tmp_path, "ddpg-erci", 0, [2, 2], [{"refresh": 0, "episode_ids": [0, 1], "weight_strength": [0.0]}])
-    with pytest.raises(SystemExit, match="no finished ERCI"):
+    with pytest.raises(SystemExit, match="no finished ERCI / placebo / flat run"):
         prc.windows(tmp_path)
