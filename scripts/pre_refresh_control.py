@@ -73,12 +73,13 @@ def first_weighted_episode(records_path: Path, env_steps: pd.Series, temp_capaci
     return None
 
 
-def _start(run: Path) -> int | None:
+def _start(run: Path, episodes: pd.DataFrame) -> int | None:
+    """The run's first weighted episode, from its recorded temp_capacity and its episodes
+    (indexed by episode)."""
     temp_capacity = recorded_config(run).get("buffer", {}).get("temp_capacity")
     if not isinstance(temp_capacity, int):
         raise SystemExit(f"error: {run / 'config.yaml'}: no buffer.temp_capacity recorded")
-    steps = load_episodes(run).set_index("episode")["env_steps"]
-    return first_weighted_episode(run / "causal_records.jsonl", steps, temp_capacity)
+    return first_weighted_episode(run / "causal_records.jsonl", episodes["env_steps"], temp_capacity)
 
 
 def windows(*roots: Path) -> pd.DataFrame:
@@ -98,14 +99,19 @@ def windows(*roots: Path) -> pd.DataFrame:
         base = runs.get((profile, env, algo, "uniform", seed))
         if buffer not in VARIANTS or base is None or not all((r / "summary.json").exists() for r in (run, base)):
             continue
+        episodes = load_episodes(run).set_index("episode")
         # the flat control is the ERCI run of its seed until that run's weights: its window
-        weighted = runs.get((profile, env, algo, "erci", seed)) if buffer == "erci_flat" else run
-        start = None if weighted is None else _start(weighted)
+        if buffer == "erci_flat":
+            erci = runs.get((profile, env, algo, "erci", seed))
+            start = None if erci is None else _start(erci, load_episodes(erci).set_index("episode"))
+        else:
+            start = _start(run, episodes)
         if start is None:
             continue
-        ours = load_episodes(run).set_index("episode")["return"]
+        ours = episodes["return"]
         theirs = load_episodes(base).set_index("episode")["return"]
-        rows.append({"profile": profile, "env": env, "model": model_name(str(algo), str(buffer)), "seed": seed,
+        rows.append({"profile": profile, "env": env, "algo": algo, "model": model_name(str(algo), str(buffer)),
+                     "seed": seed,
                      "start": start, "pre": ours.loc[:start - 1].mean(), "pre_base": theirs.loc[:start - 1].mean(),
                      "post": ours.loc[start:].mean(), "post_base": theirs.loc[start:].mean(),
                      "n_post": len(ours.loc[start:]), "AS": ours.mean(), "AS_base": theirs.mean()})
@@ -152,8 +158,8 @@ def whole_runs(df: pd.DataFrame, reps: int = 10_000) -> pd.DataFrame:
     for (profile, env), g in df.groupby(["profile", "env"], sort=True):
         arms = {m: h.set_index("seed")["AS"] for m, h in g.groupby("model")}
         pairs = [(m, "uniform", h.set_index("seed")["AS_base"]) for m, h in g.groupby("model")]
-        for m in sorted(arms):
-            flat = f"{m.split('-')[0]}-ERCI-flat"
+        for (algo, m), _ in g.groupby(["algo", "model"], sort=True):
+            flat = model_name(str(algo), "erci_flat")
             if flat in arms and m != flat:
                 pairs.append((m, flat, arms[flat]))
         for a, b_name, b in pairs:

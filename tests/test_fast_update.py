@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -13,6 +11,7 @@ import torch
 from erci.agents.td3 import TD3Agent
 from erci.config import AlgoConfig
 from erci.replay.storage import Batch
+from tests.conftest import torch_threads
 
 
 def _batch(obs_dim: int, act_dim: int, n: int = 256, seed: int = 0) -> Batch:
@@ -93,16 +92,6 @@ def test_lean_adam_steps_equal_torch_adam_bit_for_bit():
     assert float(ref.state[next(a.parameters())]["step"]) == 6
 
 
-@contextlib.contextmanager
-def _torch_threads(n: int) -> Iterator[None]:
-    old = torch.get_num_threads()
-    torch.set_num_threads(n)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(old)
-
-
 def _all_params(agent: TD3Agent) -> list[torch.Tensor]:
     """Every parameter of the agent's four networks, copied."""
     return [p.detach().clone() for mod in (agent.actor, agent.critics, agent.actor_target, agent.critics_target)
@@ -175,7 +164,7 @@ def test_direct_forwards_compute_the_module_form_update_bit_for_bit(name: str, t
                 out += [info.td_abs, np.float64(info.critic_loss), agent.act(batch.obs[0].numpy())]
             return out, _all_params(agent)
 
-    with _torch_threads(threads):
+    with torch_threads(threads):
         _assert_bit_identical(run(module_form=True), run(module_form=False))
 
 
@@ -207,10 +196,8 @@ def _bits(t: torch.Tensor) -> torch.Tensor:
 def one_thread():
     """One torch thread: a thousand tiny steps at two threads spend their time in OpenMP's
     hand-offs (minutes on a busy machine instead of about a second)."""
-    prev = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(prev)
+    with torch_threads(1):
+        yield
 
 
 def test_lean_adam_zeroes_subnormal_moments_and_leaves_parameters_bit_identical(one_thread):
@@ -290,7 +277,7 @@ def test_gradients_without_autograd_are_autograds_bit_for_bit(name: str, threads
                 out += [np.float64(info.actor_loss)] + [p.grad.numpy().copy() for p in agent.actor.parameters()]
         return out, _all_params(agent)
 
-    with _torch_threads(threads):
+    with torch_threads(threads):
         ref, new = run(manual=False), run(manual=True)
     assert any((g == 0).any() for g in new[0] if g.ndim == 3)
     _assert_bit_identical(ref, new)

@@ -11,12 +11,11 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-import torch
 import yaml
 
 from erci.provenance import usable_cpus
 from erci.train import train
-from tests.conftest import ROOT, read_episodes, smoke_cfg
+from tests.conftest import ROOT, read_episodes, smoke_cfg, torch_threads
 
 # Long enough for 20 actor updates on 256-sample batches (where the thread count
 # showed in the 9th digit of episode 1's return), short enough for seconds per run.
@@ -58,13 +57,8 @@ def test_in_process_run_under_load_equals_cli_run(idle_cli_run: Path, tmp_path: 
     # This process's thread count left at 1, as an earlier run with torch_threads=1 or
     # env.async_step leaves it (test_async_step.py before test_train.py did); the run must
     # still compute with the thread count its config asks for.
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        with busy_cpus():
-            run_dir = train(smoke_cfg(*FAST[1:], tmp=tmp_path))
-    finally:
-        torch.set_num_threads(before)
+    with torch_threads(1), busy_cpus():
+        run_dir = train(smoke_cfg(*FAST[1:], tmp=tmp_path))
     assert read_episodes(run_dir / "episodes.csv") == read_episodes(idle_cli_run / "episodes.csv")
     saved = yaml.safe_load((run_dir / "config.yaml").read_text())
     assert saved["provenance"]["threads"]["torch"] == usable_cpus()
