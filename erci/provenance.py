@@ -176,9 +176,10 @@ def code_version(root: Path | None = None) -> dict[str, Any]:
     code file changed or an untracked one not ignored), for the source tree this process
     imported ``erci`` from; ``None`` for both when that tree is not the top of a git
     checkout (an exported snapshot, a wheel, a copy inside another repository) or without
-    git. A resumed run records the commit of its last start."""
+    git. A resumed run records the commit of its last start. The tree's path is not
+    recorded: a committed run must not name the machine directory it ran in."""
     root = (root or Path(__file__).resolve().parents[1]).resolve()
-    out: dict[str, Any] = {"commit": None, "dirty": None, "root": str(root)}
+    out: dict[str, Any] = {"commit": None, "dirty": None}
 
     def git(*args: str) -> str:
         # --no-optional-locks: never take the index lock a developer's git command may need

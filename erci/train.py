@@ -78,6 +78,16 @@ def run_directory(cfg: RunConfig) -> Path:
             / f"{cfg.algo.name}-{buffer_label(cfg)}" / f"seed_{cfg.seed}")
 
 
+def recorded_run_dir(cfg: RunConfig, run_dir: Path) -> str | None:
+    """The run directory as config.yaml records it: relative to ``results_dir`` (e.g.
+    ``paper/reacher/td3-erci/seed_0``), so a committed run names no machine's directory;
+    None for a ``run_dir=`` outside ``results_dir``."""
+    try:
+        return Path(run_dir).resolve().relative_to(Path(cfg.results_dir).resolve()).as_posix()
+    except ValueError:
+        return None
+
+
 def resolve_device(name: str) -> torch.device:
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
@@ -206,7 +216,7 @@ def _train(cfg: RunConfig, run_dir: Path, provider_factory: ProviderFactory | No
         provider.resume(getattr(sampler, "n_analyses", 0))
     wandb_run = _wandb(cfg, run_dir, semantic, created)
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(
-        {"config": semantic, "run_dir": str(run_dir), "episodes": total_episodes,
+        {"config": semantic, "run_dir": recorded_run_dir(cfg, run_dir), "episodes": total_episodes,
          "learning_starts": starts, "versions": _versions(env_id),
          "provenance": provenance.collect(cfg, device)})))
 

@@ -47,6 +47,11 @@ def test_run_config_records_cpu_libraries_threads_and_fast_paths(tmp_path):
     if os.uname().sysname == "Linux":
         flags = set(Path("/proc/cpuinfo").read_text().split("flags", 1)[1].split("\n", 1)[0].split())
         assert set(prov["cpu"]["isa_flags"]) == {f for f in provenance.ISA_FLAGS if f in flags}
+    # no machine path: the run directory relative to results_dir, the code tree not at all
+    assert saved["run_dir"] == run_dir.resolve().relative_to(Path(cfg.results_dir).resolve()).as_posix()
+    assert "root" not in prov["code"]
+    text = (run_dir / "config.yaml").read_text()
+    assert str(tmp_path) not in text and str(ROOT) not in text
     sig = provenance.build_signature(prov, saved["versions"])
     assert sig["threads.torch"] == 1 and sig["versions.numpy"] == saved["versions"]["numpy"]
 
@@ -91,16 +96,16 @@ def test_code_version_names_the_commit_and_whether_the_code_differs(tmp_path, tm
     git("-c", "user.email=t@t", "-c", "user.name=t", "add", "erci")
     git("-c", "user.email=t@t", "-c", "user.name=t", "commit", "-q", "-m", "c")
     head = git("rev-parse", "HEAD")
-    assert provenance.code_version(tmp_path) == {"commit": head, "dirty": False, "root": str(tmp_path)}
+    assert provenance.code_version(tmp_path) == {"commit": head, "dirty": False}
     (tmp_path / "results.csv").write_text("not code\n")
     assert provenance.code_version(tmp_path)["dirty"] is False
     (tmp_path / "erci" / "new.py").write_text("y = 1\n")  # untracked code counts
     assert provenance.code_version(tmp_path)["dirty"] is True
     (tmp_path / "erci" / "new.py").unlink()
     (tmp_path / "erci" / "a.py").write_text("x = 2\n")
-    assert provenance.code_version(tmp_path) == {"commit": head, "dirty": True, "root": str(tmp_path)}
+    assert provenance.code_version(tmp_path) == {"commit": head, "dirty": True}
     inner = tmp_path / "vendored"  # a tree inside another repository is not that repository's commit
     inner.mkdir()
     assert provenance.code_version(inner)["commit"] is None
     snapshot = tmp_path_factory.mktemp("snapshot")  # an exported tree: no git repository above it
-    assert provenance.code_version(snapshot) == {"commit": None, "dirty": None, "root": str(snapshot)}
+    assert provenance.code_version(snapshot) == {"commit": None, "dirty": None}
