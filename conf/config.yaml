@@ -15,7 +15,12 @@ defaults:
 
 seed: 0
 device: auto          # auto | cpu | cuda | cuda:N
-torch_threads: 0      # 0 = torch's default (all cores); the Table 1 sweep uses 1 per parallel job
+# One torch thread unless asked (0 = torch's default, every core): the updates' matmuls are
+# small, so more threads gain little on an idle machine and lose a lot on a busy one (TD3 on
+# Pendulum, 10 episodes, 1,000 updates, beside a 2-job sweep on 2 cores: 13 s at 1 thread,
+# 111 s at 0). 1 also keeps a run's bits independent of the core count
+# (docs/reproducibility.md); the sweeps use 1 per job as well.
+torch_threads: 1
 results_dir: results/raw
 run_dir: null         # default: <results_dir>/<profile>/<env>/<algo>-<buffer>/seed_<seed>
 overwrite: false      # true: delete this run's results (finished or not) and train it again

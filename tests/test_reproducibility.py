@@ -19,8 +19,10 @@ from tests.conftest import ROOT, read_episodes, smoke_cfg, torch_threads
 
 # Long enough for 20 actor updates on 256-sample batches (where the thread count
 # showed in the 9th digit of episode 1's return), short enough for seconds per run.
+# torch_threads=0 (one thread per usable CPU) rather than the default 1: the effects under
+# test (an inherited count, OMP_DYNAMIC shrinking a team under load) need a team of 2 or more.
 FAST = ["env=pendulum", "profile=smoke", "profile.episodes=2", "profile.checkpoint_every=100",
-        "env.max_episode_steps=40", "env.learning_starts=40", "logging.progress_bar=false"]
+        "env.max_episode_steps=40", "env.learning_starts=40", "logging.progress_bar=false", "torch_threads=0"]
 RUN = Path("smoke/pendulum/td3-uniform/seed_0")
 BUSY_SECONDS = 180  # an upper bound: the loops are killed as soon as the run ends
 
