@@ -45,9 +45,23 @@ test-slurm: $(STAMP)
 lint: $(STAMP)
 	$(PY) -m ruff check erci tests scripts hydra_plugins
 
-## A short real training job: TD3 on Pendulum-v1 (about 2 minutes on 2 cores).
+## The smallest real ERCI job, then its explanation: TD3 with ERCI replay on Pendulum-v1,
+## 60 episodes (conf/profile/demo.yaml), 4 causal refreshes of 15 episodes each (real
+## analyses, none falls back), then `python -m erci.explain` on the run. Measured: 106 s
+## for the whole target (95 s of training), beside a 2-job training sweep on 2 cores (load
+## average 3.7-4.2); less on a quiet machine. A finished demo is not trained again.
+DEMO_RUN := $(RESULTS)/raw/demo/pendulum/td3-erci/seed_0
 demo: $(STAMP)
-	$(PY) -m erci.train algo=td3 env=pendulum profile=smoke profile.name=demo profile.episodes=60 env.learning_starts=1000
+	$(PY) -m erci.train algo=td3 buffer=erci env=pendulum profile=demo results_dir=$(RESULTS)/raw
+	$(PY) -m erci.explain $(DEMO_RUN)
+	@echo
+	@echo "demo: done. Look at:"
+	@echo "  $(DEMO_RUN)/episodes.csv          one row per episode: return, losses, ERCI's weight statistics"
+	@echo "  $(DEMO_RUN)/causal_records.jsonl  one record per causal refresh: TSCFs, PAG, DAG, strengths"
+	@echo "  $(DEMO_RUN)/explain/explain.md    the report of those refreshes, with its figures"
+	@echo "Then:"
+	@echo "  make test                the lint and the default test suite"
+	@echo "  make reproduce-table1    the paper's Table 1 grid at the quick profile (80 runs), tables and figures"
 
 ## The paper's Table 1 grid at PROFILE (quick: ~1 h on 2 cores; paper: a cluster's job),
 ## JOBS parallel workers, into $(RESULTS)/raw/$(PROFILE) (git-ignored); finished cells are
