@@ -2,13 +2,21 @@
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
-from erci.explain.report import ExplainError, load_records, write_report
+from erci.explain.report import (
+    REFERENCE,
+    REFERENCE_EXPLAIN,
+    ExplainError,
+    default_out,
+    load_records,
+    write_report,
+)
 from erci.explain.tracks import track_tscfs
 from erci.train import train
 from tests.conftest import ROOT, smoke_cfg
@@ -37,6 +45,57 @@ def test_report_for_an_erci_run(erci_run, tmp_path):
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
 
 
+def test_report_of_a_users_run_goes_beside_it(erci_run, tmp_path):
+    copy = tmp_path / "run"
+    shutil.copytree(erci_run, copy)
+    proc = _explain(str(copy))
+    assert proc.returncode == 0, proc.stderr
+    assert f"report: {copy / 'explain' / 'explain.md'}" in proc.stdout
+    assert "committed reference" not in proc.stdout
+    assert "### Refresh 0" in (copy / "explain" / "explain.md").read_text()
+
+
+def _files(root):
+    return sorted((p.relative_to(root), p.stat().st_mtime_ns) for p in root.rglob("*"))
+
+
+def test_report_of_a_reference_run_leaves_the_reference_unchanged():
+    # a committed ERCI cell: no training needed, and the reference tree must stay as it is
+    run = REFERENCE / "raw" / "quick" / "reacher" / "td3-erci" / "seed_0"
+    out = REFERENCE_EXPLAIN / "raw" / "quick" / "reacher" / "td3-erci" / "seed_0"
+    before = _files(run)
+    # what this test creates in the (git-ignored) results/explain goes again afterwards
+    made = next((p for p in reversed([out, *out.parents]) if not p.exists()), None)
+    try:
+        proc = _explain(str(run.relative_to(ROOT)))
+        assert proc.returncode == 0, proc.stderr
+        assert _files(run) == before and not (run / "explain").exists()
+        assert "report: results/explain/raw/quick/reacher/td3-erci/seed_0/explain.md" in proc.stdout
+        assert "committed reference results/reference, which stays unchanged" in proc.stdout
+        assert "### Refresh 0" in (out / "explain.md").read_text()
+    finally:
+        if made is not None and made.is_relative_to(REFERENCE_EXPLAIN.parent):
+            shutil.rmtree(made, ignore_errors=True)
+
+
+def test_out_overrides_where_a_reference_runs_report_goes(tmp_path):
+    run = REFERENCE / "raw" / "quick" / "reacher" / "td3-erci" / "seed_0"
+    proc = _explain(str(run), "--out", str(tmp_path / "mine"))
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "mine" / "explain.md").exists() and "committed reference" not in proc.stdout
+
+
+def test_default_out_maps_reference_runs_below_the_explain_root(tmp_path):
+    ref, explain = tmp_path / "results" / "reference", tmp_path / "results" / "explain"
+    run = ref / "raw" / "paper" / "highway" / "td3-erci" / "seed_3"
+    run.mkdir(parents=True)
+    assert default_out(run, ref, explain) == explain / "raw" / "paper" / "highway" / "td3-erci" / "seed_3"
+    # a user's run beside the reference, and one whose name merely starts like it
+    for mine in (tmp_path / "results" / "raw" / "x", tmp_path / "results" / "reference2" / "x"):
+        mine.mkdir(parents=True)
+        assert default_out(mine, ref, explain) == mine / "explain"
+
+
 def test_uniform_run_has_no_causal_records(tmp_path):
     run = train(smoke_cfg("buffer=uniform", "env.max_episode_steps=50", tmp=tmp_path))
     proc = _explain(str(run))
@@ -50,8 +109,6 @@ def test_not_a_run_directory(tmp_path):
 
 
 def test_damaged_record_names_file_and_line(erci_run, tmp_path):
-    import shutil
-
     copy = tmp_path / "run"
     shutil.copytree(erci_run, copy)
     path = copy / "causal_records.jsonl"
@@ -68,8 +125,6 @@ def test_damaged_record_names_file_and_line(erci_run, tmp_path):
 
 def test_unreadable_config_is_named_and_the_report_still_written(erci_run, tmp_path):
     # the config only labels the report (its buffer); the records are what it explains
-    import shutil
-
     copy = tmp_path / "run"
     shutil.copytree(erci_run, copy)
     (copy / "config.yaml").write_text("config: {buffer: [unclosed\n")

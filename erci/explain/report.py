@@ -3,10 +3,14 @@
     python -m erci.explain RUN_DIR [--out DIR]
 
 Reads ``RUN_DIR/causal_records.jsonl`` (one record per refresh of an ERCI/PERCI run) and
-writes ``DIR/explain.md`` (default DIR = RUN_DIR/explain) with figures: the causal
-strength of each TSCF over training, the share of the causal replay weight each TSCF
-received at each refresh, the PAG and resolved DAG of every refresh, and the time spent
-per stage. A plain-text summary is printed. Reads files only; imports no torch.
+writes ``DIR/explain.md`` with figures: the causal strength of each TSCF over training,
+the share of the causal replay weight each TSCF received at each refresh, the PAG and
+resolved DAG of every refresh, and the time spent per stage. A plain-text summary is
+printed, then where the report went. Reads files only; imports no torch.
+
+Without --out, DIR is RUN_DIR/explain for your own runs, and for a run of the committed
+reference (results/reference/...) results/explain/<its path under results/reference>
+(git-ignored), so that explaining a reference run leaves the tracked tree as it was.
 """
 
 from __future__ import annotations
@@ -23,6 +27,11 @@ from erci.analysis.runs import recorded_config
 from erci.explain.tracks import track_tscfs
 
 RECORDS = "causal_records.jsonl"
+# The committed reference (changed only by `make update-reference`) and the git-ignored
+# place its runs' reports go to instead, both in this checkout.
+ROOT = Path(__file__).resolve().parents[2]
+REFERENCE = ROOT / "results" / "reference"
+REFERENCE_EXPLAIN = ROOT / "results" / "explain"
 
 
 class ExplainError(RuntimeError):
@@ -170,9 +179,25 @@ def _figures(records: list[dict[str, Any]], out: Path, temperature: float, signe
     return made
 
 
+def default_out(run_dir: Path, reference: Path = REFERENCE, reference_explain: Path = REFERENCE_EXPLAIN) -> Path:
+    """Where a run's report goes when no --out is given: ``RUN_DIR/explain`` for a user's run;
+    ``reference_explain/<path under reference>`` for a run inside the committed reference,
+    whose tree no command but `make update-reference` may change."""
+    if in_reference(run_dir, reference):
+        return Path(reference_explain) / Path(run_dir).resolve().relative_to(Path(reference).resolve())
+    return Path(run_dir) / "explain"
+
+
+def in_reference(run_dir: Path, reference: Path = REFERENCE) -> bool:
+    """Whether ``run_dir`` lies inside the committed reference tree (symlinks resolved)."""
+    return Path(run_dir).resolve().is_relative_to(Path(reference).resolve())
+
+
 def write_report(run_dir: Path, out: Path | None = None) -> Path:
+    """Write the report of ``run_dir``'s causal analyses (explain.md and its figures) into
+    ``out`` (default: :func:`default_out`); return the path of explain.md."""
     records, config = load_records(run_dir)
-    out = Path(out) if out is not None else Path(run_dir) / "explain"
+    out = Path(out) if out is not None else default_out(run_dir)
     out.mkdir(parents=True, exist_ok=True)
     buffer = config.get("buffer", {})
     temperature = float(buffer.get("temperature", 1.0))
@@ -211,17 +236,31 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m erci.explain", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("run_dir", type=Path)
-    ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--out", type=Path, default=None,
+                    help="directory of the report (default: RUN_DIR/explain; for a run of the committed "
+                         "reference results/explain/<its path under results/reference>)")
     args = ap.parse_args(argv)
     try:
         records, config = load_records(args.run_dir)
         print(summary_text(records, config))
-        path = write_report(args.run_dir, args.out)
+        out = args.out if args.out is not None else default_out(args.run_dir)
+        path = write_report(args.run_dir, out)
     except ExplainError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    print(f"report: {path}")
+    print(f"report: {_shown(path)}")
+    if args.out is None and in_reference(args.run_dir):
+        print(f"(a run of the committed reference {_shown(REFERENCE)}, which stays unchanged: the report "
+              f"is in {_shown(out)}; --out DIR puts it elsewhere)")
     return 0
+
+
+def _shown(path: Path) -> Path:
+    """``path`` relative to the working directory where it lies below it (shorter to read)."""
+    try:
+        return Path(path).resolve().relative_to(Path.cwd().resolve())
+    except ValueError:
+        return Path(path)
 
 
 if __name__ == "__main__":
