@@ -70,6 +70,17 @@ class BufferConfig:
     # zero: the flat control, every strength 0 (the same analyses, equal weights: ERCI's
     # sampler, curriculum and stratified draws without any reweighting).
     strengths: str = "causal"
+    # Readings of the paper's open steps (docs/causal.md, "Readings"); the defaults are the
+    # reading of every committed run. weight_scope: slots (one softmax over every analysed
+    # slot) | refresh (one softmax per refresh, among its own slots). analyse_warmup: false
+    # keeps the random warm-up (env.learning_starts) out of the temporary buffer.
+    # stratified: false draws ERCI's causal share i.i.d. instead of one per tree slice.
+    # perci_mix: share (the causal part has the share mu) | dilute (normalised causal
+    # weights added to the TD priorities in one tree).
+    weight_scope: str = "slots"
+    analyse_warmup: bool = True
+    stratified: bool = True
+    perci_mix: str = "share"
 
 
 @dataclass
@@ -117,6 +128,10 @@ class CausalConfig:
     alpha: float = 0.05
     penalty_discount: float = 1.0
     min_episodes: int = 10
+    # 0: only TSCFs present in every episode or in none are excluded; a fraction f: a TSCF
+    # present in, or absent from, fewer than max(10, ceil(f * episodes)) episodes gets no
+    # strength (its |z| would rest on a handful of episodes).
+    min_presence: float = 0.0
 
 
 @dataclass
@@ -159,7 +174,15 @@ STRENGTH_SOURCES = ("causal", "shuffled", "zero")
 CONTROL_SUFFIX = {"shuffled": "_placebo", "zero": "_flat"}
 # Keys that change nothing for a sampler that does not use them (left out of its semantic config).
 _CAUSAL_ONLY = ("eta", "temperature", "temp_capacity", "importance_sampling", "signed_strength",
-                "strength_scale", "strengths")
+                "strength_scale", "strengths", "weight_scope", "analyse_warmup", "stratified", "perci_mix")
+# Keys added after runs were committed: at their default they are left out of the semantic
+# config, so every earlier run (written without them) stays resumable and comparable.
+_READING_DEFAULTS = {"buffer": {"weight_scope": "slots", "analyse_warmup": True, "stratified": True,
+                                "perci_mix": "share"},
+                     "causal": {"min_presence": 0.0}}
+# the same tuples as erci.replay.samplers' (this module stays torch-free; test_config checks)
+WEIGHT_SCOPES = ("slots", "refresh")
+PERCI_MIXES = ("share", "dilute")
 _PER_ONLY = ("alpha", "beta_start", "beta_end", "priority_eps")
 
 
@@ -243,6 +266,11 @@ def validate(c: RunConfig) -> None:
            f"must be one of {STRENGTH_SOURCES}, got {b.strengths!r}")
     _check(b.strengths == "causal" or b.name in ("erci", "perci"), "buffer.strengths",
            f"a control ({b.strengths!r}) needs buffer=erci or buffer=perci, got buffer={b.name}")
+    _check(b.weight_scope in WEIGHT_SCOPES, "buffer.weight_scope",
+           f"must be one of {WEIGHT_SCOPES}, got {b.weight_scope!r}")
+    _check(b.perci_mix in PERCI_MIXES, "buffer.perci_mix", f"must be one of {PERCI_MIXES}, got {b.perci_mix!r}")
+    _check(b.perci_mix == "share" or b.name == "perci", "buffer.perci_mix",
+           f"perci_mix={b.perci_mix!r} reads PERCI's mixing and needs buffer=perci, got buffer={b.name}")
     temp = b.temp_capacity
     _check(temp > 0, "buffer.temp_capacity", f"must be > 0, got {temp}")
     if b.name in ("erci", "perci"):
@@ -274,6 +302,8 @@ def validate(c: RunConfig) -> None:
     _check(0 < k.alpha < 1, "causal.alpha", f"must lie in (0, 1), got {k.alpha}")
     _check(k.penalty_discount > 0, "causal.penalty_discount", f"must be > 0, got {k.penalty_discount}")
     _check(k.min_episodes >= 3, "causal.min_episodes", f"must be >= 3, got {k.min_episodes}")
+    _check(0.0 <= k.min_presence < 0.5, "causal.min_presence",
+           f"must lie in [0, 0.5) (a fraction of a refresh's episodes), got {k.min_presence}")
     _check(c.seed >= 0, "seed", f"must be >= 0, got {c.seed}")
     _check(c.device in ("auto", "cpu", "cuda") or c.device.startswith("cuda:"), "device",
            f"must be auto, cpu or cuda[:N], got {c.device!r}")
@@ -300,6 +330,10 @@ def semantic_dict(c: RunConfig) -> dict[str, Any]:
     d["profile"].pop("seeds", None)
     # A uniform or PER run's results do not depend on the causal module's settings: leaving
     # them out lets options added to that module later keep such runs resumable and comparable.
+    for group, defaults in _READING_DEFAULTS.items():
+        for k, default in defaults.items():
+            if k in d[group] and d[group][k] == default:
+                d[group].pop(k)
     if c.buffer.name in ("uniform", "per"):
         d.pop("causal", None)
         for k in _CAUSAL_ONLY:

@@ -206,7 +206,9 @@ def _train(cfg: RunConfig, run_dir: Path, provider_factory: ProviderFactory | No
     sampler = make_sampler(b.name, b.capacity, alpha=b.alpha, beta_start=b.beta_start, beta_end=b.beta_end,
                            priority_eps=b.priority_eps, eta=b.eta, temperature=b.temperature,
                            temp_capacity=b.temp_capacity, importance_sampling=b.importance_sampling,
-                           signed_strength=b.signed_strength, provider=provider)
+                           signed_strength=b.signed_strength, provider=provider, weight_scope=b.weight_scope,
+                           temp_start=0 if b.analyse_warmup else cfg.env.learning_starts,
+                           stratified=b.stratified, perci_mix=b.perci_mix)
     buffer = ReplayBuffer(storage, sampler, device)
     total_episodes = n_episodes(cfg)
     starts = cfg.env.learning_starts

@@ -11,6 +11,7 @@ Degenerate input never raises: the result then carries ``strengths=None`` and th
 from __future__ import annotations
 
 import logging
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -134,9 +135,16 @@ def analyse_episodes(episodes: list[Episode], params: dict[str, Any], rng: np.ra
          "centroid": np.round(tscfs.centroids[i], 4).tolist()}
         for i in range(tscfs.n_tscf)]
     record["segments_per_episode"] = len(tscfs.segments) / len(episodes)
-    informative = [i for i in range(tscfs.n_tscf) if 0 < rates[i] < 1]
+    floor = presence_floor(len(episodes), float(params.get("min_presence", 0.0)))
+    counts = x.sum(0)
+    informative = [i for i in range(tscfs.n_tscf) if floor <= counts[i] <= len(episodes) - floor]
     record["excluded_tscfs"] = [tscf_name(i) for i in range(tscfs.n_tscf) if i not in informative]
+    if floor > 1:  # only then, so records of the default reading stay as they were
+        record["min_presence_episodes"] = floor
     if not informative:
+        if floor > 1:
+            return fail(f"every TSCF is present in, or absent from, fewer than {floor} of {len(episodes)} "
+                        "episodes (causal.min_presence)")
         return fail("every TSCF occurs in all episodes or in none: presence carries no information")
     kept, aliases = independent_columns(x, informative, returns)
     record["aliased_tscfs"] = {tscf_name(i): [tscf_name(j), sign] for i, (j, sign) in aliases.items()}
@@ -172,6 +180,17 @@ def analyse_episodes(episodes: list[Episode], params: dict[str, Any], rng: np.ra
     record["timings"]["total_s"] = time.perf_counter() - t_start
     record["fallback"] = None
     return Analysis(strengths, record, tscfs, table, tau)
+
+
+def presence_floor(n_episodes: int, min_presence: float) -> int:
+    """Fewest episodes a TSCF must be present in, and absent from, to get a strength.
+
+    1 (present somewhere, absent somewhere) for ``min_presence = 0``; otherwise
+    max(10, ceil(min_presence * n_episodes)): an indicator seen in a handful of episodes
+    can reach |z| up to 1 / sqrt(p (1 - p)) by chance alone (docs/causal.md, "Readings")."""
+    if min_presence <= 0:
+        return 1
+    return max(10, math.ceil(min_presence * n_episodes - 1e-9))
 
 
 def strengths_by_label(tau: dict[str, float], labels: list[np.ndarray]) -> list[np.ndarray]:

@@ -28,8 +28,13 @@ def make_sampler(name: str, capacity: int, *, alpha: float = 0.6, beta_start: fl
                  beta_end: float = 1.0, priority_eps: float = 1e-6, eta: float = 0.5,
                  temperature: float = 1.0, temp_capacity: int = 100_000,
                  importance_sampling: bool = False, signed_strength: bool = False,
-                 provider: StrengthProvider | None = None) -> Sampler:
-    """Build a sampler by name; ERCI and PERCI need a strength provider."""
+                 provider: StrengthProvider | None = None, weight_scope: str = "slots",
+                 temp_start: int = 0, stratified: bool = True, perci_mix: str = "share") -> Sampler:
+    """Build a sampler by name; ERCI and PERCI need a strength provider.
+
+    ``weight_scope``, ``temp_start`` (transitions kept out of the temporary buffer, e.g. the
+    random warm-up), ``stratified`` and ``perci_mix`` select readings of the paper's open
+    steps (docs/causal.md, "Readings"); the defaults are the committed runs' reading."""
     if name == "uniform":
         return UniformSampler()
     if name == "per":
@@ -39,11 +44,12 @@ def make_sampler(name: str, capacity: int, *, alpha: float = 0.6, beta_start: fl
     if name == "erci":
         assert provider is not None
         return ERCISampler(capacity, provider, eta, temperature, temp_capacity, signed_strength,
-                           importance_sampling, beta_start, beta_end)
+                           importance_sampling, beta_start, beta_end, weight_scope, temp_start, stratified)
     if name == "perci":
         assert provider is not None
         return PERCISampler(capacity, provider, eta, temperature, temp_capacity, alpha, beta_start,
-                            beta_end, priority_eps, signed_strength)
+                            beta_end, priority_eps, signed_strength, weight_scope, temp_start, stratified,
+                            perci_mix)
     raise ValueError(f"buffer.name: unknown sampler {name!r}")
 
 

@@ -177,25 +177,44 @@ class TemporaryIndexBuffer:
         return out
 
 
+WEIGHT_SCOPES = ("slots", "refresh")
+PERCI_MIXES = ("share", "dilute")
+
+
 class CausalWeights:
     """Causal replay weights w = softmax(z / T) over the stored transitions.
 
     ``strength`` holds the provider's strength z per slot (NaN = not analysed yet); the
-    causal provider makes z scale-free (tau over the refresh's return spread, DESIGN §3). The tree holds the
-    unnormalised softmax terms exp((tau - max tau) / T); slots without a strength hold
-    the mean term of the analysed ones (1 before any analysis, i.e. uniform).
+    causal provider makes z scale-free (tau over the refresh's return spread, DESIGN §3).
+
+    ``scope`` says which slots one softmax runs over (docs/causal.md, "Readings"):
+
+    * ``slots``: one softmax over every analysed slot. The tree holds
+      exp((z - max z) / T); slots without a strength hold the mean term of the analysed
+      ones (1 before any analysis, i.e. uniform). An old refresh's large z keeps
+      dominating after later refreshes.
+    * ``refresh``: one softmax per refresh, over the live slots that refresh analysed,
+      scaled to the group's size, so every group (and every unanalysed slot) has mean
+      weight 1: a refresh reweights only among its own slots, and no earlier refresh
+      outweighs a later one.
     """
 
-    def __init__(self, capacity: int, temperature: float, signed: bool) -> None:
+    def __init__(self, capacity: int, temperature: float, signed: bool, scope: str = "slots") -> None:
+        if scope not in WEIGHT_SCOPES:
+            raise ValueError(f"buffer.weight_scope: must be one of {WEIGHT_SCOPES}, got {scope!r}")
         self.tree = SumTree(capacity)
         self.temperature = temperature
         self.signed = signed
+        self.scope = scope
         self.strength = np.full(capacity, np.nan, dtype=np.float64)
+        # which refresh gave each slot its strength (-1: none); read by scope=refresh only
+        self.origin = np.full(capacity, -1, dtype=np.int64)
         self.fill = 1.0
         self.n_refreshes = 0
 
     def on_add(self, index: int) -> None:
         self.strength[index] = np.nan
+        self.origin[index] = -1
         self.tree.set_one(index, self.fill)
 
     def refresh(self, indices: np.ndarray, strengths: np.ndarray, size: int) -> None:
@@ -205,10 +224,14 @@ class CausalWeights:
         if not np.all(np.isfinite(s)):
             raise ValueError("strength provider returned non-finite strengths")
         self.strength[indices] = s if self.signed else np.abs(s)
+        self.origin[indices] = self.n_refreshes
         self.n_refreshes += 1
         self._recompute(size)
 
     def _recompute(self, size: int) -> None:
+        if self.scope == "refresh":
+            self.tree.rebuild(self._refresh_scoped_leaves(size))
+            return
         leaves = np.zeros(self.tree.capacity)
         tau = self.strength[:size]
         known = np.isfinite(tau)
@@ -221,6 +244,19 @@ class CausalWeights:
             self.fill = 1.0
         leaves[:size][~known] = self.fill
         self.tree.rebuild(leaves)
+
+    def _refresh_scoped_leaves(self, size: int) -> np.ndarray:
+        """n_g * softmax_g(z / T) within each refresh g's live slots; 1 elsewhere."""
+        leaves = np.zeros(self.tree.capacity)
+        leaves[:size] = 1.0
+        origin = self.origin[:size]
+        for g in np.unique(origin[origin >= 0]):
+            members = np.flatnonzero(origin == g)
+            x = self.strength[members] / self.temperature
+            terms = np.exp(x - x.max())
+            leaves[members] = terms * (len(members) / terms.sum())
+        self.fill = 1.0
+        return leaves
 
     def probs(self, indices: np.ndarray) -> np.ndarray:
         return self.tree.get(indices) / self.tree.total
@@ -241,14 +277,19 @@ class CausalWeights:
     def state_dict(self) -> dict:
         import torch
 
-        return {"strength": torch.from_numpy(self.strength.copy()), "fill": self.fill,
-                "leaves": torch.from_numpy(self.tree.leaves.copy()), "n_refreshes": self.n_refreshes}
+        state = {"strength": torch.from_numpy(self.strength.copy()), "fill": self.fill,
+                 "leaves": torch.from_numpy(self.tree.leaves.copy()), "n_refreshes": self.n_refreshes}
+        if self.scope != "slots":  # today's checkpoints stay as they were
+            state["origin"] = torch.from_numpy(self.origin.copy())
+        return state
 
     def load_state_dict(self, state: dict) -> None:
         self.strength[:] = state["strength"].numpy()
         self.fill = float(state["fill"])
         self.tree.rebuild(state["leaves"].numpy())
         self.n_refreshes = int(state["n_refreshes"])
+        if self.scope != "slots":
+            self.origin[:] = state["origin"].numpy()
 
 
 class _CausalMixture:
@@ -258,14 +299,24 @@ class _CausalMixture:
     name = "causal"
 
     def __init__(self, capacity: int, provider: StrengthProvider, eta: float, temperature: float,
-                 temp_capacity: int, signed: bool, beta_start: float, beta_end: float) -> None:
-        self.causal = CausalWeights(capacity, temperature, signed)
+                 temp_capacity: int, signed: bool, beta_start: float, beta_end: float,
+                 weight_scope: str = "slots", temp_start: int = 0, stratified: bool = True) -> None:
+        if temp_start < 0:
+            raise ValueError(f"temp_start must be >= 0, got {temp_start}")
+        self.causal = CausalWeights(capacity, temperature, signed, weight_scope)
         self.temp = TemporaryIndexBuffer(temp_capacity)
         self.provider = provider
         self.eta = eta
         self.mu = eta
         self.beta_start, self.beta_end, self.beta = beta_start, beta_end, beta_start
         self.failed_refreshes = 0
+        # The first temp_start transitions (the random warm-up when buffer.analyse_warmup is
+        # false) never enter the temporary buffer, so no analysis sees them.
+        self.temp_start = int(temp_start)
+        self.n_added = 0
+        # stratified: the causal share of a batch is drawn one per slice of the tree's total
+        # (PER's habit); false: i.i.d. draws. Both have the same marginal per element.
+        self.stratified = stratified
 
     @property
     def n_analyses(self) -> int:
@@ -274,11 +325,12 @@ class _CausalMixture:
 
     def needs_data_on_add(self) -> bool:
         """True when the next add fills the temporary buffer: the provider then reads it."""
-        return self.temp.count + 1 == self.temp.capacity
+        return self.n_added >= self.temp_start and self.temp.count + 1 == self.temp.capacity
 
     def _on_add_causal(self, index: int, size: int) -> None:
         self.causal.on_add(index)
-        if self.temp.push(index):
+        self.n_added += 1
+        if self.n_added > self.temp_start and self.temp.push(index):
             indices = self.temp.drain()
             strengths = self.provider(indices)
             if strengths is None:
@@ -292,7 +344,7 @@ class _CausalMixture:
         idx = np.empty(batch_size, dtype=np.int64)
         k = int(from_causal.sum())
         if k:
-            idx[from_causal] = self.causal.tree.sample(k, rng)
+            idx[from_causal] = self.causal.tree.sample(k, rng, self.stratified)
         if k < batch_size:
             idx[~from_causal] = base(batch_size - k)
         return idx
@@ -307,9 +359,12 @@ class _CausalMixture:
     def _state(self) -> dict:
         import torch
 
-        return {"causal": self.causal.state_dict(), "mu": self.mu, "beta": self.beta,
-                "failed": self.failed_refreshes,
-                "temp_indices": torch.from_numpy(self.temp.indices[:self.temp.count].copy())}
+        state = {"causal": self.causal.state_dict(), "mu": self.mu, "beta": self.beta,
+                 "failed": self.failed_refreshes,
+                 "temp_indices": torch.from_numpy(self.temp.indices[:self.temp.count].copy())}
+        if self.temp_start:  # today's checkpoints stay as they were
+            state["n_added"] = self.n_added
+        return state
 
     def _load(self, state: dict) -> None:
         self.causal.load_state_dict(state["causal"])
@@ -319,6 +374,11 @@ class _CausalMixture:
         t = state["temp_indices"].numpy()
         self.temp.count = len(t)
         self.temp.indices[:len(t)] = t
+        if self.temp_start:
+            if "n_added" not in state:
+                raise ValueError("the checkpoint has no add count, so the analysed warm-up cannot be "
+                                 "skipped on resume (it was written with buffer.analyse_warmup=true)")
+            self.n_added = int(state["n_added"])
 
 
 class ERCISampler(_CausalMixture):
@@ -328,8 +388,10 @@ class ERCISampler(_CausalMixture):
 
     def __init__(self, capacity: int, provider: StrengthProvider, eta: float, temperature: float,
                  temp_capacity: int, signed: bool = False, importance_sampling: bool = False,
-                 beta_start: float = 0.4, beta_end: float = 1.0) -> None:
-        super().__init__(capacity, provider, eta, temperature, temp_capacity, signed, beta_start, beta_end)
+                 beta_start: float = 0.4, beta_end: float = 1.0, weight_scope: str = "slots",
+                 temp_start: int = 0, stratified: bool = True) -> None:
+        super().__init__(capacity, provider, eta, temperature, temp_capacity, signed, beta_start, beta_end,
+                         weight_scope, temp_start, stratified)
         self.importance_sampling = importance_sampling
 
     def on_add(self, index: int, size: int) -> None:
@@ -358,36 +420,109 @@ class ERCISampler(_CausalMixture):
 
 
 class PERCISampler(_CausalMixture):
-    """PERCI: p_i = (1 - mu) * p_td_i / sum(p_td) + mu * w_i; IS weights from p_i."""
+    """PERCI, two readings of the paper's RQ3 (``mix``, docs/causal.md "Readings"):
+
+    * ``share``: p_i = (1 - mu) * p_td_i / sum(p_td) + mu * w_i, each part a distribution,
+      drawn from its own tree (the causal part has the share mu, as in ERCI);
+    * ``dilute``: one tree whose leaves are (1 - mu) * p_td_i + mu * w_i / max(w), the
+      causal weights normalised to a largest weight of 1 and added to the unnormalised TD
+      priority at the same position; the causal part's share of the draws is then
+      mu * sum(w / max w) over the whole leaf total, not mu.
+
+    IS weights from p_i in both.
+    """
 
     name = "perci"
 
     def __init__(self, capacity: int, provider: StrengthProvider, eta: float, temperature: float,
                  temp_capacity: int, alpha: float, beta_start: float, beta_end: float, eps: float,
-                 signed: bool = False) -> None:
-        super().__init__(capacity, provider, eta, temperature, temp_capacity, signed, beta_start, beta_end)
+                 signed: bool = False, weight_scope: str = "slots", temp_start: int = 0,
+                 stratified: bool = True, mix: str = "share") -> None:
+        if mix not in PERCI_MIXES:
+            raise ValueError(f"buffer.perci_mix: must be one of {PERCI_MIXES}, got {mix!r}")
+        super().__init__(capacity, provider, eta, temperature, temp_capacity, signed, beta_start, beta_end,
+                         weight_scope, temp_start, stratified)
         self.td = TDPriorities(capacity, alpha, eps)
+        self.mix = mix
+        # dilute: the combined leaves, rewritten whenever a TD priority, a causal weight or mu
+        # changes; w_max is the largest causal leaf at the last rewrite of every leaf
+        self.combined = SumTree(capacity) if mix == "dilute" else None
+        self.w_max = 1.0
+        self._size = 0
+
+    def _combined_values(self, td: np.ndarray, causal: np.ndarray) -> np.ndarray:
+        return (1.0 - self.mu) * td + self.mu * (causal / self.w_max)
+
+    def _rewrite_combined(self) -> None:
+        assert self.combined is not None
+        causal = self.causal.tree.leaves
+        live = causal[:self._size]
+        self.w_max = float(live.max()) if live.size and live.max() > 0 else 1.0
+        self.combined.rebuild(self._combined_values(self.td.tree.leaves, causal))
 
     def on_add(self, index: int, size: int) -> None:
         self.td.on_add(index)
+        refreshes = self.n_analyses
         self._on_add_causal(index, size)
+        if self.combined is None:
+            return
+        self._size = size
+        if self.n_analyses != refreshes:  # a refresh rewrote the causal leaves
+            self._rewrite_combined()
+        else:
+            value = self._combined_values(self.td.tree.get([index]), self.causal.tree.get([index]))
+            self.combined.set_one(index, float(value[0]))
 
     def probs(self, indices: np.ndarray, size: int) -> np.ndarray:
+        if self.combined is not None:
+            return self.combined.get(indices) / self.combined.total
         return (1.0 - self.mu) * self.td.probs(indices) + self.mu * self.causal.probs(indices)
 
     def sample(self, batch_size: int, size: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-        idx = self._mixture_indices(lambda n: self.td.tree.sample(n, rng), batch_size, rng)
+        if self.combined is not None:
+            idx = self.combined.sample(batch_size, rng, self.stratified)
+        else:
+            idx = self._mixture_indices(lambda n: self.td.tree.sample(n, rng), batch_size, rng)
         return idx, importance_weights(self.probs(idx, size), size, self.beta)
 
     def update_priorities(self, indices: np.ndarray, td_abs: np.ndarray) -> None:
         self.td.update(indices, td_abs)
+        if self.combined is not None:
+            idx = np.asarray(indices, dtype=np.int64)
+            self.combined.set(idx, self._combined_values(self.td.tree.get(idx), self.causal.tree.get(idx)))
+
+    def set_progress(self, episode: int, max_episodes: int) -> None:
+        mu = self.mu
+        super().set_progress(episode, max_episodes)
+        if self.combined is not None and self.mu != mu:
+            self._rewrite_combined()
+
+    def causal_share(self) -> float:
+        """The fraction of draws that the causal part accounts for (mu under ``share``)."""
+        if self.combined is None:
+            return self.mu
+        total = self.combined.total
+        return self.mu * float(self.causal.tree.leaves.sum()) / self.w_max / total if total > 0 else 0.0
 
     def stats(self, size: int) -> dict[str, float]:
-        return {**self._stats(size), "beta": self.beta, "mean_priority": self.td.tree.total / max(size, 1)}
+        out = {**self._stats(size), "beta": self.beta, "mean_priority": self.td.tree.total / max(size, 1)}
+        if self.combined is not None:
+            out["causal_share"] = self.causal_share()
+        return out
 
     def state_dict(self) -> dict:
-        return {**self._state(), "td": self.td.state_dict()}
+        state = {**self._state(), "td": self.td.state_dict()}
+        if self.combined is not None:
+            import torch
+
+            state["combined"] = {"leaves": torch.from_numpy(self.combined.leaves.copy()),
+                                 "w_max": self.w_max, "size": self._size}
+        return state
 
     def load_state_dict(self, state: dict) -> None:
         self._load(state)
         self.td.load_state_dict(state["td"])
+        if self.combined is not None:
+            self.combined.rebuild(state["combined"]["leaves"].numpy())
+            self.w_max = float(state["combined"]["w_max"])
+            self._size = int(state["combined"]["size"])
