@@ -13,6 +13,11 @@ SEEDS   ?= $(SEEDS_$(PROFILE))
 # results/reference, changed only by `make update-reference`.
 RESULTS ?= results
 REFERENCE := results/reference
+# The runs that `make tables plots verdict compare` read: your own by default; e.g.
+# RUNS=results/reference/raw/quick rebuilds the committed quick runs' tables and figures into
+# $(RESULTS)/tables/$(PROFILE) and $(RESULTS)/figures/$(PROFILE) (never into the reference;
+# give the PROFILE of those runs, e.g. PROFILE=paper RUNS=results/reference/raw/paper).
+RUNS ?= $(RESULTS)/raw/$(PROFILE)
 # Extra overrides for the sweep, e.g. OVERRIDES="env=reacher" for one environment's cells.
 OVERRIDES ?=
 # PDFs carry no build date (matplotlib honours SOURCE_DATE_EPOCH): rebuilt figures are byte-equal.
@@ -61,6 +66,7 @@ demo: $(STAMP)
 	@echo "  $(DEMO_RUN)/explain/explain.md    the report of those refreshes, with its figures"
 	@echo "Then:"
 	@echo "  make test                the lint and the default test suite"
+	@echo "  make tables plots RUNS=$(REFERENCE)/raw/quick    Tables 1-3 and figures of the committed quick runs (seconds)"
 	@echo "  make reproduce-table1    the paper's Table 1 grid at the quick profile (80 runs), tables and figures"
 
 ## The paper's Table 1 grid at PROFILE (quick: ~1 h on 2 cores; paper: a cluster's job),
@@ -70,7 +76,7 @@ demo: $(STAMP)
 reproduce-table1: $(STAMP)
 	$(PY) -m erci.train -m +experiment=table1 profile=$(PROFILE) seed=$(SEEDS) results_dir=$(RESULTS)/raw \
 		hydra/launcher=joblib hydra.launcher.n_jobs=$(JOBS) $(OVERRIDES)
-	$(MAKE) tables plots compare PROFILE=$(PROFILE) RESULTS=$(RESULTS) SEEDS=$(SEEDS)
+	$(MAKE) tables plots compare PROFILE=$(PROFILE) RESULTS=$(RESULTS) SEEDS=$(SEEDS) RUNS=$(RESULTS)/raw/$(PROFILE)
 
 ## The paper's protocol where two cores allow (1000 episodes, seeds 0-4): the 8 models and
 ## the ERCI placebo on PAPER_ENVS, one seed after another so that a partial sweep has every
@@ -109,7 +115,7 @@ compare: $(STAMP)
 	@if [ ! -d $(REFERENCE)/raw/$(PROFILE) ]; then \
 		echo "compare: no committed reference for PROFILE=$(PROFILE) ($(REFERENCE)/raw/$(PROFILE)); nothing to compare with"; \
 	else \
-		$(PY) -m erci.analysis.compare --runs $(RESULTS)/raw/$(PROFILE) --reference $(REFERENCE)/raw/$(PROFILE); \
+		$(PY) -m erci.analysis.compare --runs $(RUNS) --reference $(REFERENCE)/raw/$(PROFILE); \
 	fi
 
 ## Make $(RESULTS)'s runs, tables and figures of PROFILE the committed reference (then review and commit).
@@ -123,18 +129,19 @@ add-reference: $(STAMP)
 	$(PY) -m erci.reference --add --runs $(RESULTS)/raw/$(PROFILE) --reference $(REFERENCE) --profile $(PROFILE)
 
 ## A verdict per claim (X-ERCI vs X, X-PERCI vs X-PER, ERCI vs its placebo) from PROFILE's runs
-## into $(RESULTS)/tables/PROFILE/verdict; VERDICT_RUNS=results/reference/raw/paper reads the
-## committed paper cells instead (the output still goes to your results, never the reference).
-VERDICT_RUNS ?= $(RESULTS)/raw/$(PROFILE)
+## into $(RESULTS)/tables/PROFILE/verdict; RUNS=results/reference/raw/paper PROFILE=paper (or
+## VERDICT_RUNS=...) reads the committed paper cells instead (the output still goes to your
+## results, never the reference).
+VERDICT_RUNS ?= $(RUNS)
 verdict: $(STAMP)
 	$(PY) -m erci.analysis.verdict --runs $(VERDICT_RUNS) --out $(RESULTS)/tables/$(PROFILE)/verdict
 
-## Rebuild tables / figures from the runs on disk only.
+## Rebuild tables / figures from the runs on disk only (RUNS, default $(RESULTS)/raw/$(PROFILE)).
 tables: $(STAMP)
-	$(PY) -m erci.analysis.tables --runs $(RESULTS)/raw/$(PROFILE) --out $(RESULTS)/tables/$(PROFILE) --seeds $(SEEDS)
+	$(PY) -m erci.analysis.tables --runs $(RUNS) --out $(RESULTS)/tables/$(PROFILE) --seeds $(SEEDS)
 
 plots: $(STAMP)
-	$(PY) -m erci.analysis.plots --runs $(RESULTS)/raw/$(PROFILE) --tables $(RESULTS)/tables/$(PROFILE) --out $(RESULTS)/figures/$(PROFILE)
+	$(PY) -m erci.analysis.plots --runs $(RUNS) --tables $(RESULTS)/tables/$(PROFILE) --out $(RESULTS)/figures/$(PROFILE)
 
 ## Every benchmark of the README's table, one after another (~30 min on 2 cores; run nothing beside it).
 bench: $(STAMP)

@@ -31,7 +31,7 @@ import pandas as pd
 import yaml
 
 from erci.analysis.noise import noise_table
-from erci.analysis.runs import find_runs, parse_run_dir, run_metrics
+from erci.analysis.runs import find_runs, no_runs_error, parse_run_dir, run_metrics
 from erci.analysis.tables import PAIRS_T2, PAIRS_T3, relative_changes, seed_spread, table1_from_runs
 from erci.metrics import METRICS
 from erci.provenance import build_signature, signature_diff
@@ -245,11 +245,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--strict", action="store_true", help="exit 1 unless every reference cell is identical")
     args = ap.parse_args(argv)
     for name, path in (("--runs", args.runs), ("--reference", args.reference)):
-        if not path.is_dir():
-            print(f"error: {name} {path}: no such directory", file=sys.stderr)
-            return 2
-        if not find_runs(path):
-            print(f"error: {name} {path}: no runs (episodes.csv) under it", file=sys.stderr)
+        problem = "no such directory" if not path.is_dir() else None if find_runs(path) else \
+            "no runs (episodes.csv) under it"
+        if problem is not None:
+            # the new runs are what a user must train first; comparing the reference with
+            # itself says nothing, so no reference run is suggested in their place
+            print(no_runs_error(path, problem, name, target=None) if name == "--runs"
+                  else f"error: {name} {path}: {problem}", file=sys.stderr)
             return 2
     text, cells = report(args.runs, args.reference)
     print(text)

@@ -37,6 +37,7 @@ from erci.analysis.runs import (  # noqa: E402
     find_runs,
     load_episodes,
     model_name,
+    no_runs_error,
     of_envs,
     parse_run_dir,
     warn_absent_envs,
@@ -343,13 +344,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--window", type=int, default=10)
     add_envs_option(ap)
     args = ap.parse_args(argv)
-    if not args.runs.exists():
-        raise SystemExit(f"error: {args.runs}: no such directory")
+    if not args.runs.is_dir():
+        raise SystemExit(no_runs_error(args.runs, "no such directory"))
     warn_absent_envs(args.runs, args.envs)
     curves = load_curves(args.runs, args.window, args.envs)
     if not curves:
-        raise SystemExit(f"error: no runs (episodes.csv) under {args.runs}"
-                         + of_envs(args.envs))
+        raise SystemExit(no_runs_error(args.runs, "no runs (episodes.csv) under it" + of_envs(args.envs)))
     plot_curves(curves, args.out, args.window)
     plot_improvements(args.tables, args.out)
     runs_csv = args.tables / "runs.csv"

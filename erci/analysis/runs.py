@@ -21,6 +21,10 @@ MODELS = list(MODEL_NAMES.values())
 CONTROL_NAMES = {(a, f"{b}_{control}"): f"{MODEL_NAMES[(a, b)]}-{control}"
                  for a in ("ddpg", "td3") for b in ("erci", "perci") for control in ("placebo", "flat")}
 ENVS = ["highway", "intersection", "racetrack", "reacher", "humanoid"]
+# The committed reference as the Makefile names it (relative to the checkout's root), and
+# that root, where a suggested `make` command is run and the reference is looked for.
+REFERENCE = Path("results/reference")
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def model_name(algo: str, buffer: str) -> str:
@@ -76,6 +80,32 @@ def warn_absent_envs(root: Path, envs: Collection[str] | None) -> None:
 def of_envs(envs: Collection[str] | None) -> str:
     """`` of --envs a,b`` for an error message about an --envs selection ('' without one)."""
     return f" of --envs {','.join(envs)}" if envs else ""
+
+
+def no_runs_error(runs: Path, problem: str, option: str = "--runs", target: str | None = "tables plots") -> str:
+    """A one-line error for a ``--runs`` directory that is missing or holds no runs, naming
+    what to run instead: the sweep that trains its profile's runs (`make reproduce-table1
+    PROFILE=<profile>`) and, where ``target`` is given and the committed reference holds the
+    same runs, `make <target> RUNS=results/reference/raw/<profile>...`, which reads those.
+
+    The profile is the part after ``raw`` in ``runs`` (results/raw/<profile>[/<env>]);
+    without one the message gives the layout a run root has."""
+    head = f"error: {option} {runs}: {problem}"
+    parts = Path(runs).parts
+    raw = max((i for i, part in enumerate(parts[:-1]) if part == "raw"), default=None)
+    if raw is None:
+        return (f"{head}; give the root of a profile's runs, e.g. results/raw/quick "
+                f"(`make reproduce-table1 PROFILE=quick` trains it) or the committed {REFERENCE}/raw/quick")
+    profile, rest = parts[raw + 1], parts[raw + 2:]
+    # the sweep writes to <RESULTS>/raw/<profile>: name RESULTS where it is not the default
+    results = Path(*parts[:raw]) if raw else Path(".")
+    other = "" if results == Path("results") else f" RESULTS={results}"
+    hint = f"{head}; train its runs with `make reproduce-table1 PROFILE={profile}{other}`"
+    committed = REFERENCE.joinpath("raw", profile, *rest)
+    # the suggestion is a make command, run in the checkout's root; never the missing path itself
+    if target is not None and (ROOT / committed).is_dir() and Path(runs).resolve() != (ROOT / committed).resolve():
+        hint += f", or read the committed ones with `make {target} PROFILE={profile} RUNS={committed}`"
+    return hint
 
 
 def parse_run_dir(run_dir: Path) -> dict[str, object]:

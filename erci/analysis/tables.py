@@ -38,6 +38,7 @@ from erci.analysis.runs import (
     MODEL_NAMES,
     MODELS,
     add_envs_option,
+    no_runs_error,
     of_envs,
     run_metrics,
     warn_absent_envs,
@@ -537,13 +538,12 @@ def main(argv: list[str] | None = None) -> int:
         paper = load_paper_table1(args.paper)
     except (FileNotFoundError, ValueError) as e:
         raise SystemExit(f"error: {e}") from None
-    if not args.runs.exists():
-        raise SystemExit(f"error: {args.runs}: no such directory")
+    if not args.runs.is_dir():
+        raise SystemExit(no_runs_error(args.runs, "no such directory"))
     warn_absent_envs(args.runs, args.envs)
     per_run = run_metrics(args.runs, args.window, args.envs)
     if per_run.empty:
-        raise SystemExit(f"error: no runs (episodes.csv) under {args.runs}"
-                         + of_envs(args.envs))
+        raise SystemExit(no_runs_error(args.runs, "no runs (episodes.csv) under it" + of_envs(args.envs)))
     seeds = [int(s) for s in args.seeds.split(",")] if args.seeds else sorted(per_run["seed"].unique().tolist())
     t1, missing = table1_from_runs(per_run, seeds, paper, args.window, args.envs)
     if missing:

@@ -48,6 +48,7 @@ import pandas as pd
 from erci.analysis.runs import (
     ENVS,
     add_envs_option,
+    no_runs_error,
     of_envs,
     recorded_config,
     scored_runs,
@@ -379,7 +380,7 @@ def main(argv: list[str] | None = None) -> int:
     add_envs_option(ap)
     args = ap.parse_args(argv)
     if not args.runs.is_dir():
-        raise SystemExit(f"error: --runs {args.runs}: no such directory")
+        raise SystemExit(no_runs_error(args.runs, "no such directory", target="verdict"))
     if args.reps < 100:
         raise SystemExit(f"error: --reps {args.reps}: use at least 100 resamples")
     if args.min_seeds < 1:
@@ -390,8 +391,8 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as e:
         raise SystemExit(f"error: {e}") from None
     if runs.empty:
-        raise SystemExit(f"error: no finished runs (episodes.csv + summary.json) under {args.runs}"
-                         + of_envs(args.envs))
+        raise SystemExit(no_runs_error(args.runs, "no finished runs (episodes.csv + summary.json) under it"
+                                       + of_envs(args.envs), target="verdict"))
     cl = claims(args.placebo)
     verdict = evaluate(runs, norms, cl, args.metric, args.reps, args.min_seeds)
     impr = improvements(runs, cl, args.reps)
