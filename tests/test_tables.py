@@ -128,6 +128,26 @@ def test_partial_sweep_reports_missing_cells(tmp_path, capsys):
     assert t3.loc["DDPG-PERCI", "AS_n_envs"] == 4  # humanoid's DDPG-PER is missing entirely
 
 
+def test_only_cells_the_runs_could_hold_are_missing(tmp_path, capsys):
+    # make paper-tables builds one table per environment root: another environment's cells
+    # are not missing there, and neither are those of an environment left out by --envs
+    root = tmp_path / "raw"
+    _grid(root, skip={("reacher", "td3", "erci", 1), ("humanoid", "ddpg", "per", 0), ("humanoid", "ddpg", "per", 1)})
+    for runs, envs, count, cells in [
+            (root / "quick" / "reacher", [], "1 of 16", ["TD3-ERCI reacher seed 1"]),
+            (root / "quick" / "humanoid", [], "2 of 16", ["DDPG-PER humanoid seed 0", "DDPG-PER humanoid seed 1"]),
+            (root / "quick", ["--envs", "reacher,highway"], "1 of 32", ["TD3-ERCI reacher seed 1"])]:
+        assert main(["--runs", str(runs), "--out", str(tmp_path / "t"), *envs]) == 0
+        err = capsys.readouterr().err
+        assert f"warning: {count} cells are missing" in err
+        assert [line.strip() for line in err.splitlines() if "missing: " in line] == [f"missing: {c}" for c in cells]
+    # a profile root whose grid lacks a whole environment still reports that environment's cells
+    shutil.rmtree(root / "quick" / "racetrack")
+    assert main(["--runs", str(root / "quick"), "--out", str(tmp_path / "t")]) == 0
+    err = capsys.readouterr().err
+    assert "19 of 80 cells are missing" in err and "missing: TD3-PERCI racetrack seed 1" in err
+
+
 def test_two_seeds_give_a_range_not_a_ci_and_no_significance(tmp_path):
     _grid(tmp_path / "raw")
     out = tmp_path / "tables"

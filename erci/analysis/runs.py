@@ -77,6 +77,22 @@ def warn_absent_envs(root: Path, envs: Collection[str] | None) -> None:
             print(f"warning: --envs {env}: no runs of it under {root}", file=sys.stderr)
 
 
+def expected_envs(root: Path, envs: Collection[str] | None) -> list[str] | None:
+    """The environments whose cells an analysis of ``root`` should find: ``envs`` (--envs)
+    when given; the environment ``root`` is when it is one environment's directory
+    (<profile>/<env>, its runs <algo>-<buffer>/seed_<n> right below it); else None (all).
+
+    Only these count as missing when a cell has no run: results/raw/paper/reacher cannot
+    hold a Highway cell, so its table must not report Highway's cells as missing."""
+    if envs:
+        return list(envs)
+    root = Path(root)
+    runs = find_runs(root)
+    if runs and all(len(r.relative_to(root).parts) == 2 for r in runs):
+        return sorted({r.parts[-3] for r in runs})
+    return None
+
+
 def of_envs(envs: Collection[str] | None) -> str:
     """`` of --envs a,b`` for an error message about an --envs selection ('' without one)."""
     return f" of --envs {','.join(envs)}" if envs else ""

@@ -38,6 +38,7 @@ from erci.analysis.runs import (
     MODEL_NAMES,
     MODELS,
     add_envs_option,
+    expected_envs,
     no_runs_error,
     of_envs,
     run_metrics,
@@ -545,9 +546,11 @@ def main(argv: list[str] | None = None) -> int:
     if per_run.empty:
         raise SystemExit(no_runs_error(args.runs, "no runs (episodes.csv) under it" + of_envs(args.envs)))
     seeds = [int(s) for s in args.seeds.split(",")] if args.seeds else sorted(per_run["seed"].unique().tolist())
-    t1, missing = table1_from_runs(per_run, seeds, paper, args.window, args.envs)
+    # only cells the runs could hold are missing (not another environment's, under an env root)
+    expected = expected_envs(args.runs, args.envs)
+    t1, missing = table1_from_runs(per_run, seeds, paper, args.window, expected)
     if missing:
-        print(f"warning: {len(missing)} of {len(MODELS) * len(args.envs or ENVS) * len(seeds)} cells are missing or "
+        print(f"warning: {len(missing)} of {len(MODELS) * len(expected or ENVS) * len(seeds)} cells are missing or "
               f"unfinished (marked {FEW_SEEDS_MARK}n=k where some seeds exist, — where none):", file=sys.stderr)
         for m in missing:
             print(f"  missing: {m}", file=sys.stderr)
