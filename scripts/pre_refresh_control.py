@@ -45,11 +45,13 @@ from erci.analysis.verdict import stratified_poi, stratified_relative_change  # 
 VARIANTS = ("erci", "erci_placebo", "erci_flat")
 
 
-def first_weighted_episode(records_path: Path, env_steps: pd.Series, temp_capacity: int) -> int | None:
+def first_weighted_episode(records_path: Path, env_steps: pd.Series, temp_capacity: int,
+                           temp_start: int = 0) -> int | None:
     """The first episode that trains with non-uniform causal weights; None if the run has none.
 
     Analysis k runs when the temporary buffer fills for the (k+1)-th time, at env step
-    (k+1) * temp_capacity. Its episode is the one holding that step (the record's last
+    temp_start + (k+1) * temp_capacity (temp_start: the warm-up's steps when the run kept
+    them out of the temporary buffer, buffer.analyse_warmup=false; else 0). Its episode is the one holding that step (the record's last
     episode id). If that step ends the episode, the episode trained before the weights
     (but for its last update), so the next one is the first with them."""
     if not records_path.exists():
@@ -63,7 +65,7 @@ def first_weighted_episode(records_path: Path, env_steps: pd.Series, temp_capaci
         values = z.values() if isinstance(z, dict) else (z or [])
         if not any(abs(float(v)) > 0 for v in values):
             continue
-        step = (int(record["refresh"]) + 1) * temp_capacity
+        step = temp_start + (int(record["refresh"]) + 1) * temp_capacity
         episode = int(record["episode_ids"][1])
         ends = env_steps.get(episode)
         if ends is None or not env_steps.get(episode - 1, 0) < step <= ends:
@@ -79,7 +81,10 @@ def _start(run: Path, episodes: pd.DataFrame) -> int | None:
     temp_capacity = recorded_config(run).get("buffer", {}).get("temp_capacity")
     if not isinstance(temp_capacity, int):
         raise SystemExit(f"error: {run / 'config.yaml'}: no buffer.temp_capacity recorded")
-    return first_weighted_episode(run / "causal_records.jsonl", episodes["env_steps"], temp_capacity)
+    config = recorded_config(run)
+    warmup_kept_out = config.get("buffer", {}).get("analyse_warmup") is False
+    temp_start = int(config.get("env", {}).get("learning_starts") or 0) if warmup_kept_out else 0
+    return first_weighted_episode(run / "causal_records.jsonl", episodes["env_steps"], temp_capacity, temp_start)
 
 
 def windows(*roots: Path) -> pd.DataFrame:

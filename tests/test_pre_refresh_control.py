@@ -79,6 +79,8 @@ def test_weights_from_an_episodes_last_step_start_with_the_next_episode(tmp_path
     steps = pd.Series(STEPS[:4], index=range(4))
     path = tmp_path / "paper" / "highway" / "ddpg-erci" / "seed_0" / "causal_records.jsonl"
     assert prc.first_weighted_episode(path, steps, 4) == 2
+    # buffer.analyse_warmup=false: the temporary buffer started after 2 warm-up steps
+    assert prc.first_weighted_episode(path, steps, 2, temp_start=2) == 2
     # a record whose step is not in the episode it names: refused, naming the file and line
     with pytest.raises(SystemExit, match=r"causal_records.jsonl:1: analysis 0 at env step 6 is not in episode 1"):
         prc.first_weighted_episode(path, steps, 6)

@@ -1,0 +1,210 @@
+"""The verdict per reading of the paper's open steps (docs/causal.md, "Readings").
+
+    python -m erci.analysis.readings --paper results/reference/raw/paper \
+        --readings results/reference/readings --out results/tables/readings
+
+Each reading's runs live in a tree of their own, ``<readings>/<name>/raw/paper/<env>/
+<algo>-<buffer>/seed_<n>`` (run directories named as ERCI's and PERCI's), made with that
+reading's switches. The baselines are the committed paper-protocol runs under
+``--paper``: nothing is rerun. For every reading arm (e.g. ``td3-erci``) two claims are
+set up, on every environment where both arms have runs:
+
+- the reading against the paper's baseline (X-ERCI vs X, X-PERCI vs X-PER): does the
+  verdict change under this reading?
+- the reading against the committed reading of the same model: does the reading itself
+  change anything?
+
+Both with the verdict's own rule and statistics (erci.analysis.verdict: P(A > B) with
+95 % stratified-bootstrap CIs over seeds, IQM of normalised AS, relative AS change),
+normalised with the baselines' environments (their random warm-up floor and best run).
+Beside them, what the reading did to the causal module: the median over runs of each
+run's smallest causal ESS / pool, the share of analyses that found a TSCF with a path to
+R, the share that fell back, and the mean |z| of the weights' strengths.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from erci.analysis.runs import find_runs, model_name, parse_run_dir
+from erci.analysis.verdict import (
+    DEFAULT_MIN_SEEDS,
+    DEFAULT_REPS,
+    Claim,
+    evaluate,
+    improvements,
+    load_runs,
+)
+
+BASELINE = {"erci": "uniform", "perci": "per"}
+
+
+def reading_claims(name: str, arms: list[str]) -> list[Claim]:
+    """For each reading arm ``<algo>-<erci|perci>``: the reading vs the paper's baseline
+    and vs the committed reading of the same model."""
+    out = []
+    for arm in sorted(arms):
+        algo, buffer = arm.split("-", 1)
+        if buffer not in BASELINE:
+            raise ValueError(f"{name}: {arm}: a reading's runs must be ERCI or PERCI runs "
+                             f"(<algo>-erci or <algo>-perci), got {arm}")
+        label = f"{model_name(algo, buffer)} [{name}]"
+        base = f"{algo}-{BASELINE[buffer]}"
+        out += [Claim(f"{label} vs {model_name(algo, BASELINE[buffer])}", f"{arm}@{name}", base),
+                Claim(f"{label} vs {model_name(algo, buffer)}", f"{arm}@{name}", arm)]
+    return out
+
+
+def causal_diagnostics(root: Path) -> pd.DataFrame:
+    """Per run of ``root``: its smallest causal ESS / pool, and over its analyses the share
+    with a path to R, the share that fell back and the mean |z| of the weights' strengths."""
+    rows = []
+    for run in find_runs(root):
+        ids = parse_run_dir(run)
+        eps = pd.read_csv(run / "episodes.csv")
+        ess = float(eps["causal_ess"].min()) if "causal_ess" in eps else np.nan
+        path, fallback, z = [], [], []
+        records = run / "causal_records.jsonl"
+        lines = records.read_text().splitlines() if records.exists() else []
+        for n, line in enumerate(lines, 1):
+            try:
+                r = json.loads(line)
+            except json.JSONDecodeError as exc:
+                raise ValueError(f"{records}:{n}: not a JSON record ({exc})") from exc
+            fallback.append(r.get("fallback") is not None)
+            path.append(any(abs(v) > 0 for v in (r.get("tscf_strength") or {}).values()))
+            z += [abs(float(v)) for v in (r.get("weight_strength") or {}).values()]
+        rows.append({"env": ids["env"], "arm": f"{ids['algo']}-{ids['buffer']}", "seed": ids["seed"],
+                     "min_ess": ess, "analyses": len(lines),
+                     "path_to_R": float(np.mean(path)) if path else np.nan,
+                     "fallback": float(np.mean(fallback)) if fallback else np.nan,
+                     "mean_abs_z": float(np.mean(z)) if z else np.nan})
+    return pd.DataFrame(rows)
+
+
+def readings_of(root: Path) -> list[tuple[str, Path]]:
+    """(name, run root) of each reading under ``root``: ``<name>/raw/<profile>``."""
+    out = []
+    for d in sorted(p for p in root.iterdir() if p.is_dir()):
+        profiles = sorted(p for p in (d / "raw").glob("*") if p.is_dir())
+        if len(profiles) != 1:
+            raise ValueError(f"{d}: expected one profile directory under {d / 'raw'}, found "
+                             f"{[p.name for p in profiles] or 'none'}")
+        out.append((d.name, profiles[0]))
+    return out
+
+
+def analyse(paper: Path, readings: Path, reps: int = DEFAULT_REPS,
+            min_seeds: int = DEFAULT_MIN_SEEDS) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The verdict rows (one per reading claim and scope) and the causal diagnostics (one
+    per reading and model, the committed reading's included for comparison)."""
+    base_runs, norms = load_runs(paper)
+    if base_runs.empty:
+        raise ValueError(f"{paper}: no finished paper-protocol runs")
+    verdicts, diagnostics = [], []
+    for name, root in readings_of(readings):
+        runs, _ = load_runs(root)
+        if runs.empty:
+            print(f"warning: {root}: no finished runs yet", file=sys.stderr)
+            continue
+        envs = set(runs["env"])
+        missing = envs - set(base_runs["env"])
+        if missing:
+            raise ValueError(f"{root}: environments {sorted(missing)} have no paper runs under {paper}")
+        claims = reading_claims(name, sorted(set(runs["arm"])))
+        both = pd.concat([base_runs[base_runs["env"].isin(envs)], runs.assign(arm=runs["arm"] + "@" + name)],
+                         ignore_index=True)
+        v = evaluate(both, norms[norms["env"].isin(envs)], claims, reps=reps, min_seeds=min_seeds)
+        impr = improvements(both, claims, reps)[["claim", "AS", "AS_lo", "AS_hi"]]
+        verdicts.append(v.merge(impr, on="claim", how="left").assign(reading=name))
+        diag = causal_diagnostics(root)
+        diagnostics.append(diag.assign(reading=name))
+        for arm in set(runs["arm"]):
+            committed = causal_diagnostics_of_arm(paper, arm, envs)
+            diagnostics.append(committed.assign(reading="committed"))
+    v = pd.concat(verdicts, ignore_index=True) if verdicts else pd.DataFrame()
+    d = pd.concat(diagnostics, ignore_index=True) if diagnostics else pd.DataFrame()
+    if not d.empty:
+        d = (d.drop_duplicates(["reading", "env", "arm", "seed"])
+             .groupby(["reading", "env", "arm"], as_index=False)
+             .agg(runs=("seed", "size"), median_min_ess=("min_ess", "median"), path_to_R=("path_to_R", "mean"),
+                  fallback=("fallback", "mean"), mean_abs_z=("mean_abs_z", "mean")))
+    return v, d
+
+
+def causal_diagnostics_of_arm(paper: Path, arm: str, envs: set[str]) -> pd.DataFrame:
+    """The committed runs' diagnostics for one model on the given environments."""
+    frames = [causal_diagnostics(env_root) for env_root in sorted(paper.glob("*"))
+              if env_root.name in envs]
+    d = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+    return d[d["arm"] == arm] if not d.empty else d
+
+
+def _ci(est: float, lo: float, hi: float, pct: bool = False) -> str:
+    if not np.isfinite(est):
+        return "—"
+    f = "{:+.1f} %" if pct else "{:.2f}"
+    g = "{:+.1f}" if pct else "{:.2f}"
+    return f"{f.format(est)} [{g.format(lo)}, {g.format(hi)}]"
+
+
+def report(verdicts: pd.DataFrame, diagnostics: pd.DataFrame) -> str:
+    """The readings' verdicts and causal diagnostics as Markdown."""
+    lines = ["# The verdict per reading", "",
+             "P(A > B) and the AS change with 95 % stratified-bootstrap CIs over seeds; the rule of "
+             "erci.analysis.verdict (reproduced when the CI of P(A > B) lies above 0.5, contradicted when "
+             "below, not reproduced at this scale otherwise or with fewer seeds than the minimum).", "",
+             "| reading | claim | scope | seeds A / B | P(A > B) | AS change | outcome |",
+             "|---|---|---|---|---|---|---|"]
+    for _, r in verdicts.iterrows():
+        lines.append(f"| {r['reading']} | {r['claim']} | {r['scope']} | {r['seeds_A']} / {r['seeds_B']} | "
+                     f"{_ci(r['poi'], r['poi_lo'], r['poi_hi'])} | "
+                     f"{_ci(r['AS'], r['AS_lo'], r['AS_hi'], pct=True) if r['scope'] == 'all' else '—'} | "
+                     f"{r['outcome']} |")
+    lines += ["", "AS change: over the environments of the claim (its 'all' row).", "",
+              "## What the reading did to the causal module", "",
+              "| reading | env | model | runs | median of per-run min ESS / pool | analyses with a path to R | "
+              "fell back | mean abs(z) |",
+              "|---|---|---|---|---|---|---|---|"]
+    for _, r in diagnostics.iterrows():
+        lines.append(f"| {r['reading']} | {r['env']} | {r['arm']} | {r['runs']} | {r['median_min_ess']:.2f} | "
+                     f"{r['path_to_R']:.0%} | {r['fallback']:.0%} | {r['mean_abs_z']:.2f} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m erci.analysis.readings", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--paper", type=Path, required=True, help="the paper-protocol runs, e.g. results/reference/raw/paper")
+    ap.add_argument("--readings", type=Path, required=True,
+                    help="a directory of readings, each <name>/raw/<profile>/..., e.g. results/reference/readings")
+    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--reps", type=int, default=DEFAULT_REPS, help="bootstrap resamples")
+    ap.add_argument("--min-seeds", type=int, default=DEFAULT_MIN_SEEDS,
+                    help="fewest seeds per arm and environment for a decided verdict")
+    args = ap.parse_args(argv)
+    for flag, path in (("--paper", args.paper), ("--readings", args.readings)):
+        if not path.is_dir():
+            raise SystemExit(f"error: {flag} {path}: no such directory")
+    try:
+        verdicts, diagnostics = analyse(args.paper, args.readings, args.reps, args.min_seeds)
+    except ValueError as e:
+        raise SystemExit(f"error: {e}") from None
+    if verdicts.empty:
+        raise SystemExit(f"error: {args.readings}: no reading has finished runs")
+    args.out.mkdir(parents=True, exist_ok=True)
+    verdicts.to_csv(args.out / "readings.csv", index=False)
+    diagnostics.to_csv(args.out / "causal.csv", index=False)
+    (args.out / "readings.md").write_text(report(verdicts, diagnostics))
+    print(f"readings written to {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
