@@ -291,7 +291,7 @@ def test_figures_are_rebuilt_byte_for_byte(tmp_path):
     assert b"CreationDate" not in outs[0]["improvements.pdf"]
 
 
-def test_placebo_runs_are_listed_but_stay_out_of_the_paper_tables(tmp_path):
+def test_placebo_runs_are_listed_and_drawn_but_stay_out_of_the_paper_tables(tmp_path):
     from erci.analysis.plots import load_curves
     from erci.analysis.runs import model_name
 
@@ -306,7 +306,9 @@ def test_placebo_runs_are_listed_but_stay_out_of_the_paper_tables(tmp_path):
     cell = t1[(t1.model == "TD3-ERCI") & (t1.env == "reacher") & (t1.metric == "AS")]
     assert len(cell) == 1 and 10 < cell["value"].iloc[0] < 20 and cell["n_seeds"].iloc[0] == 2
     assert "TD3-ERCI-placebo" not in set(t1.model)
-    assert ("reacher", "TD3-ERCI-placebo") not in load_curves(tmp_path / "raw" / "quick", 10)
+    # the figures draw the control beside the model it controls, under the tables' name
+    curves = load_curves(tmp_path / "raw" / "quick", 10)
+    assert len(curves[("reacher", "TD3-ERCI-placebo")]) == 1 and len(curves[("reacher", "TD3-ERCI")]) == 2
     with pytest.raises(ValueError, match="unknown model td3-foo"):
         model_name("td3", "foo")
 
@@ -435,3 +437,107 @@ def test_envs_option_warns_about_an_environment_with_no_runs(tmp_path, capsys):
     assert "--envs racetrack: no runs of it" in capsys.readouterr().err
     with pytest.raises(SystemExit, match="of --envs racetrack"):
         main(["--runs", str(root), "--out", str(tmp_path / "t2"), "--envs", "racetrack"])
+
+
+def _plot_run(root: Path, env: str, arm: str, seed: int, returns: np.ndarray, learning_starts: int) -> None:
+    """A finished run whose episodes are 10 env steps long, with the learning_starts the
+    verdict's normalisation reads its random warm-up episodes by."""
+    d = root / env / arm / f"seed_{seed}"
+    d.mkdir(parents=True)
+    n = len(returns)
+    pd.DataFrame({"episode": range(n), "env_steps": np.arange(1, n + 1) * 10, "return": returns,
+                  "length": 10, "wall_time": np.arange(float(n))}).to_csv(d / "episodes.csv", index=False)
+    (d / "config.yaml").write_text(f"config:\n  env:\n    learning_starts: {learning_starts}\n")
+    (d / "summary.json").write_text("{}")
+
+
+def _controls_tree(tmp_path: Path) -> tuple[Path, Path]:
+    """A Reacher paper grid of TD3 (uniform, ERCI, placebo; 5 seeds) under raw/paper and
+    the flat control (5 seeds) plus a stray uniform run under controls/raw/paper: a random
+    warm-up of 5 episodes at -50, then a plateau."""
+    raw, controls = tmp_path / "raw" / "paper", tmp_path / "controls" / "raw" / "paper"
+    rng = np.random.default_rng(0)
+    for root, arm, level in ((raw, "td3-uniform", -8.0), (raw, "td3-erci", -7.0), (raw, "td3-erci_placebo", -7.2),
+                             (controls, "td3-erci_flat", -7.1), (controls, "td3-uniform", 100.0)):
+        for seed in range(5):
+            returns = np.r_[np.full(5, -50.0), level + rng.normal(0, 0.2, 95)]
+            _plot_run(root, "reacher", arm, seed, returns, learning_starts=50)
+    return raw, controls
+
+
+def test_controls_beside_the_runs_are_drawn_and_scaled_as_the_verdict_scales(tmp_path):
+    from erci.analysis import plots
+    from erci.analysis.verdict import claims, evaluate, load_runs
+
+    raw, controls = _controls_tree(tmp_path)
+    assert plots.default_controls(raw) == controls
+    assert plots.default_controls(raw / "reacher") == controls / "reacher"  # one environment's directory
+    (tmp_path / "raw" / "quick").mkdir()
+    assert plots.default_controls(tmp_path / "raw" / "quick") is None  # no controls/raw/quick
+    assert plots.default_controls(tmp_path / "elsewhere") is None  # no raw/ part
+    curves = plots.load_curves(raw, 10, controls=controls)
+    # the flat control comes from the controls tree; its stray non-control run does not
+    assert len(curves[("reacher", "TD3-ERCI-flat")]) == 5 and len(curves[("reacher", "TD3")]) == 5
+    runs, norms = plots.normalised_runs(raw, controls=controls)
+    assert sorted(set(runs["model"])) == ["TD3", "TD3-ERCI", "TD3-ERCI-flat", "TD3-ERCI-placebo"]
+    # the normalisation is the verdict's over raw's runs alone: random = the warm-up's -50
+    assert norms.set_index("env").loc["reacher", "random"] == pytest.approx(-50.0)
+    best = load_runs(raw)[0]["AS"].max()
+    flat = runs[runs["model"] == "TD3-ERCI-flat"]
+    assert np.allclose(flat["norm"], (flat["AS"] + 50.0) / (best + 50.0))
+    # the aggregate's IQMs are the verdict's
+    table = plots.aggregate_iqms(runs, reps=200).set_index("model")
+    v = evaluate(*load_runs(raw), claims(), reps=200).set_index("claim")
+    assert table.loc["TD3-ERCI", "iqm"] == pytest.approx(v.loc["TD3-ERCI vs TD3", "iqm_A"])
+    assert table.loc["TD3", "iqm"] == pytest.approx(v.loc["TD3-ERCI vs TD3", "iqm_B"])
+    assert table.loc["TD3-ERCI-placebo", "iqm"] == pytest.approx(v.loc["TD3-ERCI vs TD3-ERCI placebo", "iqm_B"])
+    assert (table["lo"] <= table["iqm"]).all() and (table["iqm"] <= table["hi"]).all()
+
+
+def test_plots_cli_finds_the_controls_tree_and_can_leave_it_out(tmp_path, capsys):
+    from erci.analysis import plots
+
+    raw, controls = _controls_tree(tmp_path)
+    tables = tmp_path / "tables"
+    assert main(["--runs", str(raw), "--out", str(tables)]) == 0
+    assert plots.main(["--runs", str(raw), "--tables", str(tables), "--out", str(tmp_path / "f")]) == 0
+    assert f"controls from {controls}" in capsys.readouterr().out
+    for name in ("curves_reacher", "curves_all", "aggregate"):
+        assert (tmp_path / "f" / f"{name}.png").stat().st_size > 10_000
+    assert plots.main(["--runs", str(raw), "--tables", str(tables), "--out", str(tmp_path / "g"),
+                       "--controls", "none"]) == 0
+    assert "controls from" not in capsys.readouterr().out
+    with pytest.raises(SystemExit, match="--controls .*: no such directory"):
+        plots.main(["--runs", str(raw), "--tables", str(tables), "--out", str(tmp_path / "h"),
+                    "--controls", str(tmp_path / "nowhere")])
+
+
+def test_the_plateau_panel_is_fitted_to_the_run_after_its_warm_up():
+    import matplotlib.pyplot as plt
+
+    from erci.analysis import plots
+
+    # Reacher-like: a warm-up at -50, then a plateau rising from -9 to -6 over 1000 episodes
+    rng = np.random.default_rng(0)
+    runs = [np.r_[np.full(30, -50.0), np.linspace(-9, -6, 961) + rng.normal(0, 0.1, 961)] for _ in range(5)]
+    curves = {("reacher", "TD3"): runs, ("reacher", "TD3-ERCI"): [r + 0.2 for r in runs]}
+    fig, (whole, tail) = plt.subplots(1, 2)
+    plots._draw_pair(whole, tail, curves, "reacher", "td3", 10, rng)
+    start = plots.plateau_from(1000)
+    assert start == 200 and tail.get_xlim() == (200, 1000)
+    lo, hi = tail.get_ylim()
+    assert -9.0 < lo < -8.0 and -6.0 < hi < -5.5  # the plateau fills the panel
+    assert whole.get_ylim()[0] < -49  # the whole run still shows the warm-up
+    plt.close(fig)
+
+
+def test_whiskers_far_beyond_the_bars_are_cut_at_the_axis():
+    from erci.analysis.plots import robust_limits
+
+    # the committed paper SAS panel: bars from -25 to +45 %, one whisker at +1208 %
+    bars = np.array([-1.0, 45.0, -19.0, -1.0, -25.0, 25.0, 2.0, 3.0])
+    ends = np.array([-40.0, 145.0, -25.0, 1208.0, -42.0, 18.0, -25.0, 66.0])
+    lo, hi = robust_limits(bars, ends)
+    assert lo == -42.0 and hi == pytest.approx(45.0 + 2 * 70.0)  # 145 shown, 1208 cut
+    # whiskers within reach are all shown, and zero always is
+    assert robust_limits(np.array([5.0, 10.0]), np.array([2.0, 14.0])) == (0.0, 14.0)

@@ -3,17 +3,36 @@
     python -m erci.analysis.plots --runs results/raw/quick --tables results/tables/quick \
         --out results/figures/quick
 
-Writes PNG and PDF of: ``curves_<env>`` (one column wide, DDPG above TD3) and
-``curves_all`` (text width, algorithms in rows, environments in columns): the 10-episode
-moving average of the return that BS/SAS use, one colour per replay variant, mean over
-seeds with a band that says what it is (the range over seeds below 5 seeds, else a 95 %
-bootstrap CI of the mean); ``improvements`` (Tables 2 and 3: ours with their seed
-interval, the paper's changes recomputed from its own Table 1, its printed values marked
-where they fall outside what Table 1's integer rounding allows); ``aggregate`` (IQM over
-environments and seeds of min-max-normalised per-run AS with stratified-bootstrap
-intervals, the rliable protocol; rliable itself does not import beside pandas 3, through
-its dependency arch, so the two functions are written here). Files are written without
-timestamps, so rebuilding from the same runs leaves them byte for byte the same.
+Every figure draws a model in one colour and line style and names it as the tables do
+(erci.analysis.runs.model_name: DDPG, TD3-ERCI, TD3-ERCI-placebo, ...). Besides the
+paper's eight models it draws the controls ERCI is set against where they have runs: the
+placebo (``<algo>-erci_placebo``, in the runs' own tree) and the flat control
+(``<algo>-erci_flat``), whose runs live outside the protocol's tree, in
+``<root>/controls/raw/<profile>`` beside ``<root>/raw/<profile>`` (``--controls``). The
+controls are never part of Tables 1-3, only of the curves and the aggregate.
+
+Writes PNG and PDF of:
+
+- ``curves_<env>`` (text width; DDPG above TD3) and ``curves_all`` (algorithms in rows,
+  environments in columns): the 10-episode moving average of the return that BS/SAS use,
+  mean over seeds with a band that says what it is (the range over seeds below 5 seeds,
+  else a 95 % bootstrap CI of the mean). Each algorithm has two panels: the whole run, and
+  the run after its first fifth with the y-axis fitted to it, since the random warm-up
+  spans most of the whole run's y-range and flattens the plateau over which AS is decided.
+- ``improvements`` (Tables 2 and 3: ours with their seed interval, the paper's changes
+  recomputed from its own Table 1, its printed values marked where they fall outside
+  what Table 1's integer rounding allows). Each panel's axis shows every bar and zero and
+  the whiskers out to twice the bars' span; a whisker reaching beyond is cut at the axis,
+  marked with a triangle and its end written beside it.
+- ``aggregate``: the IQM of normalised AS with stratified-bootstrap intervals (the rliable
+  protocol; rliable itself does not import beside pandas 3, through its dependency arch),
+  over all environments and per environment. Normalised AS is the verdict's
+  (erci.analysis.verdict): (AS - random) / (best - random) per environment, random = the
+  mean return of its runs' random-action warm-up episodes, best = its best run's AS; the
+  figure states both numbers per environment.
+
+Files are written without timestamps, so rebuilding from the same runs leaves them byte
+for byte the same.
 """
 
 from __future__ import annotations
@@ -28,11 +47,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.patches import Patch  # noqa: E402
 
 from erci.analysis.runs import (  # noqa: E402
+    CONTROL_NAMES,
     ENVS,
     MODEL_NAMES,
-    MODELS,
     add_envs_option,
     find_runs,
     load_episodes,
@@ -51,21 +72,36 @@ from erci.analysis.tables import (  # noqa: E402
     load_paper_table1,
     relative_changes,
 )
+from erci.analysis.verdict import LEVEL, load_runs, normalise, stratified_iqm  # noqa: E402
 from erci.metrics import METRICS, moving_average  # noqa: E402
 
-# One colour per replay variant (Okabe-Ito, distinguishable in colour-blind vision and
-# in greyscale by line style); algorithms get separate panels.
-VARIANT_COLORS = {"uniform": "#000000", "per": "#0072B2", "erci": "#D55E00", "perci": "#009E73"}
-VARIANT_LABELS = {"uniform": "uniform", "per": "PER", "erci": "ERCI", "perci": "PERCI"}
-VARIANT_STYLES = {"uniform": "-", "per": "-", "erci": "--", "perci": "--"}
 ALGOS = {"ddpg": "DDPG", "td3": "TD3"}
-MODEL_VARIANT = {m: b for (a, b), m in MODEL_NAMES.items()}
-COLORS = {m: VARIANT_COLORS[MODEL_VARIANT[m]] for m in MODELS}
+# The replay variants in drawing order: the paper's four, then the controls. One colour
+# per variant (Okabe-Ito, distinguishable in colour-blind vision), one line style each
+# (the controls dotted / dash-dotted, so they stay apart from ERCI in greyscale too);
+# algorithms get separate panels. Every figure of erci.analysis draws with these.
+VARIANTS = ("uniform", "per", "erci", "perci", "erci_placebo", "erci_flat", "perci_placebo", "perci_flat")
+VARIANT_COLORS = {"uniform": "#000000", "per": "#0072B2", "erci": "#D55E00", "perci": "#009E73",
+                  "erci_placebo": "#CC79A7", "erci_flat": "#E69F00", "perci_placebo": "#56B4E9",
+                  "perci_flat": "#999999"}
+VARIANT_STYLES = {"uniform": "-", "per": "-", "erci": "--", "perci": "--", "erci_placebo": ":",
+                  "erci_flat": "-.", "perci_placebo": ":", "perci_flat": "-."}
+assert set(VARIANTS) == {b for _, b in (*MODEL_NAMES, *CONTROL_NAMES)}
+# display name -> (algo, buffer), for the models and their controls
+MODEL_KEYS = {model_name(a, b): (a, b) for a in ALGOS for b in VARIANTS}
+COLORS = {m: VARIANT_COLORS[b] for m, (_, b) in MODEL_KEYS.items()}
+STYLES = {m: VARIANT_STYLES[b] for m, (_, b) in MODEL_KEYS.items()}
+CONTROL_VARIANTS = tuple(b for b in VARIANTS if any(b == c for _, c in CONTROL_NAMES))
+# The aggregate's order: each algorithm's baseline, ERCI beside its controls, then PER and PERCI
+GROUPED = ("uniform", "erci", "erci_placebo", "erci_flat", "per", "perci", "perci_placebo", "perci_flat")
 # Paper widths in inches (a two-column paper: one column, the full text width).
 COLUMN_W, TEXT_W = 3.4, 7.0
 # Printed-value check: Table 1 is printed in integers, so each recomputed change may move by
 # what rounding every entry by up to 0.5 allows; a printed value outside that is marked.
 ROUNDING = 0.5
+# A whisker end further from the bars than this many times their span (zero included) is
+# cut at the axis and its value written beside it.
+WHISKER_REACH = 2.0
 
 
 def _save(fig, out: Path, name: str) -> None:  # noqa: ANN001
@@ -83,18 +119,55 @@ def save_figure(fig, out: Path, name: str, dpi: int = 200) -> None:  # noqa: ANN
     plt.close(fig)
 
 
-def load_curves(root: Path, window: int, envs: list[str] | None = None) -> dict[tuple[str, str], list[np.ndarray]]:
-    """(env, model) -> the moving-average return curve of every run (of ``envs``, default all)."""
+def env_title(env: str) -> str:
+    """An environment's name as the tables print it (Highway, Reacher, ...)."""
+    return env.capitalize()
+
+
+def plateau_from(n_episodes: int) -> int:
+    """The first episode of a learning curve's plateau panel: the run after its first fifth
+    (episode 200 of 1000), which leaves out the random warm-up and the steepest rise."""
+    return n_episodes // 5
+
+
+def default_controls(runs: Path) -> Path | None:
+    """Where the controls of the runs under ``runs`` live by the reference's layout:
+    ``<root>/controls/raw/<profile>[/<env>]`` for ``<root>/raw/<profile>[/<env>]``; None
+    when ``runs`` has no ``raw`` part or that directory does not exist."""
+    parts = Path(runs).parts
+    raw = max((i for i, part in enumerate(parts) if part == "raw"), default=None)
+    if raw is None:
+        return None
+    path = Path(*parts[:raw], "controls", *parts[raw:])
+    return path if path.is_dir() else None
+
+
+def load_curves(root: Path, window: int, envs: list[str] | None = None,
+                controls: Path | None = None) -> dict[tuple[str, str], list[np.ndarray]]:
+    """(env, model display name) -> the moving-average return curve of every run (of
+    ``envs``, default all) under ``root``, the paper's models and their controls alike, and
+    of the control runs under ``controls``; a control under both roots is taken from
+    ``root`` (its runs are not counted twice)."""
     curves: dict[tuple[str, str], list[np.ndarray]] = {}
-    for run_dir in find_runs(root, envs):
-        ids = parse_run_dir(run_dir)
-        df = load_episodes(run_dir)
-        if len(df) == 0:
+    from_controls: dict[tuple[str, str], list[np.ndarray]] = {}
+    for base, into in ((root, curves), (controls, from_controls)):
+        if base is None:
             continue
-        model = model_name(str(ids["algo"]), str(ids["buffer"]))
-        if model not in MODELS:  # placebo controls: drawn by erci.analysis.verdict_plots
-            continue
-        curves.setdefault((str(ids["env"]), model), []).append(moving_average(df["return"].to_numpy(), window))
+        for run_dir in find_runs(base, envs):
+            ids = parse_run_dir(run_dir)
+            if into is from_controls and (str(ids["algo"]), str(ids["buffer"])) not in CONTROL_NAMES:
+                continue  # a controls tree adds controls only, never another model's runs
+            df = load_episodes(run_dir)
+            if len(df) == 0:
+                continue
+            model = model_name(str(ids["algo"]), str(ids["buffer"]))
+            into.setdefault((str(ids["env"]), model), []).append(moving_average(df["return"].to_numpy(), window))
+    for key, runs in from_controls.items():
+        if key in curves:
+            print(f"warning: {key[1]} {key[0]} has runs under {root} and {controls}; those under {root} are drawn",
+                  file=sys.stderr)
+        else:
+            curves[key] = runs
     return curves
 
 
@@ -110,66 +183,120 @@ def band(arr: np.ndarray, rng: np.random.Generator, n_boot: int = 1000) -> tuple
     return np.percentile(means, 2.5, axis=0), np.percentile(means, 97.5, axis=0), "95 % bootstrap CI of the mean"
 
 
-def _plot_panel(ax, curves: dict, env: str, algo: str, window: int, rng: np.random.Generator) -> set[str]:  # noqa: ANN001
-    """The four replay variants of one algorithm in one environment; returns the band kinds drawn."""
-    kinds = set()
-    for buffer, color in VARIANT_COLORS.items():
-        runs = curves.get((env, MODEL_NAMES[(algo, buffer)]))
-        if not runs:
-            continue
+def _panel_models(curves: dict, env: str, algo: str) -> list[str]:
+    """The models of ``algo`` with runs in ``env``, in drawing order."""
+    return [model_name(algo, b) for b in VARIANTS if (env, model_name(algo, b)) in curves]
+
+
+def _draw_pair(whole, tail, curves: dict, env: str, algo: str, window: int,  # noqa: ANN001
+               rng: np.random.Generator) -> set[str]:
+    """One algorithm in one environment: every model's curve over the whole run in
+    ``whole`` and from plateau_from() on in ``tail`` (y fitted to the mean curves there,
+    bands may run off it; a vertical line in ``whole`` marks where ``tail`` starts);
+    returns the band kinds drawn."""
+    kinds: set[str] = set()
+    n_eps = max(len(r) for m in _panel_models(curves, env, algo) for r in curves[(env, m)]) + window - 1
+    start = plateau_from(n_eps)
+    y_lo, y_hi = np.inf, -np.inf
+    for model in _panel_models(curves, env, algo):
+        runs = curves[(env, model)]
         n = min(len(r) for r in runs)
         arr = np.stack([r[:n] for r in runs])
-        x = np.arange(window, window + n)
-        ax.plot(x, arr.mean(0), VARIANT_STYLES[buffer], color=color, lw=1.1, label=VARIANT_LABELS[buffer])
+        x = np.arange(window, window + n)  # MA_t sits at the episode ending its window
+        mean = arr.mean(0)
+        lo = hi = mean
         if len(runs) > 1:
             lo, hi, kind = band(arr, rng)
-            ax.fill_between(x, lo, hi, color=color, alpha=0.15, lw=0)
             kinds.add(kind)
-    ax.grid(alpha=0.3, lw=0.5)
-    ax.tick_params(labelsize=7)
+        keep = x >= start
+        for ax, sel in ((whole, slice(None)), (tail, keep)):
+            ax.plot(x[sel], mean[sel], STYLES[model], color=COLORS[model], lw=1.0, label=model, zorder=2)
+            if len(runs) > 1:
+                ax.fill_between(x[sel], lo[sel], hi[sel], color=COLORS[model], alpha=0.12, lw=0, zorder=1)
+        if keep.any():  # fitted to the means: a band's dip would again flatten the lines
+            y_lo, y_hi = min(y_lo, float(mean[keep].min())), max(y_hi, float(mean[keep].max()))
+    if np.isfinite(y_lo) and y_hi > y_lo:
+        pad = 0.05 * (y_hi - y_lo)
+        tail.set_ylim(y_lo - pad, y_hi + pad)
+    tail.set_xlim(start, n_eps)
+    whole.axvline(start, color="#888888", lw=0.7, ls=(0, (1, 2)), zorder=0.5)
+    for ax in (whole, tail):
+        ax.grid(alpha=0.3, lw=0.5)
+        ax.tick_params(labelsize=6.5)
+    whole.set_title(f"{ALGOS[algo]}, whole run", fontsize=7)
+    tail.set_title(f"{ALGOS[algo]}, episodes {start}–{n_eps}, zoomed", fontsize=7)
     return kinds
 
 
-def _legend(fig, kinds: set[str], ncol: int = 4, y: float = 1.0) -> None:  # noqa: ANN001
-    from matplotlib.lines import Line2D
+def _band_title(kinds: set[str]) -> str:
+    return ("mean over seeds; band: " + (", ".join(sorted(kinds)) if kinds else "none (one seed)")
+            + ";\nzoomed: the run after its first fifth (from the dotted line), its y-axis fitted to the mean curves")
 
-    handles = [Line2D([], [], color=c, ls=VARIANT_STYLES[b], lw=1.3, label=VARIANT_LABELS[b])
-               for b, c in VARIANT_COLORS.items()]
-    title = "mean over seeds; band: " + (", ".join(sorted(kinds)) if kinds else "none (one seed)")
-    fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, y), ncol=ncol, fontsize=7,
-               title=title, title_fontsize=7, frameon=False)
+
+def _title_over(fig, axes: np.ndarray, text: str) -> None:  # noqa: ANN001
+    """A line of text centred over the grid of ``axes`` (after tight_layout), not over the
+    figure, which the legends right of it widen."""
+    boxes = [ax.get_position() for ax in axes.ravel() if ax.get_visible()]
+    x = (min(b.x0 for b in boxes) + max(b.x1 for b in boxes)) / 2
+    fig.text(x, max(b.y1 for b in boxes) + 0.06, text, ha="center", va="bottom", fontsize=7)
+
+
+def _row_legend(ax, models: list[str], only: dict[str, list[str]], y: float = 0.5) -> None:  # noqa: ANN001
+    """A legend right of ``ax`` (the last panel of one algorithm's row), centred at height
+    ``y`` in its axes coordinates; a model drawn in some environments only says in which."""
+    handles = [Line2D([], [], color=COLORS[m], ls=STYLES[m], lw=1.3,
+                      label=m + (f" ({', '.join(env_title(e) for e in only[m])} only)" if m in only else ""))
+               for m in models]
+    ax.legend(handles=handles, loc="center left", bbox_to_anchor=(1.03, y), fontsize=6.5,
+              frameon=False, handlelength=2.6)
 
 
 def plot_curves(curves: dict, out: Path, window: int) -> None:
-    """curves_<env> at one column's width (DDPG above TD3) and curves_all at the text width."""
+    """curves_<env> (the whole run beside the plateau, DDPG above TD3) and curves_all
+    (environments in columns, each algorithm's whole run above its plateau)."""
     envs = [e for e in ENVS if any(k[0] == e for k in curves)]
+    algos = [a for a in ALGOS if any(MODEL_KEYS[m][0] == a for _, m in curves)]
     for env in envs:
         rng = np.random.default_rng(0)
-        fig, axes = plt.subplots(2, 1, figsize=(COLUMN_W, 3.6), sharex=True)
+        env_algos = [a for a in algos if _panel_models(curves, env, a)]
+        fig, axes = plt.subplots(len(env_algos), 2, figsize=(TEXT_W, 1.9 * len(env_algos) + 0.4), squeeze=False,
+                                 gridspec_kw={"width_ratios": [1, 1.25]})
         kinds: set[str] = set()
-        for ax, (algo, title) in zip(axes, ALGOS.items(), strict=True):
-            kinds |= _plot_panel(ax, curves, env, algo, window, rng)
-            ax.set_title(f"{title}, {env}", fontsize=8)
-            ax.set_ylabel(f"return, MA({window})", fontsize=7)
-        axes[-1].set_xlabel("episode", fontsize=7)
-        fig.tight_layout()
-        _legend(fig, kinds, ncol=4, y=0.98)
+        for i, algo in enumerate(env_algos):
+            kinds |= _draw_pair(axes[i, 0], axes[i, 1], curves, env, algo, window, rng)
+            axes[i, 0].set_ylabel(f"return, MA({window})", fontsize=7)
+        for ax in axes[-1]:
+            ax.set_xlabel("episode", fontsize=7)
+        fig.tight_layout(h_pad=0.8, w_pad=0.8, rect=(0, 0, 1, 0.95))
+        _title_over(fig, axes, f"{env_title(env)}: {_band_title(kinds)}")
+        for i, algo in enumerate(env_algos):
+            _row_legend(axes[i, 1], _panel_models(curves, env, algo), {})
         _save(fig, out, f"curves_{env}")
     rng = np.random.default_rng(0)
-    fig, axes = plt.subplots(2, len(envs), figsize=(TEXT_W, 3.4), squeeze=False)
+    fig, axes = plt.subplots(2 * len(algos), len(envs), figsize=(TEXT_W, 1.55 * 2 * len(algos) + 0.4),
+                             squeeze=False)
     kinds = set()
     for j, env in enumerate(envs):
-        for i, (algo, title) in enumerate(ALGOS.items()):
-            ax = axes[i, j]
-            kinds |= _plot_panel(ax, curves, env, algo, window, rng)
+        for i, algo in enumerate(algos):
+            whole, tail = axes[2 * i, j], axes[2 * i + 1, j]
+            if not _panel_models(curves, env, algo):
+                whole.set_visible(False)
+                tail.set_visible(False)
+                continue
+            kinds |= _draw_pair(whole, tail, curves, env, algo, window, rng)
             if i == 0:
-                ax.set_title(env, fontsize=8)
+                whole.set_title(f"{env_title(env)}\n{whole.get_title()}", fontsize=7)
             if j == 0:
-                ax.set_ylabel(f"{title}\nreturn, MA({window})", fontsize=7)
-            if i == 1:
-                ax.set_xlabel("episode", fontsize=7)
-    fig.tight_layout(w_pad=0.6, h_pad=0.6)
-    _legend(fig, kinds, ncol=4, y=0.98)
+                whole.set_ylabel(f"return, MA({window})", fontsize=7)
+                tail.set_ylabel(f"return, MA({window})", fontsize=7)
+        axes[-1, j].set_xlabel("episode", fontsize=7)
+    fig.tight_layout(h_pad=0.5, w_pad=0.5, rect=(0, 0, 1, 0.97))
+    _title_over(fig, axes, _band_title(kinds))
+    for i, algo in enumerate(algos):
+        models = [model_name(algo, b) for b in VARIANTS if any(m == model_name(algo, b) for _, m in curves)]
+        have = {m: [e for e in envs if (e, m) in curves] for m in models}
+        only = {m: es for m, es in have.items() if len(es) < len(envs)}
+        _row_legend(axes[2 * i, -1], models, only, y=-0.2)
     _save(fig, out, "curves_all")
 
 
@@ -214,9 +341,26 @@ def covered_envs(tables: Path) -> list[str]:
     return [e for e in ENVS if e in have] or list(ENVS)
 
 
+def robust_limits(points: np.ndarray, ends: np.ndarray, reach: float = WHISKER_REACH) -> tuple[float, float]:
+    """The value range a bar panel shows: every point (bar) and zero, and the whisker
+    ``ends`` as far as ``reach`` times the points' span beyond them. One whisker of a
+    resample that exploded (a 1200 % SAS end) would otherwise flatten every bar; the
+    caller marks the ends outside this range."""
+    p = np.asarray(points, float)
+    p = np.append(p[np.isfinite(p)], 0.0)
+    e = np.asarray(ends, float)
+    e = e[np.isfinite(e)]
+    lo0, hi0 = float(p.min()), float(p.max())
+    span = (hi0 - lo0) or 1.0
+    lo = max(min([lo0, *e.tolist()]), lo0 - reach * span)
+    hi = min(max([hi0, *e.tolist()]), hi0 + reach * span)
+    return lo, hi
+
+
 def plot_improvements(tables: Path, out: Path) -> None:
     """Tables 2/3 as bars: ours with their seed interval, the paper's recomputed from its
-    Table 1, and its printed value marked where it disagrees with that recomputation."""
+    Table 1, and its printed value marked where it disagrees with that recomputation; each
+    panel's axis is robust_limits(), a whisker cut there is marked and its end written."""
     frames = []
     for name in ("table2", "table3"):
         path = tables / f"{name}.csv"
@@ -234,23 +378,39 @@ def plot_improvements(tables: Path, out: Path) -> None:
     models = list(dict.fromkeys(d["model"]))
     paper_label = ("paper (from its Table 1)" if len(envs) == len(ENVS)
                    else f"paper (from its Table 1, same {len(envs)} env{'s' if len(envs) > 1 else ''}: "
-                        f"{', '.join(envs)})")
+                        f"{', '.join(env_title(e) for e in envs)})")
     fig, axes = plt.subplots(1, 4, figsize=(TEXT_W, 2.5), sharey=False)
     x = np.arange(len(models))
+    clipped_any = False
     for ax, m in zip(axes, METRICS, strict=True):
         sub = d[d["metric"] == m].set_index("model").loc[models]
         colors = [COLORS[k] for k in models]
-        ax.bar(x - 0.2, sub["ours"], 0.4, color=colors, label="ours")
-        err = np.array([sub["ours"] - sub["lo"], sub["hi"] - sub["ours"]])
-        if np.isfinite(err).any():
-            ax.errorbar(x - 0.2, sub["ours"], yerr=np.where(np.isfinite(err), err, 0), fmt="none",
+        ours, lo_end, hi_end = (sub[c].to_numpy(float) for c in ("ours", "lo", "hi"))
+        shown = [ours, sub["recomputed"].to_numpy(float)]
+        bad = sub["disagrees"].to_numpy()
+        if bad.any():
+            shown.append(sub["printed"].to_numpy(float)[bad])
+        y_lo, y_hi = robust_limits(np.concatenate(shown), np.concatenate([lo_end, hi_end]))
+        ax.bar(x - 0.2, ours, 0.4, color=colors, label="ours")
+        if np.isfinite(lo_end).any() or np.isfinite(hi_end).any():
+            lo_c, hi_c = np.clip(lo_end, y_lo, y_hi), np.clip(hi_end, y_lo, y_hi)
+            err = np.array([ours - lo_c, hi_c - ours])
+            ax.errorbar(x - 0.2, ours, yerr=np.where(np.isfinite(err), err, 0), fmt="none",
                         ecolor="#444444", elinewidth=0.8, capsize=2)
+            for end, edge, marker, va in ((hi_end, y_hi, "^", "top"), (lo_end, y_lo, "v", "bottom")):
+                cut = np.isfinite(end) & ((end > y_hi) if marker == "^" else (end < y_lo))
+                for k in np.flatnonzero(cut):
+                    clipped_any = True
+                    ax.plot(x[k] - 0.2, edge, marker, color="#444444", ms=4, clip_on=False, zorder=5)
+                    ax.annotate(f"{end[k]:+.0f}".replace("-", "−"), (x[k] - 0.2, edge), xytext=(4, 0),
+                                textcoords="offset points", fontsize=6, va=va, ha="left", color="#444444")
         ax.bar(x + 0.2, sub["recomputed"], 0.4, color="white", edgecolor=colors, hatch="////", lw=0.8,
                label=paper_label)
-        bad = sub["disagrees"].to_numpy()
         if bad.any():
             ax.scatter((x + 0.2)[bad], sub["printed"].to_numpy()[bad], marker="x", color="black", s=22, lw=1.2,
                        zorder=4, label="paper, printed (disagrees)")
+        pad = 0.06 * (y_hi - y_lo)
+        ax.set_ylim(y_lo - pad, y_hi + pad)
         ax.axhline(0, color="black", lw=0.6)
         ax.set_xticks(x, [k.replace("-", "-\n", 1) for k in models], fontsize=6.5)
         ax.set_title(f"{m} change (%)" + (", lower better" if m == "SAS" else ""), fontsize=8)
@@ -260,79 +420,126 @@ def plot_improvements(tables: Path, out: Path) -> None:
     n = d["n"].dropna()
     whisk = ("whiskers: " + "; ".join(sorted(kinds)) + (f", n = {int(n.min())} seeds per cell" if len(n) else "")
              if kinds else "no seed interval (built from a Table 1)")
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
-
     handles = [Patch(facecolor="#888888", label="ours"),
                Patch(facecolor="white", edgecolor="#555555", hatch="////", label=paper_label)]
     if len(envs) == len(ENVS):
         handles.append(Line2D([], [], marker="x", color="black", ls="none", label="paper, printed, where it disagrees"))
+    if clipped_any:
+        handles.append(Line2D([], [], marker="^", color="#444444", ls="none", ms=4,
+                              label="whisker cut at the axis (its end written beside it)"))
     labels = [h.get_label() for h in handles]
     fig.tight_layout()
-    fig.legend(handles, labels, loc="lower center", bbox_to_anchor=(0.5, 0.98), ncol=3, fontsize=7,
-               frameon=False, title=f"Tables 2-3, mean over environments; {whisk}", title_fontsize=7)
+    fig.legend(handles, labels, loc="lower center", bbox_to_anchor=(0.5, 0.98), ncol=min(len(handles), 4),
+               fontsize=7, frameon=False, title=f"Tables 2-3, mean over environments; {whisk}", title_fontsize=7)
     _save(fig, out, "improvements")
 
 
-def iqm(scores: np.ndarray) -> float:
-    """Interquartile mean (Agarwal et al. 2021): mean of the middle 50 % of all scores."""
-    v = np.sort(np.asarray(scores, dtype=float).ravel())
-    n = v.size
-    lo, hi = int(np.floor(0.25 * n)), int(np.ceil(0.75 * n))
-    return float(v[lo:hi].mean())
+def normalised_runs(runs_root: Path, envs: list[str] | None = None, controls: Path | None = None,
+                    window: int = 10) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The finished runs under ``runs_root`` (of ``envs``) and the control runs under
+    ``controls``, each with its model's display name and normalised AS (column ``norm``),
+    and the normalisation per environment (env, random, random_source, best). The
+    normalisation is the verdict's, from ``runs_root``'s runs alone, so the IQMs equal
+    erci.analysis.verdict's; a control run is scaled by the same numbers."""
+    runs, norms = load_runs(runs_root, window, envs)
+    if runs.empty:
+        return runs, norms
+    if controls is not None:
+        extra, _ = load_runs(controls, window, envs)
+        if not extra.empty:
+            key = ["env", "arm"]
+            known = set(map(tuple, runs[key].to_numpy()))
+            is_control = extra["arm"].map(lambda a: tuple(a.split("-", 1)) in CONTROL_NAMES)
+            fresh = extra[is_control & ~extra[key].apply(tuple, axis=1).isin(known)]
+            fresh = fresh[fresh["env"].isin(norms["env"])]
+            runs = pd.concat([runs, fresh], ignore_index=True)
+    runs["model"] = [model_name(*a.split("-", 1)) for a in runs["arm"]]
+    runs["norm"] = normalise(runs, norms)
+    return runs, norms
 
 
-def stratified_bootstrap_iqm(mat: np.ndarray, rng: np.random.Generator, reps: int = 2000) -> tuple[float, float]:
-    """95 % interval of the IQM, resampling runs (rows) independently within each task (column)."""
-    n_runs, n_tasks = mat.shape
-    stats = np.empty(reps)
-    for b in range(reps):
-        rows = rng.integers(0, n_runs, size=(n_runs, n_tasks))
-        stats[b] = iqm(np.take_along_axis(mat, rows, axis=0))
-    return float(np.percentile(stats, 2.5)), float(np.percentile(stats, 97.5))
+def aggregate_iqms(runs: pd.DataFrame, reps: int = 10_000, seed: int = 0) -> pd.DataFrame:
+    """IQM of normalised AS per scope and model with its stratified-bootstrap interval
+    (erci.analysis.verdict.stratified_iqm): scope 'all' (when there are several
+    environments; a model counts there only with runs in every one) and each environment.
+    ``runs`` as normalised_runs() gives them. One row per (scope, model) with its envs,
+    fewest seeds per environment, iqm, lo, hi; NaN where the model has no runs in some
+    environment of the scope."""
+    envs = [e for e in ENVS if e in set(runs["env"])]
+    scopes = ([("all", envs)] if len(envs) > 1 else []) + [(e, [e]) for e in envs]
+    models = [model_name(a, b) for a in ALGOS for b in GROUPED if model_name(a, b) in set(runs["model"])]
+    rng = np.random.default_rng(seed)
+    tail = 100 * (1 - LEVEL) / 2
+    rows = []
+    for scope, scope_envs in scopes:
+        for model in models:
+            groups = [runs[(runs["env"] == e) & (runs["model"] == model)]["norm"].to_numpy(float) for e in scope_envs]
+            row = {"scope": scope, "model": model, "envs": ",".join(scope_envs),
+                   "have": ",".join(e for e, g in zip(scope_envs, groups, strict=True) if g.size),
+                   "n_seeds": min(g.size for g in groups), "iqm": np.nan, "lo": np.nan, "hi": np.nan}
+            if all(g.size and np.isfinite(g).all() for g in groups):
+                point, draws = stratified_iqm(groups, rng, reps)
+                row.update(iqm=point, lo=float(np.percentile(draws, tail)), hi=float(np.percentile(draws, 100 - tail)))
+            rows.append(row)
+    return pd.DataFrame(rows)
 
 
-def plot_aggregate(runs: pd.DataFrame, out: Path) -> None:
-    done = runs[runs["complete"]]
-    envs = [e for e in ENVS if e in set(done["env"])]
-    seeds = sorted(done["seed"].unique())
-    scores: dict[str, np.ndarray] = {}
-    for model in MODELS:
-        mat = np.full((len(seeds), len(envs)), np.nan)
-        for j, env in enumerate(envs):
-            cell = done[done["env"] == env]
-            lo, hi = cell["AS"].min(), cell["AS"].max()
-            for i, s in enumerate(seeds):
-                v = cell[(cell["model"] == model) & (cell["seed"] == s)]["AS"]
-                if len(v) and hi > lo:
-                    mat[i, j] = (float(v.iloc[0]) - lo) / (hi - lo)
-        if np.isfinite(mat).all():
-            scores[model] = mat
-    if not scores:
-        print("warning: no model has every (seed, env) cell; skipping the aggregate plot", file=sys.stderr)
-        return
-    rng = np.random.default_rng(0)
-    names = list(scores)
-    point = {n: iqm(scores[n]) for n in names}
-    ci = {n: stratified_bootstrap_iqm(scores[n], rng) for n in names}
-    fig, ax = plt.subplots(figsize=(COLUMN_W, 2.6))
-    names = names[::-1]  # the first model on top
-    y = np.arange(len(names))
-    ax.barh(y, [point[n] for n in names], color=[COLORS[n] for n in names], alpha=0.8)
-    ax.errorbar([point[n] for n in names], y,
-                xerr=np.array([[point[n] - ci[n][0], ci[n][1] - point[n]] for n in names]).T,
-                fmt="none", ecolor="black", capsize=3)
-    ax.set_yticks(y, names, fontsize=7)
-    ax.tick_params(axis="x", labelsize=7)
-    interval = ("95 % stratified-bootstrap CI" if len(seeds) >= MIN_SEEDS_CI
-                else f"stratified-bootstrap range; {len(seeds)} seeds: not a 95 % CI")
-    ax.set_xlabel(f"IQM of min-max normalised AS\n({interval})", fontsize=7)
-    n_envs = f"{len(envs)} environment" + ("" if len(envs) == 1 else "s")
-    n_seeds = f"{len(seeds)} seed" + ("" if len(seeds) == 1 else "s")
-    ax.set_title(f"Aggregate over {n_envs} × {n_seeds}", fontsize=8)
-    ax.grid(axis="x", alpha=0.3)
-    fig.tight_layout()
+def plot_aggregate(runs: pd.DataFrame, norms: pd.DataFrame, out: Path, reps: int = 10_000) -> None:
+    """aggregate_iqms() as bars, one panel per scope, the controls hatched beside the model
+    they control; ``runs`` and ``norms`` as normalised_runs() gives them. The caption
+    states the normalisation and its numbers per environment."""
+    table = aggregate_iqms(runs, reps)
+    envs = [e for e in ENVS if e in set(runs["env"])]
+    scopes = list(dict.fromkeys(table["scope"]))
+    models = list(dict.fromkeys(table["model"]))
+    fig, axes = plt.subplots(1, len(scopes), figsize=(TEXT_W, 0.24 * len(models) + 1.2), sharey=True,
+                             squeeze=False)
+    y = np.arange(len(models))[::-1]  # the first model on top
+    fewest = np.inf
+    for ax, scope in zip(axes[0], scopes, strict=True):
+        sub = table[table["scope"] == scope].set_index("model")
+        for k, model in enumerate(models):
+            r = sub.loc[model]
+            if not np.isfinite(r["iqm"]):
+                have = [env_title(e) for e in r["have"].split(",") if e]
+                ax.text(0.02, y[k], f"runs in {', '.join(have)} only" if have else "no runs",
+                        transform=ax.get_yaxis_transform(), fontsize=5.5, va="center", color="#666666")
+                continue
+            fewest = min(fewest, r["n_seeds"])
+            ax.barh(y[k], r["iqm"], color=COLORS[model], alpha=0.85, height=0.7,
+                    hatch="////" if MODEL_KEYS[model][1] in CONTROL_VARIANTS else None, edgecolor="white", lw=0)
+            ax.errorbar(r["iqm"], y[k], xerr=[[r["iqm"] - r["lo"]], [r["hi"] - r["iqm"]]], fmt="none",
+                        ecolor="black", capsize=2, elinewidth=0.8)
+        for v in (0.0, 1.0):
+            ax.axvline(v, color="#999999", lw=0.6, ls="-" if v == 0 else "--")
+        n_envs = len(sub["envs"].iloc[0].split(","))
+        ax.set_title(f"all {n_envs} environments" if scope == "all" else env_title(scope), fontsize=8)
+        ax.tick_params(axis="x", labelsize=6.5)
+        ax.grid(axis="x", alpha=0.3)
+    axes[0, 0].set_yticks(y, models, fontsize=6.5)
+    n_seeds = int(fewest) if np.isfinite(fewest) else 0
+    interval = (f"{LEVEL:.0%} stratified-bootstrap CI" if n_seeds >= MIN_SEEDS_CI
+                else f"stratified-bootstrap range ({n_seeds} seeds: not a {LEVEL:.0%} CI)").replace("%", " %")
+    per_env = [f"{env_title(r.env)}: random {r.random:.4g} ({_source(r.random_source)}), best {r.best:.4g}"
+               for r in norms.set_index("env").loc[envs].reset_index().itertuples()]
+    caption = [f"IQM of normalised AS = (AS − random) / (best − random); whiskers: {interval}",
+               "per environment, random = the mean return of the random-action warm-up episodes of its runs "
+               "(those ending by learning_starts steps),",
+               "best = its best run's AS (as erci.analysis.verdict): 1 = the best run, 0 = random play, "
+               "below 0 = worse than random; hatched: controls",
+               *["; ".join(per_env[i:i + 2]) for i in range(0, len(per_env), 2)]]
+    fig.tight_layout(w_pad=0.4)
+    fig.text(0.5, axes[0, 0].get_position().y0 - 0.09, caption[0], ha="center", va="top", fontsize=7)
+    fig.text(0.5, axes[0, 0].get_position().y0 - 0.09 - 0.06, "\n".join(caption[1:]), ha="center", va="top",
+             fontsize=6, color="#333333", linespacing=1.4)
     _save(fig, out, "aggregate")
+
+
+def _source(text: str) -> str:
+    """A normalisation source (normalisation.csv's random_source) in a few words."""
+    if text.startswith("random warm-up episodes"):
+        return text.replace("random warm-up episodes (n=", "").replace(")", " warm-up episodes")
+    return text
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -341,22 +548,38 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--runs", type=Path, required=True)
     ap.add_argument("--tables", type=Path, required=True, help="directory written by erci.analysis.tables")
     ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--controls", default=None,
+                    help="run root of control runs kept outside --runs (e.g. the flat control's); default: "
+                         "<root>/controls/raw/<profile> for --runs <root>/raw/<profile>, where it exists; "
+                         "'none' for no controls beyond those under --runs")
     ap.add_argument("--window", type=int, default=10)
     add_envs_option(ap)
     args = ap.parse_args(argv)
     if not args.runs.is_dir():
         raise SystemExit(no_runs_error(args.runs, "no such directory"))
+    if args.controls is None:
+        controls = default_controls(args.runs)
+    elif args.controls == "none":
+        controls = None
+    else:
+        controls = Path(args.controls)
+        if not controls.is_dir():
+            raise SystemExit(f"error: --controls {controls}: no such directory")
     warn_absent_envs(args.runs, args.envs)
-    curves = load_curves(args.runs, args.window, args.envs)
+    curves = load_curves(args.runs, args.window, args.envs, controls)
     if not curves:
         raise SystemExit(no_runs_error(args.runs, "no runs (episodes.csv) under it" + of_envs(args.envs)))
     plot_curves(curves, args.out, args.window)
     plot_improvements(args.tables, args.out)
-    runs_csv = args.tables / "runs.csv"
-    if runs_csv.exists():
-        per_run = pd.read_csv(runs_csv)
-        plot_aggregate(per_run[per_run["env"].isin(args.envs)] if args.envs else per_run, args.out)
-    print(f"figures written to {args.out}")
+    try:
+        runs, norms = normalised_runs(args.runs, args.envs, controls, args.window)
+    except ValueError as exc:
+        raise SystemExit(f"error: {exc}") from None
+    if runs.empty:
+        print("warning: no finished runs (summary.json); skipping the aggregate plot", file=sys.stderr)
+    else:
+        plot_aggregate(runs, norms, args.out)
+    print(f"figures written to {args.out}" + (f" (controls from {controls})" if controls else ""))
     return 0
 
 

@@ -4,7 +4,9 @@ bootstrap band over seeds (seeds resampled with replacement, the band is the 2.5
 percentile of the resampled mean at each episode). Below the verdict's minimum seed count
 (5) a bootstrap over so few seeds is no 95 % interval, so the band is then the range over
 the seeds, and the title says which. Runs of one arm are cut to the shortest of them so
-every point averages the same seeds."""
+every point averages the same seeds. Models are drawn and named as in every figure of
+erci.analysis.plots (one colour and line style per replay variant, the display names of
+erci.analysis.runs.model_name: TD3-ERCI, TD3-ERCI-placebo, ...)."""
 
 from __future__ import annotations
 
@@ -17,17 +19,26 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from erci.analysis.runs import find_runs, load_episodes, parse_run_dir  # noqa: E402
+from erci.analysis.plots import VARIANT_COLORS, VARIANT_STYLES, plateau_from  # noqa: E402
+from erci.analysis.runs import find_runs, load_episodes, model_name, parse_run_dir  # noqa: E402
 from erci.metrics import moving_average  # noqa: E402
 
 BUFFERS = ("uniform", "per", "erci", "perci")
-COLORS = {"uniform": "#1f77b4", "per": "#9467bd", "erci": "#d62728", "perci": "#ff7f0e", "placebo": "#7f7f7f"}
 
 
 def _stacked(curves: list[np.ndarray]) -> np.ndarray:
     """The runs' curves as one (runs, points) array, cut to the shortest run."""
     n = min(len(c) for c in curves)
     return np.stack([np.asarray(c[:n], float) for c in curves])
+
+
+def _name(algo: str, buffer: str) -> str:
+    """A run directory's model as the tables name it; ``<algo>-<buffer>`` for a --placebo
+    buffer that is none of the known controls."""
+    try:
+        return model_name(algo, buffer)
+    except ValueError:
+        return f"{algo}-{buffer}"
 
 
 def curve_band(curves: list[np.ndarray], rng: np.random.Generator, reps: int = 2000,
@@ -79,7 +90,7 @@ def plot_curves(root: Path, out: Path, window: int = 10, placebo: str = "erci_pl
         algos = [a for a in ("ddpg", "td3") if any(k[0] == env and k[1] == a for k in curves)]
         fewest = min(len(v) for k, v in curves.items() if k[0] == env)
         bootstrap = fewest >= min_seeds
-        zoom_from = (max(len(c) for k, v in curves.items() if k[0] == env for c in v) + window) // 5
+        zoom_from = plateau_from(max(len(c) for k, v in curves.items() if k[0] == env for c in v) + window - 1)
         # Row 1: the whole run. Row 2: the same curves from the first fifth of the episodes
         # on, with the y-axis fitted to them: the random warm-up spans most of row 1's
         # y-range and flattens the differences the verdict is about.
@@ -93,15 +104,15 @@ def plot_curves(root: Path, out: Path, window: int = 10, placebo: str = "erci_pl
                     continue
                 mean, lo, hi = curve_band(runs, rng) if bootstrap else curve_range(runs)
                 x = np.arange(mean.size) + window  # MA_t sits at the episode ending its window
-                color = COLORS["placebo" if buffer == placebo else buffer]
-                label = f"{algo.upper()}-{buffer} ({len(runs)} seeds)"
-                ls = ":" if buffer == placebo else "-" if buffer in ("erci", "perci") else "--"
+                color = VARIANT_COLORS.get(buffer, "#7f7f7f")
+                label = f"{_name(algo, buffer)} ({len(runs)} seeds)"
+                ls = VARIANT_STYLES.get(buffer, ":")
                 tail = x >= zoom_from
                 for ax, keep in ((axes[0][j], slice(None)), (axes[1][j], tail)):
                     ax.plot(x[keep], mean[keep], color=color, lw=1.4, label=label, ls=ls)
                     ax.fill_between(x[keep], lo[keep], hi[keep], color=color, alpha=0.15, lw=0)
-            axes[0][j].set_title(algo.upper())
-            axes[1][j].set_title(f"{algo.upper()}, from episode {zoom_from} on (y zoomed)",
+            axes[0][j].set_title(f"{model_name(algo, 'uniform')}, whole run")
+            axes[1][j].set_title(f"{model_name(algo, 'uniform')}, from episode {zoom_from} on (y zoomed)",
                                  fontsize=9)
             for ax in axes[:, j]:
                 ax.set_xlabel("episode")
@@ -111,7 +122,7 @@ def plot_curves(root: Path, out: Path, window: int = 10, placebo: str = "erci_pl
             ax.set_ylabel(f"return ({window}-episode moving average)")
         band = ("95 % bootstrap band over seeds" if bootstrap
                 else f"band: range over seeds (an arm has {fewest} < {min_seeds} seeds: too few for a 95 % interval)")
-        fig.suptitle(f"{env}: mean over seeds, {band}", fontsize=10)
+        fig.suptitle(f"{env.capitalize()}: mean over seeds, {band}", fontsize=10)
         fig.tight_layout()
         path = out / f"verdict_curves_{env}.png"
         fig.savefig(path, dpi=110, bbox_inches="tight")
