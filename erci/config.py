@@ -43,6 +43,11 @@ class AlgoConfig:
     td_priority: str = "max"
     batched_critics: bool = True
     fused_adam: bool = True
+    # true: both steps form their gradients with the hand-derived backward of the stacked
+    # critics and the actor (erci/agents/networks.py: the operations autograd would run, in
+    # its order, the same bits); false: through autograd, the readable reference. Needs
+    # batched_critics. It changes no result, so it is recorded in provenance, not compared.
+    manual_backward: bool = True
 
 
 @dataclass
@@ -249,6 +254,9 @@ def validate(c: RunConfig) -> None:
     _check(a.target_noise_clip >= 0, "algo.target_noise_clip", f"must be >= 0, got {a.target_noise_clip}")
     _check(a.gradient_steps >= 1, "algo.gradient_steps", f"must be >= 1, got {a.gradient_steps}")
     _check(a.td_priority in ("max", "mean"), "algo.td_priority", f"must be 'max' or 'mean', got {a.td_priority!r}")
+    _check(not a.manual_backward or a.batched_critics, "algo.manual_backward",
+           "the hand-derived backward is written for the stacked critics: set algo.batched_critics=true, "
+           "or algo.manual_backward=false for autograd")
 
     _check(b.name in BUFFERS, "buffer.name", f"must be one of {BUFFERS}, got {b.name!r}")
     _check(b.capacity > 0, "buffer.capacity", f"must be > 0, got {b.capacity}")
@@ -326,6 +334,7 @@ def semantic_dict(c: RunConfig) -> dict[str, Any]:
     assert isinstance(d, dict)
     for k in ("logging", "run_dir", "results_dir", "device", "torch_threads", "overwrite"):
         d.pop(k, None)
+    d["algo"].pop("manual_backward", None)  # the same bits either way (tests/test_fast_update.py)
     d["profile"].pop("checkpoint_every", None)
     d["profile"].pop("seeds", None)
     # A uniform or PER run's results do not depend on the causal module's settings: leaving

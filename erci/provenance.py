@@ -162,6 +162,7 @@ def fast_paths(cfg: Any) -> dict[str, Any]:
         return {}
     return {"algo.fused_adam": bool(cfg.algo.fused_adam),  # LeanAdam over torch._fused_adam_
             "algo.batched_critics": bool(cfg.algo.batched_critics),
+            "algo.manual_backward": bool(cfg.algo.manual_backward),
             "env.async_step": bool(cfg.env.async_step), "env.fast": bool(cfg.env.fast),
             "causal.dtw_impl": str(cfg.causal.dtw_impl), "causal.ticc_admm": str(cfg.causal.ticc_admm),
             "replay.sum_tree": "numba"}

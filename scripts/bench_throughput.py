@@ -1,7 +1,7 @@
 """Env steps per second during updates: our TD3 against stable-baselines3's TD3.
 
 "ours" is the default fast path (stacked twin critics, fused Adam); "ours-textbook" the
-straightforward update (algo.batched_critics=false algo.fused_adam=false), which computes
+straightforward update (algo.batched_critics=false algo.manual_backward=false algo.fused_adam=false), which computes
 the same update. Same settings for all (Reacher-v5, 256-256 MLPs, batch 256, learning starts 1000, one
 gradient step per env step, Gaussian action noise 0.1, lr 3e-4, same torch thread count),
 run back to back in this process, alternating, several repetitions. Only the steps after
@@ -310,7 +310,7 @@ def main() -> None:
     if args.breakdown_only:
         print_breakdown(args.threads)
         return
-    textbook = ("algo.batched_critics=false", "algo.fused_adam=false")
+    textbook = ("algo.batched_critics=false", "algo.manual_backward=false", "algo.fused_adam=false")
     runners = {"ours": lambda st, th, sd: ours(st, th, sd),
                "ours-textbook": lambda st, th, sd: ours(st, th, sd, textbook),
                "sb3": sb3}

@@ -26,9 +26,10 @@ def _pair(name: str, batched: bool, fused: bool) -> tuple[TD3Agent, TD3Agent]:
     base = AlgoConfig(name=name, n_critics=2 if name == "td3" else 1, policy_delay=2 if name == "td3" else 1,
                       target_noise=0.2 if name == "td3" else 0.0)
     torch.manual_seed(0)
-    ref = TD3Agent(obs_dim, act_dim, dataclasses.replace(base, batched_critics=False, fused_adam=False), torch.device("cpu"))
-    fast = TD3Agent(obs_dim, act_dim, dataclasses.replace(base, batched_critics=batched, fused_adam=fused),
-                    torch.device("cpu"))
+    ref = TD3Agent(obs_dim, act_dim, dataclasses.replace(base, batched_critics=False, fused_adam=False,
+                                                         manual_backward=False), torch.device("cpu"))
+    fast = TD3Agent(obs_dim, act_dim, dataclasses.replace(base, batched_critics=batched, fused_adam=fused,
+                                                          manual_backward=batched), torch.device("cpu"))
     fast.actor.load_state_dict(ref.actor.state_dict())
     fast.actor_target.load_state_dict(ref.actor_target.state_dict())
     if batched:
@@ -281,3 +282,23 @@ def test_gradients_without_autograd_are_autograds_bit_for_bit(name: str, threads
         ref, new = run(manual=False), run(manual=True)
     assert any((g == 0).any() for g in new[0] if g.ndim == 3)
     _assert_bit_identical(ref, new)
+
+
+def test_the_fast_path_is_a_config_key_and_refuses_what_it_cannot_compute():
+    from erci.agents.networks import Actor, linear_layers
+    from erci.config import ConfigError
+    from tests.conftest import smoke_cfg
+
+    assert smoke_cfg().algo.manual_backward is True
+    with pytest.raises(ConfigError, match=r"algo\.manual_backward"):
+        smoke_cfg("algo.batched_critics=false")
+    textbook = smoke_cfg("algo.batched_critics=false", "algo.manual_backward=false").algo
+    assert TD3Agent(3, 1, textbook, torch.device("cpu")).manual_backward is False
+    with pytest.raises(ValueError, match="algo.manual_backward needs algo.batched_critics"):
+        TD3Agent(3, 1, dataclasses.replace(textbook, manual_backward=True), torch.device("cpu"))
+    # a layer the forwards would skip is refused, naming it
+    actor = Actor(3, 1, [8])
+    assert len(linear_layers(actor.net)) == 2
+    net = torch.nn.Sequential(torch.nn.Linear(3, 8), torch.nn.LayerNorm(8), torch.nn.Linear(8, 1))
+    with pytest.raises(TypeError, match="layer 1 is LayerNorm"):
+        linear_layers(net)

@@ -14,4 +14,5 @@ target_noise_clip: 0.5
 gradient_steps: 1
 td_priority: max      # PER priority from the twin critics: max or mean of |TD error|
 batched_critics: true  # the critics as one stacked network (same function, fewer kernels)
+manual_backward: true  # the stacked critics' and actor's hand-derived backward (autograd's bits, no graph)
 fused_adam: true       # torch's fused Adam kernel (same update, ~3x faster step on CPU)

@@ -30,6 +30,8 @@ from torch import nn
 
 
 def mlp(in_dim: int, hidden: list[int], out_dim: int) -> nn.Sequential:
+    """Linear -> ReLU -> ... -> Linear: the only layer pattern the forwards below and the
+    hand-derived backward compute (``linear_layers`` refuses any other)."""
     layers: list[nn.Module] = []
     last = in_dim
     for h in hidden:
@@ -39,6 +41,58 @@ def mlp(in_dim: int, hidden: list[int], out_dim: int) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
+def linear_layers(net: nn.Sequential) -> list[nn.Linear]:
+    """The Linear layers of a Linear -> ReLU -> ... -> Linear network, in order.
+
+    The forwards run these layers with ReLU between them and never call the modules, so a
+    network holding anything else (a LayerNorm, a Dropout, another activation) would have
+    that layer silently skipped: it is refused instead, naming the layer."""
+    mods = list(net)
+    for k, m in enumerate(mods):
+        want = nn.Linear if k % 2 == 0 else nn.ReLU
+        if type(m) is not want:
+            raise TypeError(f"layer {k} is {type(m).__name__}: the actor and critics compute only "
+                            "Linear -> ReLU -> ... -> Linear (their forwards and the hand-derived backward "
+                            "would skip it); extend erci/agents/networks.py's forwards and set_grads first")
+    if not mods or len(mods) % 2 == 0:
+        raise TypeError("the network must end with a Linear layer")
+    return [m for m in mods if isinstance(m, nn.Linear)]
+
+
+def relu_chain(x: torch.Tensor, layers: list, apply, inputs: list[torch.Tensor] | None = None) -> torch.Tensor:  # noqa: ANN001
+    """The one layer loop: ``apply(layer, x)`` for each layer with an in-place ReLU after
+    every layer but the last; with ``inputs``, each layer's input is appended to it (what
+    the hand-derived backward needs)."""
+    last = len(layers) - 1
+    for i, layer in enumerate(layers):
+        if inputs is not None:
+            inputs.append(x)
+        x = apply(layer, x)
+        if i < last:
+            x = x.relu_()
+    return x
+
+
+def _linear(lin: nn.Linear, x: torch.Tensor) -> torch.Tensor:
+    return F.linear(x, lin.weight, lin.bias)
+
+
+def _linear_detached(lin: nn.Linear, x: torch.Tensor) -> torch.Tensor:
+    return F.linear(x, lin.weight.detach(), lin.bias.detach())
+
+
+def _stacked(layer: EnsembleLinear, x: torch.Tensor) -> torch.Tensor:
+    return torch.baddbmm(layer.bias, x, layer.weight)
+
+
+def _first_member(layer: EnsembleLinear, x: torch.Tensor) -> torch.Tensor:
+    return torch.addmm(layer.bias[0], x, layer.weight[0])
+
+
+def _first_member_detached(layer: EnsembleLinear, x: torch.Tensor) -> torch.Tensor:
+    return torch.addmm(layer.bias[0].detach(), x, layer.weight[0].detach())
+
+
 class Actor(nn.Module):
     """Deterministic policy a = tanh(MLP(s)) in [-1, 1]^d (envs rescale to their bounds)."""
 
@@ -46,28 +100,16 @@ class Actor(nn.Module):
         super().__init__()
         self.net = mlp(obs_dim, hidden, act_dim)
         # a plain list (the modules stay registered in self.net; deepcopy copies it along)
-        self._linears = [m for m in self.net if isinstance(m, nn.Linear)]
+        self._linears = linear_layers(self.net)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        x = obs
-        last = len(self._linears) - 1
-        for i, lin in enumerate(self._linears):
-            x = F.linear(x, lin.weight, lin.bias)
-            if i < last:
-                x = x.relu_()
-        return torch.tanh(x)
+        return torch.tanh(relu_chain(obs, self._linears, _linear))
 
     @torch.no_grad()
     def forward_keeping_inputs(self, obs: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
         """``forward`` without autograd, returning also each layer's input, for ``set_grads``."""
-        x, inputs = obs, []
-        last = len(self._linears) - 1
-        for i, lin in enumerate(self._linears):
-            inputs.append(x)
-            x = F.linear(x, lin.weight, lin.bias)
-            if i < last:
-                x = x.relu_()
-        return torch.tanh(x), inputs
+        inputs: list[torch.Tensor] = []
+        return torch.tanh(relu_chain(obs, self._linears, _linear, inputs)), inputs
 
     @torch.no_grad()
     def set_grads(self, grad_action: torch.Tensor, action: torch.Tensor, inputs: list[torch.Tensor]) -> None:
@@ -91,27 +133,22 @@ class CriticList(nn.Module):
     def __init__(self, obs_dim: int, act_dim: int, hidden: list[int], n: int) -> None:
         super().__init__()
         self.qs = nn.ModuleList(mlp(obs_dim + act_dim, hidden, 1) for _ in range(n))
+        self._linears = [linear_layers(q) for q in self.qs]
 
     def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
         x = torch.cat([obs, act], dim=-1)
-        return torch.stack([q(x).squeeze(-1) for q in self.qs])
+        return torch.stack([relu_chain(x, layers, _linear).squeeze(-1) for layers in self._linears])
 
     def q1(self, obs: torch.Tensor, act: torch.Tensor, detach_params: bool = False) -> torch.Tensor:
         """The first critic alone: the one the actor ascends (Fujimoto et al. 2018).
         ``detach_params``: gradients flow to the inputs only (the actor step needs no
         critic weight gradients)."""
         x = torch.cat([obs, act], dim=-1)
-        layers = [m for m in self.qs[0] if isinstance(m, nn.Linear)]
-        for i, lin in enumerate(layers):
-            w, b = (lin.weight.detach(), lin.bias.detach()) if detach_params else (lin.weight, lin.bias)
-            x = F.linear(x, w, b)
-            if i < len(layers) - 1:
-                x = F.relu(x)
-        return x.squeeze(-1)
+        return relu_chain(x, self._linears[0], _linear_detached if detach_params else _linear).squeeze(-1)
 
     def stacked_state(self) -> list[tuple[torch.Tensor, torch.Tensor]]:
         """Per layer: weights (n, in, out) and biases (n, 1, out), for EnsembleCritics."""
-        layers = [[m for m in q if isinstance(m, nn.Linear)] for q in self.qs]
+        layers = self._linears
         return [(torch.stack([ls[k].weight.detach().T for ls in layers]),
                  torch.stack([ls[k].bias.detach()[None, :] for ls in layers])) for k in range(len(layers[0]))]
 
@@ -147,26 +184,15 @@ class EnsembleCritics(nn.Module):
 
     def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
         x = torch.cat([obs, act], dim=-1).unsqueeze(0).expand(self.n, -1, -1)
-        last = len(self.layers) - 1
-        for i, layer in enumerate(self.layers):
-            x = torch.baddbmm(layer.bias, x, layer.weight)
-            if i < last:
-                x = x.relu_()
-        return x.squeeze(-1)
+        return relu_chain(x, self.layers, _stacked).squeeze(-1)
 
     @torch.no_grad()
     def forward_keeping_inputs(self, obs: torch.Tensor, act: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
         """``forward`` without autograd, returning also each layer's input, for
         ``set_grads``: the critic step's backward without the autograd engine."""
         x = torch.cat([obs, act], dim=-1).unsqueeze(0).expand(self.n, -1, -1)
-        inputs = []
-        last = len(self.layers) - 1
-        for i, layer in enumerate(self.layers):
-            inputs.append(x)
-            x = torch.baddbmm(layer.bias, x, layer.weight)
-            if i < last:
-                x = x.relu_()
-        return x.squeeze(-1), inputs
+        inputs: list[torch.Tensor] = []
+        return relu_chain(x, self.layers, _stacked, inputs).squeeze(-1), inputs
 
     @torch.no_grad()
     def set_grads(self, grad_q: torch.Tensor, inputs: list[torch.Tensor]) -> None:
@@ -190,14 +216,8 @@ class EnsembleCritics(nn.Module):
     @torch.no_grad()
     def q1_keeping_inputs(self, obs: torch.Tensor, act: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
         """``q1`` without autograd, returning also each layer's input, for ``q1_action_grad``."""
-        x, inputs = torch.cat([obs, act], dim=-1), []
-        last = len(self.layers) - 1
-        for i, layer in enumerate(self.layers):
-            inputs.append(x)
-            x = torch.addmm(layer.bias[0], x, layer.weight[0])
-            if i < last:
-                x = x.relu_()
-        return x.squeeze(-1), inputs
+        inputs: list[torch.Tensor] = []
+        return relu_chain(torch.cat([obs, act], dim=-1), self.layers, _first_member, inputs).squeeze(-1), inputs
 
     @torch.no_grad()
     def q1_action_grad(self, grad_q: torch.Tensor, inputs: list[torch.Tensor], act_dim: int) -> torch.Tensor:
@@ -213,16 +233,8 @@ class EnsembleCritics(nn.Module):
         return g[:, g.shape[1] - act_dim:]
 
     def q1(self, obs: torch.Tensor, act: torch.Tensor, detach_params: bool = False) -> torch.Tensor:
-        x = torch.cat([obs, act], dim=-1)
-        last = len(self.layers) - 1
-        for i, layer in enumerate(self.layers):
-            w, b = layer.weight[0], layer.bias[0]
-            if detach_params:
-                w, b = w.detach(), b.detach()
-            x = torch.addmm(b, x, w)
-            if i < last:
-                x = x.relu_()
-        return x.squeeze(-1)
+        return relu_chain(torch.cat([obs, act], dim=-1), self.layers,
+                          _first_member_detached if detach_params else _first_member).squeeze(-1)
 
     @torch.no_grad()
     def load_stacked(self, stacked: list[tuple[torch.Tensor, torch.Tensor]]) -> None:

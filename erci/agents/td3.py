@@ -57,10 +57,13 @@ class TD3Agent:
             self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=self.cfg.actor_lr)
             self.critic_opt = torch.optim.Adam(self.critics.parameters(), lr=self.cfg.critic_lr)
         self.n_updates = 0
-        # With the stacked critics both steps form their gradients without autograd (the
-        # same bits: EnsembleCritics.set_grads, Actor.set_grads); the textbook CriticList
-        # goes through autograd.
-        self.manual_backward = isinstance(self.critics, EnsembleCritics)
+        # algo.manual_backward: both steps form their gradients without autograd (the same
+        # bits: EnsembleCritics.set_grads, Actor.set_grads), which exists for the stacked
+        # critics only; otherwise, and for the textbook CriticList, through autograd.
+        if self.cfg.manual_backward and not isinstance(self.critics, EnsembleCritics):
+            raise ValueError("algo.manual_backward needs algo.batched_critics=true (the hand-derived "
+                             "backward is written for the stacked critics)")
+        self.manual_backward = bool(self.cfg.manual_backward)
         # (target, online) parameter lists for the Polyak step, gathered once: the
         # parameters are updated in place, so these lists stay valid (also after loading)
         self._polyak = [(list(self.actor_target.parameters()), list(self.actor.parameters())),
