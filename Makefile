@@ -23,7 +23,7 @@ OVERRIDES ?=
 # PDFs carry no build date (matplotlib honours SOURCE_DATE_EPOCH): rebuilt figures are byte-equal.
 export SOURCE_DATE_EPOCH ?= 0
 
-.PHONY: install test test-slow test-slurm lint demo bench reproduce-table1 paper-protocol paper-tables paper-reference compare update-reference add-reference verdict tables plots figure4 clean-venv
+.PHONY: help install test test-slow test-slurm lint demo bench reproduce-table1 paper-protocol paper-tables paper-reference compare update-reference add-reference verdict tables plots figure4 clean-venv
 
 $(STAMP): pyproject.toml requirements.lock
 	python3.11 -m venv .venv || python3 -m venv .venv
@@ -31,23 +31,27 @@ $(STAMP): pyproject.toml requirements.lock
 	$(PIP) install -q -c requirements.lock -e ".[dev]"
 	touch $(STAMP)
 
-install: $(STAMP)
+## This list (each target's `## ...` note on its rule line).
+help: ## this list
+	@awk -F':.*## ' '/^[a-z][a-z0-9-]*:.*## / {printf "  make %-18s %s\n", $$1, $$2}' $(firstword $(MAKEFILE_LIST))
+
+install: $(STAMP) ## build .venv from pyproject.toml + requirements.lock
 
 ## The tests (default suite; slow tests are behind the `slow` marker).
-test: $(STAMP)
+test: $(STAMP) ## ruff + the default test suite
 	$(PY) -m ruff check erci tests scripts hydra_plugins
 	$(PY) -m pytest -q
 
-test-slow: $(STAMP)
+test-slow: $(STAMP) ## the tests behind the slow marker
 	$(PY) -m pytest -q -m slow
 
 ## The `slurm` tests on a throwaway single-node SLURM cluster (munge, mariadb + slurmdbd,
 ## slurmctld, slurmd on 127.0.0.1, state in a temporary directory; stopped afterwards).
 ## Installs the Debian packages when missing (needs root and apt). About 5-10 minutes.
-test-slurm: $(STAMP)
+test-slurm: $(STAMP) ## the slurm tests on a throwaway local SLURM cluster (root, apt)
 	bash scripts/slurm/cluster.sh test
 
-lint: $(STAMP)
+lint: $(STAMP) ## ruff only
 	$(PY) -m ruff check erci tests scripts hydra_plugins
 
 ## The smallest real ERCI job, then its explanation: TD3 with ERCI replay on Pendulum-v1,
@@ -56,7 +60,7 @@ lint: $(STAMP)
 ## for the whole target (95 s of training), beside a 2-job training sweep on 2 cores (load
 ## average 3.7-4.2); less on a quiet machine. A finished demo is not trained again.
 DEMO_RUN := $(RESULTS)/raw/demo/pendulum/td3-erci/seed_0
-demo: $(STAMP)
+demo: $(STAMP) ## a small ERCI run with real causal refreshes, then its explain report
 	$(PY) -m erci.train algo=td3 buffer=erci env=pendulum profile=demo results_dir=$(RESULTS)/raw
 	$(PY) -m erci.explain $(DEMO_RUN)
 	@echo
@@ -73,7 +77,7 @@ demo: $(STAMP)
 ## JOBS parallel workers, into $(RESULTS)/raw/$(PROFILE) (git-ignored); finished cells are
 ## skipped, interrupted ones resume. Then tables + plots of these runs, then how they compare
 ## with the committed reference ($(REFERENCE)/raw/$(PROFILE)).
-reproduce-table1: $(STAMP)
+reproduce-table1: $(STAMP) ## the Table 1 grid at PROFILE (quick: 80 runs), tables, figures, compare
 	$(PY) -m erci.train -m +experiment=table1 profile=$(PROFILE) seed=$(SEEDS) results_dir=$(RESULTS)/raw \
 		hydra/launcher=joblib hydra.launcher.n_jobs=$(JOBS) $(OVERRIDES)
 	$(MAKE) tables plots compare PROFILE=$(PROFILE) RESULTS=$(RESULTS) SEEDS=$(SEEDS) RUNS=$(RESULTS)/raw/$(PROFILE)
@@ -83,7 +87,7 @@ reproduce-table1: $(STAMP)
 ## model at its first seeds; resumable (finished cells are skipped). Highway: add
 ## OVERRIDES=env.fast=true for highway-fast-v0. Finished cells go to the reference only by hand.
 PAPER_ENVS ?= reacher
-paper-protocol: $(STAMP)
+paper-protocol: $(STAMP) ## the paper protocol on PAPER_ENVS, seed-major, resumable
 	for s in 0 1 2 3 4; do \
 		$(PY) -m erci.train -m +experiment=table1 profile=paper seed=$$s env=$(PAPER_ENVS) \
 			buffer=uniform,per,erci,perci,erci_placebo results_dir=$(RESULTS)/raw \
@@ -96,7 +100,7 @@ paper-protocol: $(STAMP)
 ## and $(RESULTS)/figures/paper (both replaced). `make paper-reference` makes them the committed ones.
 PAPER_RUNS ?= $(REFERENCE)/raw/paper
 PAPER_TABLE_ENVS ?= reacher,highway,humanoid
-paper-tables: $(STAMP)
+paper-tables: $(STAMP) ## rebuild the committed paper tables, figures and verdicts into RESULTS
 	rm -rf $(RESULTS)/tables/paper $(RESULTS)/figures/paper
 	$(PY) -m erci.analysis.tables --runs $(PAPER_RUNS) --envs $(PAPER_TABLE_ENVS) --out $(RESULTS)/tables/paper --seeds $(SEEDS_paper)
 	$(PY) -m erci.analysis.plots --runs $(PAPER_RUNS) --envs $(PAPER_TABLE_ENVS) --tables $(RESULTS)/tables/paper --out $(RESULTS)/figures/paper
@@ -106,12 +110,12 @@ paper-tables: $(STAMP)
 		$(PY) -m erci.analysis.verdict --runs $(PAPER_RUNS)/$$env --out $(RESULTS)/tables/paper/$$env/verdict || exit $$?; \
 	done
 
-paper-reference: paper-tables
+paper-reference: paper-tables ## make those the committed ones
 	$(PY) -m erci.reference --add --runs $(PAPER_RUNS) --reference $(REFERENCE) --profile paper \
 		--tables $(RESULTS)/tables/paper --figures $(RESULTS)/figures/paper
 
 ## Which cells of $(RESULTS) equal the committed reference, which differ and by how much.
-compare: $(STAMP)
+compare: $(STAMP) ## how RESULTS' runs compare with the committed reference
 	@if [ ! -d $(REFERENCE)/raw/$(PROFILE) ]; then \
 		echo "compare: no committed reference for PROFILE=$(PROFILE) ($(REFERENCE)/raw/$(PROFILE)); nothing to compare with"; \
 	else \
@@ -119,13 +123,13 @@ compare: $(STAMP)
 	fi
 
 ## Make $(RESULTS)'s runs, tables and figures of PROFILE the committed reference (then review and commit).
-update-reference: $(STAMP)
+update-reference: $(STAMP) ## make RESULTS' runs, tables, figures of PROFILE the reference
 	$(PY) -m erci.reference --runs $(RESULTS)/raw/$(PROFILE) --tables $(RESULTS)/tables/$(PROFILE) \
 		--figures $(RESULTS)/figures/$(PROFILE) --reference $(REFERENCE) --profile $(PROFILE)
 
 ## Add $(RESULTS)'s finished runs of PROFILE to the committed reference, beside the cells there
 ## (a long sweep's cells as they complete; unfinished ones are listed and left out).
-add-reference: $(STAMP)
+add-reference: $(STAMP) ## add RESULTS' finished runs of PROFILE to the reference
 	$(PY) -m erci.reference --add --runs $(RESULTS)/raw/$(PROFILE) --reference $(REFERENCE) --profile $(PROFILE)
 
 ## A verdict per claim (X-ERCI vs X, X-PERCI vs X-PER, ERCI vs its placebo) from PROFILE's runs
@@ -133,18 +137,18 @@ add-reference: $(STAMP)
 ## VERDICT_RUNS=...) reads the committed paper cells instead (the output still goes to your
 ## results, never the reference).
 VERDICT_RUNS ?= $(RUNS)
-verdict: $(STAMP)
+verdict: $(STAMP) ## a verdict per claim from RUNS
 	$(PY) -m erci.analysis.verdict --runs $(VERDICT_RUNS) --out $(RESULTS)/tables/$(PROFILE)/verdict
 
 ## Rebuild tables / figures from the runs on disk only (RUNS, default $(RESULTS)/raw/$(PROFILE)).
-tables: $(STAMP)
+tables: $(STAMP) ## Tables 1-3 from RUNS (e.g. RUNS=results/reference/raw/quick)
 	$(PY) -m erci.analysis.tables --runs $(RUNS) --out $(RESULTS)/tables/$(PROFILE) --seeds $(SEEDS)
 
-plots: $(STAMP)
+plots: $(STAMP) ## figures from RUNS
 	$(PY) -m erci.analysis.plots --runs $(RUNS) --tables $(RESULTS)/tables/$(PROFILE) --out $(RESULTS)/figures/$(PROFILE)
 
 ## Every benchmark of the README's table, one after another (~30 min on 2 cores; run nothing beside it).
-bench: $(STAMP)
+bench: $(STAMP) ## every benchmark (~30 min; run nothing beside it)
 	$(PY) scripts/bench_throughput.py
 	$(PY) scripts/bench_replay.py
 	$(PY) scripts/bench_causal.py
@@ -152,9 +156,9 @@ bench: $(STAMP)
 	$(PY) scripts/bench_collect.py
 	$(PY) scripts/bench_highway_step.py
 
-clean-venv:
+clean-venv: ## delete .venv
 	rm -rf .venv
 
 ## The overtaking study (paper RQ1, Figures 3-4): 300 highway-env instances -> causal module -> figures.
-figure4: $(STAMP)
+figure4: $(STAMP) ## the overtaking study (paper RQ1, Figures 3-4)
 	$(PY) scripts/overtaking.py --n 300 --seed 0 --out $(RESULTS)/figures/overtaking

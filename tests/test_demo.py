@@ -13,7 +13,7 @@ def demo_overrides() -> list[str]:
     """The overrides of the Makefile's `demo` training command (without results_dir, which
     only says where the run goes)."""
     lines = (ROOT / "Makefile").read_text().splitlines()
-    start = lines.index("demo: $(STAMP)")
+    start = next(i for i, line in enumerate(lines) if line.startswith("demo: $(STAMP)"))
     cmd = next(line for line in lines[start + 1:] if "-m erci.train" in line)
     args = shlex.split(cmd.split("-m erci.train", 1)[1])
     return [a for a in args if not a.startswith("results_dir=")]
