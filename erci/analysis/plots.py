@@ -188,14 +188,20 @@ def _panel_models(curves: dict, env: str, algo: str) -> list[str]:
     return [model_name(algo, b) for b in VARIANTS if (env, model_name(algo, b)) in curves]
 
 
+def _n_episodes(curves: dict, env: str, algo: str, window: int) -> int:
+    """The episodes of the longest run of ``algo`` in ``env`` (its curve is shorter by the window)."""
+    return max(len(r) for m in _panel_models(curves, env, algo) for r in curves[(env, m)]) + window - 1
+
+
 def _draw_pair(whole, tail, curves: dict, env: str, algo: str, window: int,  # noqa: ANN001
                rng: np.random.Generator) -> set[str]:
     """One algorithm in one environment: every model's curve over the whole run in
-    ``whole`` and from plateau_from() on in ``tail`` (y fitted to the mean curves there,
+    ``whole`` and, in ``tail``, its moving averages whose window lies after plateau_from()
+    (y fitted to the mean curves there,
     bands may run off it; a vertical line in ``whole`` marks where ``tail`` starts);
     returns the band kinds drawn."""
     kinds: set[str] = set()
-    n_eps = max(len(r) for m in _panel_models(curves, env, algo) for r in curves[(env, m)]) + window - 1
+    n_eps = _n_episodes(curves, env, algo, window)
     start = plateau_from(n_eps)
     y_lo, y_hi = np.inf, -np.inf
     for model in _panel_models(curves, env, algo):
@@ -208,7 +214,7 @@ def _draw_pair(whole, tail, curves: dict, env: str, algo: str, window: int,  # n
         if len(runs) > 1:
             lo, hi, kind = band(arr, rng)
             kinds.add(kind)
-        keep = x >= start
+        keep = x - window + 1 >= start  # moving averages over episodes of the tail only
         for ax, sel in ((whole, slice(None)), (tail, keep)):
             ax.plot(x[sel], mean[sel], STYLES[model], color=COLORS[model], lw=1.0, label=model, zorder=2)
             if len(runs) > 1:
@@ -230,7 +236,8 @@ def _draw_pair(whole, tail, curves: dict, env: str, algo: str, window: int,  # n
 
 def _band_title(kinds: set[str]) -> str:
     return ("mean over seeds; band: " + (", ".join(sorted(kinds)) if kinds else "none (one seed)")
-            + ";\nzoomed: the run after its first fifth (from the dotted line), its y-axis fitted to the mean curves")
+            + ";\nzoomed: the moving averages over episodes after the run's first fifth (the dotted line), "
+              "the y-axis fitted to the mean curves")
 
 
 def _title_over(fig, axes: np.ndarray, text: str) -> None:  # noqa: ANN001
@@ -284,6 +291,9 @@ def plot_curves(curves: dict, out: Path, window: int) -> None:
                 tail.set_visible(False)
                 continue
             kinds |= _draw_pair(whole, tail, curves, env, algo, window, rng)
+            # shorter titles than curves_<env>'s: up to five panels share the text width
+            tail.set_title(f"{ALGOS[algo]} from ep. {plateau_from(_n_episodes(curves, env, algo, window))}, zoomed",
+                           fontsize=6.5)
             if i == 0:
                 whole.set_title(f"{env_title(env)}\n{whole.get_title()}", fontsize=7)
             if j == 0:
