@@ -22,6 +22,8 @@ LOCK = ".lock"
 class RunLocked(RuntimeError):
     """Another process is training this run directory; the message names it."""
 
+    sweep_outcome = "locked"  # how a sweep's summary names a cell that raised it (erci.sweep_progress)
+
 
 @contextlib.contextmanager
 def run_lock(run_dir: Path) -> Iterator[Path]:

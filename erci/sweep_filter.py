@@ -7,17 +7,21 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from erci.checkpoint import recorded_config_diff
-from erci.config import load_config, semantic_dict
+from erci.config import ConfigError, load_config, semantic_dict
 
 
 def finished_run(raw: DictConfig, cwd: Path) -> Path | None:
     """The run directory of a composed cell config if that run is finished with this very
     config, else None. A finished run made with another config is not "finished" here: its
     job is submitted and refuses it with the keys that differ, as a local run would; with
-    ``overwrite=true`` every cell is retrained."""
+    ``overwrite=true`` every cell is retrained. An invalid cell is not finished either: its
+    job refuses it, and the sweep's other cells are still submitted."""
     from erci.train import SUMMARY, run_directory
 
-    cfg = load_config(raw)
+    try:
+        cfg = load_config(raw)
+    except ConfigError:
+        return None
     if getattr(cfg, "overwrite", False):
         return None
     run_dir = run_directory(cfg)

@@ -13,6 +13,10 @@ Each sweep's lines carry its id, which the launching process hands to its jobs t
 environment variable ``ERCI_SWEEP_ID`` (inherited by joblib workers, submitit's local
 processes and SLURM jobs alike), so one sweep's progress is not mixed with another's. A job
 started without it counts in the sweep started last in the file, with a warning.
+
+Each job's end line says how a cell that did not complete ended (``outcome``: ``locked``,
+``refused`` or ``failed``) and why, so that the launching process can end the
+sweep with one summary naming every such cell (:func:`sweep_report`).
 """
 
 from __future__ import annotations
@@ -47,6 +51,8 @@ class State:
     parallel: int | None = None
     started: dict[str, float] = field(default_factory=dict)
     finished: dict[str, str] = field(default_factory=dict)  # cell -> COMPLETED / FAILED
+    # cell -> (outcome, reason) of a cell that did not complete: locked / refused / failed
+    outcomes: dict[str, tuple[str, str]] = field(default_factory=dict)
     skipped: set[str] = field(default_factory=set)  # already complete when their job started
     resumed: set[str] = field(default_factory=set)  # resumed from a checkpoint: their seconds are partial
     walls: list[float] = field(default_factory=list)  # seconds of each cell trained from scratch to its end
@@ -60,6 +66,12 @@ class State:
     @property
     def failed(self) -> int:
         return sum(1 for s in self.finished.values() if s != "COMPLETED")
+
+    def not_completed(self) -> dict[str, tuple[str, str]]:
+        """Each finished cell that did not complete, as (outcome, reason); a job that failed
+        without saying why (a line written before outcomes were recorded) is ``failed``."""
+        return {c: self.outcomes.get(c, ("failed", "no reason recorded"))
+                for c, s in self.finished.items() if s != "COMPLETED"}
 
     def eta_s(self) -> float | None:
         """Seconds left: the cells not finished, at the mean wall time of the cells trained
@@ -77,10 +89,11 @@ class State:
         done = len(self.finished)
         parts = [f"sweep: {done}/{total} cells finished"]
         extra = []
-        if self.skipped:
-            extra.append(f"{len(self.skipped & set(self.finished))} already complete")
-        if self.failed:
-            extra.append(f"{self.failed} failed")
+        complete = {c for c, s in self.finished.items() if s == "COMPLETED"}
+        if self.skipped & complete:
+            extra.append(f"{len(self.skipped & complete)} already complete")
+        outcomes = [o for o, _ in self.not_completed().values()]
+        extra += [f"{outcomes.count(o)} {o}" for o in OUTCOMES if o in outcomes]
         if extra:
             parts[0] += f" ({', '.join(extra)})"
         parts.append(f"{self.running} running")
@@ -99,6 +112,10 @@ def _fmt_s(s: float) -> str:
     if s < 90 * 60:
         return f"{s / 60:.1f} min"
     return f"{s / 3600:.1f} h"
+
+
+# How a cell that did not complete ended, in the order the progress line counts them.
+OUTCOMES = ("locked", "refused", "failed")
 
 
 LATEST = object()  # read_state's default: the sweep started last (None is the id of old, id-less lines)
@@ -127,6 +144,10 @@ def read_state(path: Path, sweep_id: object = LATEST) -> State:
                 st.resumed.add(cell)
         elif kind == "end":
             st.finished[cell] = ev.get("status", "FAILED")
+            if ev.get("outcome"):
+                st.outcomes[cell] = (str(ev["outcome"]), str(ev.get("reason", "")))
+            else:
+                st.outcomes.pop(cell, None)
             if (ev.get("status") == "COMPLETED" and cell in st.started and cell not in st.skipped
                     and cell not in st.resumed):
                 st.walls.append(float(ev["t"]) - st.started[cell])
@@ -210,6 +231,23 @@ def _cell(config: DictConfig) -> str:
     return f"{config.hydra.sweep.subdir}"
 
 
+# The sweep this process launched (set by on_multirun_start in the launching process only):
+# where its progress is recorded and its id, for sweep_report at its end.
+_LAUNCHED: dict[str, Any] = {}
+
+
+def _outcome(exc: object, config: DictConfig) -> tuple[str, str]:
+    """How a failed job ended and why, from the exception its task raised: ``locked`` and
+    ``refused`` say so themselves (``sweep_outcome``); anything else is a ``failed`` cell, whose
+    traceback is in its Hydra log."""
+    kind = str(getattr(exc, "sweep_outcome", "failed"))
+    first = (str(exc).strip().splitlines() or [""])[0]
+    if kind != "failed":
+        return kind, first
+    job_log = Path(str(config.hydra.runtime.output_dir)) / f"{config.hydra.job.name}.log"
+    return kind, f"{type(exc).__name__}: {first} (traceback in {job_log})"
+
+
 class SweepProgress(Callback):
     """Hydra callback: records each job of a multirun and logs the sweep's progress."""
 
@@ -223,14 +261,16 @@ class SweepProgress(Callback):
         os.environ[SWEEP_ID_VAR] = sweep_id  # before any job exists, so every job inherits it
         _append(path, {"event": "sweep", "sweep": sweep_id, "total": total, "parallel": _parallel(config),
                        "t": time.time()})
+        _LAUNCHED.update(path=path, sweep=sweep_id)
         log.info("sweep: %s cells; progress in %s", "?" if total is None else total, path)
 
     def on_job_start(self, config: DictConfig, **kwargs: Any) -> None:
         if config.hydra.mode != RunMode.MULTIRUN:
             return
-        complete, resumed = _run_state(config)
         path = self._path(config)
-        _append(path, {"event": "start", "sweep": _job_sweep_id(path), "cell": _cell(config), "t": time.time(),
+        sweep_id, cell = _job_sweep_id(path), _cell(config)
+        complete, resumed = _run_state(config)
+        _append(path, {"event": "start", "sweep": sweep_id, "cell": cell, "t": time.time(),
                        "complete": complete, "resumed": resumed})
 
     def on_job_end(self, config: DictConfig, job_return: Any, **kwargs: Any) -> None:
@@ -238,14 +278,43 @@ class SweepProgress(Callback):
             return
         path = self._path(config)
         sweep_id = _job_sweep_id(path)
-        _append(path, {"event": "end", "sweep": sweep_id, "cell": _cell(config), "t": time.time(),
-                       "status": getattr(job_return.status, "name", str(job_return.status))})
+        status = getattr(job_return.status, "name", str(job_return.status))
+        event = {"event": "end", "sweep": sweep_id, "cell": _cell(config), "t": time.time(), "status": status}
+        if status != "COMPLETED":
+            # the task's exception (JobReturn.return_value would raise it rather than return it)
+            event["outcome"], event["reason"] = _outcome(getattr(job_return, "_return_value", None), config)
+        _append(path, event)
         log.info(read_state(path, sweep_id).line())
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         st = read_state(self._path(config), os.environ.get(SWEEP_ID_VAR) or None)
         took = f" in {_fmt_s(time.time() - st.t0)}" if st.t0 is not None else ""
         log.info("%s%s", st.line().split(", ETA")[0], took)
+
+
+def sweep_report() -> str | None:
+    """The summary the launching process prints when its sweep ends early or with cells that
+    did not complete: one line per such cell (locked, refused, failed; started but never
+    ended, i.e. killed) and the number never started. None when this process launched no
+    sweep or every cell completed."""
+    if not _LAUNCHED:
+        return None
+    path, sweep_id = _LAUNCHED["path"], _LAUNCHED["sweep"]
+    st = read_state(path, sweep_id)
+    lines = [f"  {cell}: {outcome}: {reason}" for cell, (outcome, reason) in sorted(st.not_completed().items())]
+    lines += [f"  {cell}: started but never ended (its process was killed: by the sweep stopping, or it "
+              "died); the same command resumes it from its last checkpoint"
+              for cell in sorted(c for c in st.started if c not in st.finished)]
+    if st.total is not None and st.total > len(st.started):
+        left = st.total - len(st.started)
+        lines.append(f"  {left} cell{'' if left == 1 else 's'} never started (the sweep stopped first)")
+    if not lines:
+        return None
+    completed = sum(1 for s in st.finished.values() if s == "COMPLETED")
+    total = "?" if st.total is None else st.total
+    out = [f"erci: sweep summary: {completed} of {total} cells completed; these did not:", *lines]
+    out.append(f"erci: the sweep's records: {path}")
+    return "\n".join(out)
 
 
 def _run_state(config: DictConfig) -> tuple[bool, bool]:

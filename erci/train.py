@@ -421,6 +421,36 @@ def _in_multirun() -> bool:
     return HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN
 
 
+class CellRefused(Exception):
+    """A sweep cell that ``erci.train`` refused before training it: an invalid config, or a run
+    directory holding results of another config. Raised instead of the single run's exit
+    status 2, so that the sweep goes on with its other cells and names this one at its end."""
+
+    sweep_outcome = "refused"  # how the sweep's summary names it (erci.sweep_progress)
+
+
+def _refusal(exc: Exception) -> BaseException:
+    """Say why a job's command is refused and return what ends it: exit status 2, or in a
+    sweep a :class:`CellRefused` that ends only its cell."""
+    print(f"error: {exc}", file=sys.stderr)
+    if _in_multirun():
+        # A SystemExit would abort the whole sweep (Hydra records only Exceptions as a failed
+        # job; joblib kills the cells running beside it): this cell fails, the others train.
+        return CellRefused(str(exc))
+    return SystemExit(2)
+
+
+def _end_of_sweep() -> bool:
+    """Print the summary of the sweep this process launched if some of its cells did not
+    complete; whether it did."""
+    from erci.sweep_progress import sweep_report
+
+    report = sweep_report()
+    if report is not None:
+        print(report, file=sys.stderr, flush=True)
+    return report is not None
+
+
 def _hydra_main() -> None:
     import hydra
     from hydra.utils import get_original_cwd
@@ -432,30 +462,39 @@ def _hydra_main() -> None:
         try:
             cfg = load_config(raw)
         except ConfigError as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            raise SystemExit(2) from None
+            raise _refusal(exc) from None
         run_dir = run_directory(cfg)
         if not run_dir.is_absolute():
             run_dir = Path(get_original_cwd()) / run_dir
         try:
             out = train(cfg, run_dir)
         except (ConfigError, ckpt.CheckpointError) as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            raise SystemExit(2) from None
+            raise _refusal(exc) from None
         except RunLocked as exc:
             print(f"error: {exc}", file=sys.stderr)
             if _in_multirun():
-                # A SystemExit would abort the whole sweep (Hydra records only Exceptions
-                # as a failed job): this cell is left to the process that holds it, the
-                # others still train, and the sweep exits non-zero at its end.
+                # As for a refused cell: this one is left to the process that holds it, the
+                # others still train, and the sweep names it at its end.
                 raise RunLocked(f"cell left to the process that trains it: {exc}") from None
             raise SystemExit(LOCKED_EXIT) from None
         except Preempted as exc:
             saved = "checkpoint saved in" if (run_dir / CHECKPOINT).exists() else "nothing to save yet in"
             preemption.stop(exc.signum, f"{exc}: {saved} {run_dir}")
+        except Exception:
+            if _in_multirun():
+                # Hydra re-raises only the sweep's first failed cell at its end: every failed
+                # cell's traceback goes to its own log (<results_dir>/.hydra/<cell>/train.log).
+                log.exception("cell %s failed", run_dir)
+            raise
         print(f"results: {out / 'episodes.csv'}")
 
-    main()
+    try:
+        main()
+    except BaseException:
+        _end_of_sweep()
+        raise
+    if _end_of_sweep():  # a launcher that returned without raising for its failed cells
+        raise SystemExit(1)
 
 
 if __name__ == "__main__":
