@@ -15,14 +15,24 @@ processes and SLURM jobs alike), so one sweep's progress is not mixed with anoth
 started without it counts in the sweep started last in the file, with a warning.
 
 Each job's end line says how a cell that did not complete ended (``outcome``: ``locked``,
-``refused`` or ``failed``) and why, so that the launching process can end the
+``refused``, ``failed`` or ``stopped``) and why, so that the launching process can end the
 sweep with one summary naming every such cell (:func:`sweep_report`).
+
+A sweep's cells compose their config from ``conf/`` and import the project's code when each
+one starts, in whichever process runs it, so a tree edited under a running sweep would give
+its later cells other configs or code than its earlier ones. The sweep's first line holds
+a digest of every file that decides what a cell runs (:func:`tree_files`: the code a job
+can import and the YAML files of ``conf/``); each job checks
+it before its cell starts and stops the sweep at once (:class:`TreeChanged`) naming the
+files that changed.
 """
 
 from __future__ import annotations
 
 import argparse
+import ast
 import fcntl
+import hashlib
 import json
 import logging
 import os
@@ -51,7 +61,7 @@ class State:
     parallel: int | None = None
     started: dict[str, float] = field(default_factory=dict)
     finished: dict[str, str] = field(default_factory=dict)  # cell -> COMPLETED / FAILED
-    # cell -> (outcome, reason) of a cell that did not complete: locked / refused / failed
+    # cell -> (outcome, reason) of a cell that did not complete: locked / refused / failed / stopped
     outcomes: dict[str, tuple[str, str]] = field(default_factory=dict)
     skipped: set[str] = field(default_factory=set)  # already complete when their job started
     resumed: set[str] = field(default_factory=set)  # resumed from a checkpoint: their seconds are partial
@@ -115,7 +125,7 @@ def _fmt_s(s: float) -> str:
 
 
 # How a cell that did not complete ended, in the order the progress line counts them.
-OUTCOMES = ("locked", "refused", "failed")
+OUTCOMES = ("locked", "refused", "stopped", "failed")
 
 
 LATEST = object()  # read_state's default: the sweep started last (None is the id of old, id-less lines)
@@ -231,9 +241,131 @@ def _cell(config: DictConfig) -> str:
     return f"{config.hydra.sweep.subdir}"
 
 
+class TreeChanged(SystemExit):
+    """A file that decides what a cell runs changed since the sweep started: the job stops
+    the sweep at once. A SystemExit because Hydra turns a callback's Exception into a
+    warning and a job's Exception into one failed cell; this one must end the sweep (with
+    joblib it also ends the cells running beside it). Its argument is the message."""
+
+
 # The sweep this process launched (set by on_multirun_start in the launching process only):
 # where its progress is recorded and its id, for sweep_report at its end.
 _LAUNCHED: dict[str, Any] = {}
+
+
+def tree_roots(config: DictConfig) -> dict[str, Any]:
+    """What decides what a cell of this sweep runs, as :func:`tree_files` reads it: the
+    project's root (``base``; files are named relative to it), the source files of the
+    project's code a job can import (``code``: :func:`import_closure` of ``erci.train``, the
+    callback and the project's Hydra plugins) and the sweep's primary config directory
+    (``conf``: every YAML file in it, since an added one can change a composition)."""
+    import erci
+
+    base = Path(erci.__file__).resolve().parent.parent
+    # Hydra imports every module under hydra_plugins/ when it looks for plugins
+    entries = ["erci.train", __name__] + [
+        ".".join(f.relative_to(base).with_suffix("").parts) for f in sorted((base / "hydra_plugins").rglob("*.py"))]
+    code = [f.relative_to(base).as_posix() for f in import_closure(base, entries)]
+    conf = [str(Path(str(src.path)).resolve()) for src in config.hydra.runtime.get("config_sources") or []
+            if src.get("provider") == "main" and src.get("schema") == "file"]
+    return {"base": str(base), "code": code, "conf": conf}
+
+
+def _module_file(base: Path, name: str) -> Path | None:
+    path = base.joinpath(*name.split("."))
+    for candidate in (path.with_suffix(".py"), path / "__init__.py"):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def import_closure(base: Path, entries: list[str], packages: tuple[str, ...] = ("erci", "hydra_plugins")) -> list[Path]:
+    """The source files under ``base`` of the modules ``entries`` and of every module of
+    ``packages`` they import, directly or through each other, anywhere in their code
+    (imports inside functions too: train imports the causal module only for ERCI/PERCI).
+    A file outside it matters to a job only through an import that a file in it would
+    have to gain, which is a change of that file."""
+    found: dict[str, Path] = {}
+    todo = list(entries)
+    while todo:
+        name = todo.pop()
+        if name in found or name.split(".")[0] not in packages:
+            continue
+        path = _module_file(base, name)
+        if path is None:  # a name imported from a module, not a module
+            continue
+        found[name] = path
+        parts = name.split(".")
+        todo += [".".join(parts[:i]) for i in range(1, len(parts))]  # its packages' __init__ run first
+        try:
+            tree = ast.parse(path.read_bytes())
+        except (OSError, SyntaxError, ValueError):  # its digest still counts; a job would fail on it anyway
+            continue
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                todo += [alias.name for alias in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+                todo += [node.module, *(f"{node.module}.{alias.name}" for alias in node.names)]
+    return sorted(found.values())
+
+
+def tree_files(roots: dict[str, Any]) -> dict[str, str]:
+    """The sha256 of each file of :func:`tree_roots`, by its name relative to the project's
+    root (absolute for a config directory outside it): contents, not modification times,
+    so a file saved unchanged is no change. A code file that is gone is left out (it
+    counts as removed)."""
+    base = Path(roots["base"])
+    paths = [base / name for name in roots["code"]]
+    for conf in roots["conf"]:
+        paths += sorted(p for p in Path(conf).rglob("*") if p.suffix in (".yaml", ".yml"))
+    out: dict[str, str] = {}
+    for path in paths:
+        try:
+            digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        except OSError:  # removed (or removed while the tree was read)
+            continue
+        out[path.relative_to(base).as_posix() if path.is_relative_to(base) else str(path)] = digest
+    return out
+
+
+def tree_changes(before: dict[str, str], now: dict[str, str]) -> list[str]:
+    """Each file of two :func:`tree_files` digests that differs, e.g. ``conf/buffer/erci.yaml
+    (modified)``, sorted by name."""
+    out = []
+    for name in sorted(set(before) | set(now)):
+        if name not in now:
+            out.append(f"{name} (removed)")
+        elif name not in before:
+            out.append(f"{name} (added)")
+        elif before[name] != now[name]:
+            out.append(f"{name} (modified)")
+    return out
+
+
+def _tree_since_start(path: Path, sweep_id: str | None) -> list[str]:
+    """The files changed since the sweep ``sweep_id`` started ([] for a sweep whose first line
+    holds no digest: one started before sweeps recorded it)."""
+    start = None
+    for ev in _events(path):
+        if ev.get("event") == "sweep" and ev.get("sweep") == sweep_id:
+            start = ev.get("tree")
+    if not isinstance(start, dict) or "files" not in start or "roots" not in start:
+        return []
+    return tree_changes(start["files"], tree_files(start["roots"]))
+
+
+def _names(changes: list[str], most: int = 8) -> str:
+    shown = ", ".join(changes[:most])
+    return shown + (f" and {len(changes) - most} more" if len(changes) > most else "")
+
+
+def tree_message(changes: list[str]) -> str:
+    """What a sweep whose tree changed under it says: which files, and what to do."""
+    return (f"the tree this sweep runs from changed since it started: {_names(changes)}. The sweep stopped, "
+            "since its later cells would compose other configs or import other code than its earlier ones. "
+            "Finish or undo the change, then run the same command again: finished cells are skipped and "
+            "cells cut short resume from their checkpoints (a cell whose config the change altered is "
+            "refused, naming the keys that differ).")
 
 
 def _outcome(exc: object, config: DictConfig) -> tuple[str, str]:
@@ -249,7 +381,8 @@ def _outcome(exc: object, config: DictConfig) -> tuple[str, str]:
 
 
 class SweepProgress(Callback):
-    """Hydra callback: records each job of a multirun and logs the sweep's progress."""
+    """Hydra callback: records each job of a multirun and logs the sweep's progress; a job
+    whose tree changed since the sweep started stops the sweep."""
 
     def _path(self, config: DictConfig) -> Path:
         return Path(str(config.hydra.sweep.dir)) / PROGRESS
@@ -259,8 +392,9 @@ class SweepProgress(Callback):
         total = count_jobs(config)
         sweep_id = f"{socket.gethostname()}-{os.getpid()}-{time.time_ns()}"
         os.environ[SWEEP_ID_VAR] = sweep_id  # before any job exists, so every job inherits it
+        roots = tree_roots(config)
         _append(path, {"event": "sweep", "sweep": sweep_id, "total": total, "parallel": _parallel(config),
-                       "t": time.time()})
+                       "t": time.time(), "tree": {"roots": roots, "files": tree_files(roots)}})
         _LAUNCHED.update(path=path, sweep=sweep_id)
         log.info("sweep: %s cells; progress in %s", "?" if total is None else total, path)
 
@@ -269,6 +403,16 @@ class SweepProgress(Callback):
             return
         path = self._path(config)
         sweep_id, cell = _job_sweep_id(path), _cell(config)
+        changes = _tree_since_start(path, sweep_id)
+        if changes:
+            t = time.time()
+            _append(path, {"event": "start", "sweep": sweep_id, "cell": cell, "t": t})
+            _append(path, {"event": "end", "sweep": sweep_id, "cell": cell, "t": t, "status": "FAILED",
+                           "outcome": "stopped",
+                           "reason": f"not started: {_names(changes, 3)} changed since the sweep started"})
+            message = tree_message(changes)
+            log.error("%s: %s", cell, message)
+            raise TreeChanged(f"error: {message}")
         complete, resumed = _run_state(config)
         _append(path, {"event": "start", "sweep": sweep_id, "cell": cell, "t": time.time(),
                        "complete": complete, "resumed": resumed})
@@ -294,9 +438,9 @@ class SweepProgress(Callback):
 
 def sweep_report() -> str | None:
     """The summary the launching process prints when its sweep ends early or with cells that
-    did not complete: one line per such cell (locked, refused, failed; started but never
-    ended, i.e. killed) and the number never started. None when this process launched no
-    sweep or every cell completed."""
+    did not complete: one line per such cell (locked, refused, failed, stopped; started but
+    never ended, i.e. killed), the number never started, and the files changed since the
+    sweep started. None when this process launched no sweep or every cell completed."""
     if not _LAUNCHED:
         return None
     path, sweep_id = _LAUNCHED["path"], _LAUNCHED["sweep"]
@@ -309,10 +453,18 @@ def sweep_report() -> str | None:
         left = st.total - len(st.started)
         lines.append(f"  {left} cell{'' if left == 1 else 's'} never started (the sweep stopped first)")
     if not lines:
+        # every cell completed, each one after checking the tree at its start
         return None
     completed = sum(1 for s in st.finished.values() if s == "COMPLETED")
     total = "?" if st.total is None else st.total
     out = [f"erci: sweep summary: {completed} of {total} cells completed; these did not:", *lines]
+    changes = _tree_since_start(path, sweep_id)
+    stopped = (st.total is not None and st.total > len(st.started)) or \
+        any(o == "stopped" for o, _ in st.not_completed().values())
+    if changes and stopped:
+        out.append(f"erci: {tree_message(changes)}")
+    elif changes:  # every cell had started, each after checking the tree: their runs are whole
+        out.append(f"erci: note: {_names(changes)} changed while the sweep ran, after its last cell started")
     out.append(f"erci: the sweep's records: {path}")
     return "\n".join(out)
 

@@ -442,7 +442,7 @@ def _refusal(exc: Exception) -> BaseException:
 
 def _end_of_sweep() -> bool:
     """Print the summary of the sweep this process launched if some of its cells did not
-    complete; whether it did."""
+    complete (and the files changed under it, if any); whether it did."""
     from erci.sweep_progress import sweep_report
 
     report = sweep_report()
@@ -455,6 +455,8 @@ def _hydra_main() -> None:
     import hydra
     from hydra.utils import get_original_cwd
     from omegaconf import DictConfig
+
+    from erci.sweep_progress import TreeChanged
 
     @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
     def main(raw: DictConfig) -> None:
@@ -490,6 +492,10 @@ def _hydra_main() -> None:
 
     try:
         main()
+    except TreeChanged:
+        # the job that saw the change said so; the summary names the files once more
+        _end_of_sweep()
+        raise SystemExit(1) from None
     except BaseException:
         _end_of_sweep()
         raise
