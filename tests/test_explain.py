@@ -13,8 +13,13 @@ from erci.explain.report import (
     REFERENCE,
     REFERENCE_EXPLAIN,
     ExplainError,
+    action_names,
     default_out,
+    describe_actions,
     load_records,
+    track_series,
+    weight_shares,
+    weight_strength,
     write_report,
 )
 from erci.explain.tracks import track_tscfs
@@ -39,10 +44,22 @@ def test_report_for_an_erci_run(erci_run, tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "causal analyses" in proc.stdout and "report:" in proc.stdout
     md = (tmp_path / "explain.md").read_text()
-    assert "## Every refresh" in md and "### Refresh 0" in md and "### Refresh 1" in md
-    for fig in ("strengths.png", "timings.png"):
+    assert "How to read this page" in md and "## Refresh 0:" in md and "## Refresh 1:" in md
+    records, _ = load_records(erci_run)
+    figs = ["strengths.png", "timings.png"]
+    for r in records:
+        if r["fallback"] is None:  # every complete refresh draws its PAG beside its DAG
+            figs.append(f"refresh_{r['refresh']}_graphs.png")
+            assert f"](refresh_{r['refresh']}_graphs.png)" in md
+        else:
+            assert not (tmp_path / f"refresh_{r['refresh']}_graphs.png").exists()
+    assert len(figs) > 2, "the fixture run should have a complete refresh"
+    for fig in figs:
         data = (tmp_path / fig).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
+    # each TSCF row says what the agent does in it (Reacher's torques), for how long, how often
+    rows = [line for line in md.splitlines() if line.startswith("| F")]
+    assert rows and all("shoulder torque" in row and "elbow torque" in row and " steps" in row for row in rows)
 
 
 def test_report_of_a_users_run_goes_beside_it(erci_run, tmp_path):
@@ -52,7 +69,7 @@ def test_report_of_a_users_run_goes_beside_it(erci_run, tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert f"report: {copy / 'explain' / 'explain.md'}" in proc.stdout
     assert "committed reference" not in proc.stdout
-    assert "### Refresh 0" in (copy / "explain" / "explain.md").read_text()
+    assert "## Refresh 0:" in (copy / "explain" / "explain.md").read_text()
 
 
 def _files(root):
@@ -72,7 +89,17 @@ def test_report_of_a_reference_run_leaves_the_reference_unchanged():
         assert _files(run) == before and not (run / "explain").exists()
         assert "report: results/explain/raw/quick/reacher/td3-erci/seed_0/explain.md" in proc.stdout
         assert "committed reference results/reference, which stays unchanged" in proc.stdout
-        assert "### Refresh 0" in (out / "explain.md").read_text()
+        md = (out / "explain.md").read_text()
+        assert "## Refresh 0:" in md and "TD3-ERCI on Reacher-v5" in md
+        records, config = load_records(run)
+        for r in records:
+            if r["fallback"] is None:
+                assert (out / f"refresh_{r['refresh']}_graphs.png").stat().st_size > 20_000
+                # the table's z is the record's weight strength, as the weights use it
+                for name, z in r["weight_strength"].items():
+                    row = next(line for line in md.split(f"## Refresh {r['refresh']}:")[1].splitlines()
+                               if line.startswith(f"| {name} |"))
+                    assert f"| {z:+.2f} |".replace("-", "−") in row
     finally:
         if made is not None and made.is_relative_to(REFERENCE_EXPLAIN.parent):
             shutil.rmtree(made, ignore_errors=True)
@@ -131,7 +158,7 @@ def test_unreadable_config_is_named_and_the_report_still_written(erci_run, tmp_p
     proc = _explain(str(copy), "--out", str(tmp_path / "out"))
     assert proc.returncode == 0, proc.stderr
     assert f"{copy / 'config.yaml'}: unreadable" in proc.stderr
-    assert "### Refresh 0" in (tmp_path / "out" / "explain.md").read_text()
+    assert "## Refresh 0:" in (tmp_path / "out" / "explain.md").read_text()
 
 
 def _rec(refresh: int, cents: dict[str, np.ndarray]) -> dict:
@@ -153,3 +180,42 @@ def test_tscfs_are_tracked_across_refreshes_by_centroid():
     assert tracks[1] == {"F1": 1, "F2": 0}
     assert tracks[2] == {}
     assert tracks[3] == {"F1": 0, "F2": 2, "F3": 1}
+
+
+def _tscf(name: str, centroid: np.ndarray, n_segments: int = 4, length: float = 10.0) -> dict:
+    return {"name": name, "n_segments": n_segments, "mean_length": length, "presence_rate": 0.5,
+            "mean_first_position": 0.1, "centroid": centroid.tolist()}
+
+
+def test_weights_and_the_strength_plot_use_z_not_tau():
+    # a placebo-like record: tau favours F1, the weight strengths (what the sampler uses) F2
+    flat = np.zeros((6, 2))
+    rec = {"refresh": 0, "fallback": None, "tscfs": [_tscf("F1", flat), _tscf("F2", flat + 1.0)],
+           "tscf_strength": {"F1": 10.0, "F2": 0.0}, "outcome_sd": 5.0,
+           "weight_strength": {"F1": 0.0, "F2": -2.0}}
+    shares = weight_shares(rec, temperature=1.0, signed=False)
+    assert shares["F2"] == pytest.approx(np.exp(2) / (1 + np.exp(2)))  # |z| = 2 against 0
+    assert weight_shares(rec, temperature=1.0, signed=True)["F2"] == pytest.approx(np.exp(-2) / (1 + np.exp(-2)))
+    series = track_series([rec], {}, 1.0, False)
+    assert sorted(float(tr["z"][0]) for tr in series) == [-2.0, 0.0]
+    # a record from before weight_strength was kept: z = tau / sd(R)
+    old = {k: v for k, v in rec.items() if k != "weight_strength"}
+    assert weight_strength(old) == {"F1": 2.0, "F2": 0.0}
+
+
+def test_a_tscf_is_described_by_its_centroid_in_the_runs_action_names():
+    reacher = {"env": {"id": "Reacher-v5"}}
+    rising = np.stack([np.full(9, 1.3), np.linspace(-1.0, 1.0, 9)], axis=1)
+    text = describe_actions(_tscf("F1", rising), action_names(reacher, 2))
+    assert text.startswith("shoulder torque high (+1.3 sd)") and "elbow torque near the mean (+0.0 sd, rising)" in text
+    highway = {"env": {"id": "highway-v0", "highway_config": {"action": {
+        "type": "ContinuousAction", "longitudinal": True, "lateral": True}}}}
+    assert [n for n, _ in action_names(highway, 2)] == ["acceleration", "steering"]
+    racetrack = {"env": {"highway_config": {"action": {"type": "ContinuousAction", "longitudinal": False}}}}
+    assert [n for n, _ in action_names(racetrack, 1)] == ["steering"]
+    # an unknown environment, or a count that does not fit, is numbered
+    assert [n for n, _ in action_names(reacher, 3)] == ["action 1", "action 2", "action 3"]
+    low = np.full((5, 17), 0.1)
+    low[:, 6] = -2.0
+    many = describe_actions(_tscf("F2", low), action_names({"env": {"id": "Humanoid-v5"}}, 17), most=2)
+    assert many.startswith("right_knee torque low (−2.0 sd)") and "15 other dimensions nearer the mean" in many

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import collections
+import json
 
 import numpy as np
 import pytest
@@ -10,7 +11,7 @@ from PIL import Image
 
 from erci.explain.figures import label_spot, segment_distance
 from erci.explain.overtaking import analyse, generate
-from erci.explain.overtaking_report import graph_nodes, write_study
+from erci.explain.overtaking_report import draw_graphs, graph_nodes, write_study
 
 
 @pytest.fixture(scope="module")
@@ -46,6 +47,22 @@ def test_small_set_analysis_and_figures(instances, tmp_path):
         assert (tmp_path / f"{name}.pdf").stat().st_size > 5_000
     text = (tmp_path / "explanation.md").read_text()
     assert "| TSCF |" in text and "the outcome most" in text
+    # the readings Figure 4b names the TSCFs by come from the instances' actions and are
+    # saved with the record, so the figure can be redrawn from analysis.json alone
+    names = [t["name"] for t in rec["tscfs"]]
+    assert sorted(rec["readings"]) == sorted(names)
+    for name in names:
+        reading = rec["readings"][name]
+        assert reading.split(", ")[0] in ("keep lane", "move left", "move right")
+        assert f"| {name} | {reading} |" in text
+    saved = json.loads((tmp_path / "analysis.json").read_text())
+    assert saved["readings"] == rec["readings"]
+    again = tmp_path / "again"
+    draw_graphs(saved, again)
+    without = tmp_path / "without"
+    draw_graphs({k: v for k, v in saved.items() if k != "readings"}, without)
+    assert (again / "figure4b_pag_dag.png").read_bytes() == (tmp_path / "figure4b_pag_dag.png").read_bytes()
+    assert (without / "figure4b_pag_dag.png").read_bytes() != (again / "figure4b_pag_dag.png").read_bytes()
 
 
 def test_figure4b_draws_the_factor_without_edges():

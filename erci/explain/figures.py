@@ -23,17 +23,28 @@ SHORT_RULES = {
     "--o: tail at the cause": "--o",
 }
 TSCF_COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf"]
+# after those, dark enough for a node's white name (matplotlib's tab20b / tab20c darkest shades)
+MORE_TSCF_COLORS = ["#393b79", "#637939", "#8c6d31", "#843c39", "#7b4173", "#3182bd", "#e6550d", "#31a354",
+                    "#756bb1", "#636363"]
+
+
+def tscf_color(i: int) -> str:
+    """The colour of the i-th TSCF (or track), cycling after the 18 distinct ones."""
+    colors = TSCF_COLORS + MORE_TSCF_COLORS
+    return colors[i % len(colors)]
 NODE_R = 0.09
 
 
 def layout(names: list[str], outcome: str) -> dict[str, np.ndarray]:
-    """TSCFs on an arc in temporal order, the outcome below its centre."""
+    """TSCFs on an arc in temporal order, the outcome below its centre; more than four
+    factors get a taller arc, so that neighbours and the edges between them stay apart."""
     factors = [n for n in names if n != outcome]
     k = len(factors)
+    width, height, base, first, span = (1.0, 0.55, 0.35, 0.9, 0.8) if k <= 4 else (1.2, 0.85, 0.1, 0.95, 0.9)
     pos = {}
     for i, n in enumerate(factors):
-        ang = math.pi * (0.9 - 0.8 * i / max(k - 1, 1))
-        pos[n] = np.array([math.cos(ang), 0.55 * math.sin(ang) + 0.35])
+        ang = math.pi * (first - span * i / max(k - 1, 1))
+        pos[n] = np.array([width * math.cos(ang), height * math.sin(ang) + base])
     pos[outcome] = np.array([0.0, -0.45])
     return pos
 
@@ -55,7 +66,10 @@ def _mark(ax, tip: np.ndarray, u: np.ndarray, mark: str) -> None:  # noqa: ANN00
 
 
 def draw_pag(ax, pag: list[dict], names: list[str], outcome: str, title: str, colors: dict[str, str],  # noqa: ANN001
-             notes: dict[str, str] | None = None) -> None:
+             notes: dict[str, str] | None = None, readings: dict[str, str] | None = None) -> None:
+    """A PAG over ``names`` (the outcome below the factors) with its endpoint marks;
+    ``notes`` are written under a node, ``readings`` (what a factor's actions do) beside
+    it, outside the arc."""
     pos = layout(names, outcome)
     for e in pag:
         pa, pb = pos[e["a"]], pos[e["b"]]
@@ -68,7 +82,8 @@ def draw_pag(ax, pag: list[dict], names: list[str], outcome: str, title: str, co
     for n, p in pos.items():
         _node(ax, p, n, colors.get(n, "#444444"))
     _notes(ax, pos, notes)
-    _finish(ax, title)
+    _readings(ax, pos, readings, colors)
+    _finish(ax, title, wide=bool(readings), reach=max(abs(float(p[0])) for p in pos.values()))
     ax.text(0, -0.78, "marks: o circle (undetermined), > arrowhead, plain end = tail; dashed = <-> (latent)",
             ha="center", fontsize=7.5, color="#333333")
 
@@ -99,8 +114,11 @@ def label_spot(a: np.ndarray, b: np.ndarray, others: list[tuple[np.ndarray, np.n
     return best
 
 
-def draw_dag(ax, dag: list[dict], names: list[str], outcome: str, title: str, colors: dict[str, str],
-             show_rules: bool = False, notes: dict[str, str] | None = None) -> None:  # noqa: ANN001
+def draw_dag(ax, dag: list[dict], names: list[str], outcome: str, title: str, colors: dict[str, str],  # noqa: ANN001
+             show_rules: bool = False, notes: dict[str, str] | None = None,
+             readings: dict[str, str] | None = None) -> None:
+    """A resolved DAG over ``names`` with each edge's strength (and, ``show_rules``, the
+    rule that resolved it); ``notes`` and ``readings`` as in draw_pag."""
     pos = layout(names, outcome)
     ends = []
     for e in dag:
@@ -122,7 +140,26 @@ def draw_dag(ax, dag: list[dict], names: list[str], outcome: str, title: str, co
     for n, p in pos.items():
         _node(ax, p, n, colors.get(n, "#444444"))
     _notes(ax, pos, notes)
-    _finish(ax, title)
+    _readings(ax, pos, readings, colors)
+    _finish(ax, title, wide=bool(readings), reach=max(abs(float(p[0])) for p in pos.values()))
+
+
+def _readings(ax, pos: dict[str, np.ndarray], readings: dict[str, str] | None,  # noqa: ANN001
+              colors: dict[str, str]) -> None:
+    """Each factor's reading beside its node, on the side away from the arc's centre,
+    where no edge runs (edges go inwards, to the outcome and the other factors)."""
+    centre = np.array([0.0, 0.35 if len(pos) <= 5 else 0.1])  # the arc's centre, as layout() has it
+    size = 8.5 if len(pos) <= 5 else 7.0  # more factors sit closer on the arc
+    for n, text in (readings or {}).items():
+        if n not in pos:
+            continue
+        d = pos[n] - centre
+        d = d / (np.linalg.norm(d) or 1.0)
+        spot = pos[n] + (NODE_R + 0.03) * d
+        ha = "right" if d[0] < -0.35 else "left" if d[0] > 0.35 else "center"
+        va = "bottom" if d[1] > 0.35 else "top" if d[1] < -0.35 else "center"
+        ax.text(spot[0], spot[1], text.replace(", ", ",\n"), ha=ha, va=va, fontsize=size, color=colors.get(n, "#222222"),
+                fontweight="bold", linespacing=1.1, zorder=4)
 
 
 def _notes(ax, pos: dict[str, np.ndarray], notes: dict[str, str] | None) -> None:  # noqa: ANN001
@@ -134,9 +171,12 @@ def _notes(ax, pos: dict[str, np.ndarray], notes: dict[str, str] | None) -> None
                     style="italic", zorder=4)
 
 
-def _finish(ax, title: str) -> None:  # noqa: ANN001
-    ax.set_xlim(-1.25, 1.25)
-    ax.set_ylim(-0.85, 1.05)
+def _finish(ax, title: str, wide: bool = False, reach: float = 1.0) -> None:  # noqa: ANN001
+    """Limits (``wide``: room for the readings beside the nodes; ``reach``: the farthest
+    node from the centre line), no axes, the title."""
+    half = reach + (0.6 if wide else 0.25)
+    ax.set_xlim(-half, half)
+    ax.set_ylim(-0.85, 1.2 if wide else 1.05)
     ax.set_aspect("equal")
     ax.axis("off")
     ax.set_title(title, fontsize=11)

@@ -91,6 +91,8 @@ def write_study(inst: list[Instance], out: Path, seed: int = 0) -> dict:
     fig.tight_layout()
     _save(fig, out, "figure4a_trajectory")
 
+    # the readings go into analysis.json, so Figures 3 and 4b can be redrawn from it alone
+    rec = {**rec, "readings": desc}
     draw_graphs(rec, out)
 
     text = explanation(rec, desc, phases, kinds)
@@ -109,30 +111,35 @@ def graph_nodes(rec: dict, outcome: str = "R") -> tuple[list[str], dict[str, str
     return names + [outcome], notes
 
 
-def draw_graphs(rec: dict, out: Path) -> None:
+def draw_graphs(rec: dict, out: Path, readings: dict[str, str] | None = None) -> None:
     """Figures 4b (PAG beside the resolved DAG with strengths) and 3 (the resolution rules)
-    from an analysis record; usable on a saved ``analysis.json`` without rerunning anything."""
+    from an analysis record; usable on a saved ``analysis.json`` without rerunning anything.
+    Each TSCF is named by its reading (describe(): what its actions do), from ``readings``
+    or the record's own "readings" (write_study saves them there); without either the
+    nodes carry their names only."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     variables, notes = graph_nodes(rec)
+    readings = readings if readings is not None else rec.get("readings")
     colors = {n: TSCF_COLORS[i % len(TSCF_COLORS)] for i, n in enumerate(variables[:-1])}
     colors["R"] = "#333333"
     out.mkdir(parents=True, exist_ok=True)
     fig, axes = plt.subplots(1, 2, figsize=(13, 5.2))
     draw_pag(axes[0], rec["pag"], variables, "R", "(b) PAG (GFCI) over the TSCFs and the outcome R", colors,
-             notes)
+             notes, readings)
     draw_dag(axes[1], rec["dag"], variables, "R", "resolved DAG with edge strengths (direct effects)", colors,
-             notes=notes)
+             notes=notes, readings=readings)
     fig.tight_layout()
     _save(fig, out, "figure4b_pag_dag")
 
     fig, axes = plt.subplots(1, 2, figsize=(13, 5.2))
-    draw_pag(axes[0], rec["pag"], variables, "R", "PAG with uncertain edges (o->, o-o, <->)", colors, notes)
+    draw_pag(axes[0], rec["pag"], variables, "R", "PAG with uncertain edges (o->, o-o, <->)", colors, notes,
+             readings)
     draw_dag(axes[1], rec["dag"], variables, "R", "DAG after the resolution rules (rule per edge)", colors,
-             show_rules=True, notes=notes)
+             show_rules=True, notes=notes, readings=readings)
     fig.tight_layout()
     _save(fig, out, "figure3_resolution")
 

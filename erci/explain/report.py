@@ -3,10 +3,15 @@
     python -m erci.explain RUN_DIR [--out DIR]
 
 Reads ``RUN_DIR/causal_records.jsonl`` (one record per refresh of an ERCI/PERCI run) and
-writes ``DIR/explain.md`` with figures: the causal strength of each TSCF over training,
-the share of the causal replay weight each TSCF received at each refresh, the PAG and
-resolved DAG of every refresh, and the time spent per stage. A plain-text summary is
-printed, then where the report went. Reads files only; imports no torch.
+writes ``DIR/explain.md``, a page that says per refresh what the agent does in each
+time-series causal factor (TSCF: its centroid in action space, how long it lasts, in
+which share of the episodes it occurs), which factors raise or lower the return and
+through which paths, and how much of the replay weight each received, with figures:
+``strengths.png`` (the weight strength z of each TSCF over the refreshes, the value the
+replay weights are computed from, and each TSCF's share of the causal replay weight),
+``refresh_<k>_graphs.png`` (the PAG beside the resolved DAG of every complete refresh)
+and ``timings.png`` (the time per stage). A plain-text summary is printed, then where the
+report went. Reads files only; imports no torch.
 
 Without --out, DIR is RUN_DIR/explain for your own runs, and for a run of the committed
 reference (results/reference/...) results/explain/<its path under results/reference>
@@ -23,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from erci.analysis.runs import recorded_config
+from erci.analysis.runs import model_name, parse_run_dir, recorded_config, recorded_env_id
 from erci.explain.tracks import track_tscfs
 
 RECORDS = "causal_records.jsonl"
@@ -32,6 +37,23 @@ RECORDS = "causal_records.jsonl"
 ROOT = Path(__file__).resolve().parents[2]
 REFERENCE = ROOT / "results" / "reference"
 REFERENCE_EXPLAIN = ROOT / "results" / "explain"
+# What each action dimension of the environments the project ships drives (long, short):
+# the MuJoCo models' actuators in their XML order (gymnasium's reacher.xml: joint0 at the
+# base, joint1 between the links; humanoid.xml: 17 motors), Pendulum-v1's one torque.
+# highway-env's ContinuousAction is read from the recorded config (action_names).
+ACTION_NAMES: dict[str, list[tuple[str, str]]] = {
+    "Reacher-v5": [("shoulder torque", "shoulder"), ("elbow torque", "elbow")],
+    "Pendulum-v1": [("torque", "torque")],
+    "Humanoid-v5": [(f"{j} torque", j) for j in (
+        "abdomen_y", "abdomen_z", "abdomen_x", "right_hip_x", "right_hip_z", "right_hip_y", "right_knee",
+        "left_hip_x", "left_hip_z", "left_hip_y", "left_knee", "right_shoulder1", "right_shoulder2",
+        "right_elbow", "left_shoulder1", "left_shoulder2", "left_elbow")],
+}
+ACTION_NOTES = {"Reacher-v5": "the shoulder is joint0, at the arm's base; the elbow joint1, between its links"}
+# A centroid dimension whose mean lies this many standard deviations from the refresh's
+# mean action reads as high / low, and one whose last third differs from its first by as
+# much reads as rising / falling.
+LEVEL_SD = 0.5
 
 
 class ExplainError(RuntimeError):
@@ -39,6 +61,8 @@ class ExplainError(RuntimeError):
 
 
 def load_records(run_dir: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """The run's causal records (one per refresh, in order) and its recorded config;
+    ExplainError names what is missing or corrupt."""
     run_dir = Path(run_dir)
     if not run_dir.is_dir() or not (run_dir / "episodes.csv").exists():
         raise ExplainError(f"{run_dir} is not a run directory (no episodes.csv)")
@@ -64,21 +88,165 @@ def load_records(run_dir: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     return records, config
 
 
-def weight_shares(rec: dict[str, Any], temperature: float, signed: bool) -> dict[str, float]:
-    """Share of the causal replay weight (softmax(tau / T) over transitions) per TSCF,
-    among the transitions this refresh analysed."""
-    tscfs = rec.get("tscfs") or []
+# ----------------------------------------------------------------- what a TSCF is
+
+
+def action_names(config: dict[str, Any], dims: int) -> list[tuple[str, str]]:
+    """(long, short) names of the ``dims`` action dimensions of the run's environment:
+    highway-env's ContinuousAction from the recorded action config (acceleration if
+    longitudinal, steering if lateral), the shipped MuJoCo / classic-control ones from
+    ACTION_NAMES; ``action 1``, ``a1``, ... where neither says (or the count differs)."""
+    env = config.get("env") if isinstance(config.get("env"), dict) else {}
+    action = ((env.get("highway_config") or {}).get("action") or {}) if env else {}
+    names: list[tuple[str, str]] = []
+    if action.get("type") == "ContinuousAction":
+        names = ([("acceleration", "accel.")] if action.get("longitudinal", True) else []) + \
+                ([("steering", "steer")] if action.get("lateral", True) else [])
+    else:
+        names = ACTION_NAMES.get(recorded_env_id(config) or "", [])
+    if len(names) != dims:
+        names = [(f"action {k + 1}", f"a{k + 1}") for k in range(dims)]
+    return names
+
+
+def _centroid(t: dict[str, Any]) -> np.ndarray | None:
+    """A TSCF's centroid as (steps, action dims), NaN rows dropped; None without one."""
+    c = t.get("centroid")
+    if c is None:
+        return None
+    c = np.asarray(c, dtype=float)
+    c = c.reshape(len(c), -1)
+    c = c[np.isfinite(c).all(axis=1)]
+    return c if len(c) else None
+
+
+def centroid_levels(centroid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per action dimension of a centroid (in standard deviations of the refresh's
+    actions): its mean over the centroid's steps, and its change from the first third of
+    the steps to the last."""
+    c = np.asarray(centroid, dtype=float)
+    third = max(1, len(c) // 3)
+    # rounded as the page prints them, so that a word and its number always agree
+    return np.round(c.mean(axis=0), 1), np.round(c[-third:].mean(axis=0) - c[:third].mean(axis=0), 1)
+
+
+def _sd(v: float) -> str:
+    return f"{v:+.1f} sd".replace("-", "−")
+
+
+def describe_actions(t: dict[str, Any], names: list[tuple[str, str]], most: int = 4) -> str:
+    """What the agent does in a TSCF, from its centroid: per action dimension whether it
+    is high, low or near the refresh's mean action (LEVEL_SD) and whether it rises or
+    falls over the segment. With more than ``most`` dimensions only the ``most`` farthest
+    from the mean are named."""
+    c = _centroid(t)
+    if c is None:
+        return "no centroid recorded"
+    level, change = centroid_levels(c)
+    order = np.argsort(-np.abs(level), kind="stable")[:most] if len(level) > most else range(len(level))
+    parts = []
+    for k in order:
+        word = "high" if level[k] >= LEVEL_SD else "low" if level[k] <= -LEVEL_SD else "near the mean"
+        trend = ", rising" if change[k] >= LEVEL_SD else ", falling" if change[k] <= -LEVEL_SD else ""
+        parts.append(f"{names[k][0]} {word} ({_sd(level[k])}{trend})")
+    rest = len(level) - len(parts)
+    return "; ".join(parts) + (f"; {rest} other dimensions nearer the mean" if rest > 0 else "")
+
+
+def short_reading(t: dict[str, Any], names: list[tuple[str, str]], most: int = 2) -> str:
+    """A TSCF's centroid in a few words for a graph's node: each action dimension's level
+    (in sd, e.g. ``shoulder +1.3, elbow −0.9``), or with more than ``most`` dimensions the
+    ``most`` farthest from the mean."""
+    c = _centroid(t)
+    if c is None:
+        return ""
+    level, _ = centroid_levels(c)
+    # the dimensions in their own order when all are shown, else the farthest first
+    order = range(len(level)) if len(level) <= most else np.argsort(-np.abs(level), kind="stable")[:most]
+    return ", ".join(f"{names[k][1]} {level[k]:+.1f}".replace("-", "−") for k in order)
+
+
+def weight_strength(rec: dict[str, Any]) -> dict[str, float]:
+    """The per-TSCF strength the replay weights were computed from (the record's
+    ``weight_strength``: z = tau / sd(R), the placebo's deranged or the flat control's
+    zeros); for a record written before it was kept, tau over the refresh's return sd
+    (``outcome_sd``) or tau itself."""
+    if rec.get("weight_strength") is not None:
+        return {k: float(v) for k, v in rec["weight_strength"].items()}
     tau = rec.get("tscf_strength") or {}
-    if not tscfs or not tau:
+    sd = rec.get("outcome_sd")
+    return {k: float(v) / sd if sd else float(v) for k, v in tau.items()}
+
+
+def weight_shares(rec: dict[str, Any], temperature: float, signed: bool) -> dict[str, float]:
+    """Share of the causal replay weight per TSCF among the transitions this refresh
+    analysed: a transition of TSCF F weighs exp(z_F / T) (|z_F| unless signed), as the
+    sampler's softmax over slots gives it, times the transitions in F."""
+    tscfs = rec.get("tscfs") or []
+    z = weight_strength(rec)
+    if not tscfs or not z:
         return {}
     counts = np.array([t["n_segments"] * t["mean_length"] for t in tscfs])
-    t = np.array([tau[s["name"]] for s in tscfs], dtype=float)
-    t = t if signed else np.abs(t)
-    w = counts * np.exp((t - t.max()) / temperature)
-    return {s["name"]: float(v) for s, v in zip(tscfs, w / w.sum(), strict=True)}
+    s = np.array([z.get(t["name"], 0.0) for t in tscfs], dtype=float)
+    s = s if signed else np.abs(s)
+    w = counts * np.exp((s - s.max()) / temperature)
+    return {t["name"]: float(v) for t, v in zip(tscfs, w / w.sum(), strict=True)}
+
+
+def transition_shares(rec: dict[str, Any]) -> dict[str, float]:
+    """Share of the refresh's analysed transitions that belong to each TSCF."""
+    tscfs = rec.get("tscfs") or []
+    counts = np.array([t["n_segments"] * t["mean_length"] for t in tscfs], dtype=float)
+    if not tscfs or counts.sum() <= 0:
+        return {}
+    return {t["name"]: float(v) for t, v in zip(tscfs, counts / counts.sum(), strict=True)}
+
+
+def _episode_length(rec: dict[str, Any]) -> float | None:
+    n = rec.get("n_episodes")
+    return rec["n_transitions"] / n if n and rec.get("n_transitions") else None
+
+
+def _num(v: float, digits: int = 2) -> str:
+    return f"{v:+.{digits}f}".replace("-", "−")
+
+
+def _pct(v: float) -> str:
+    """A share as a whole percentage; one above 0 that rounds to 0 as ``<1%``."""
+    return "<1%" if 0 < v < 0.005 else f"{v:.0%}"
+
+
+def _paths(rec: dict[str, Any], name: str) -> str:
+    """The directed paths from ``name`` to R the record keeps, with their strengths."""
+    paths = (rec.get("paths") or {}).get(name, [])
+    n_all = (rec.get("n_paths") or {}).get(name, len(paths))
+    listed = "; ".join(" → ".join(p["path"]) + f" ({_num(p['strength'])})" for p in paths)
+    if n_all > len(paths):
+        return f"{n_all} directed paths, the strongest kept: {listed}"
+    return f"path{'s' if len(paths) > 1 else ''} {listed}" if paths else "no path kept"
+
+
+def factor_notes(rec: dict[str, Any]) -> dict[str, str]:
+    """Why a TSCF has no place in the refresh's graph: left out (present in every episode
+    or in none, or too rarely: no information), or a copy / complement of another."""
+    out = {}
+    rates = {t["name"]: t.get("presence_rate", np.nan) for t in rec.get("tscfs") or []}
+    for name in rec.get("excluded_tscfs") or []:
+        r = rates.get(name, np.nan)
+        out[name] = ("in every episode:\nno information" if r >= 1 else "in no episode" if r <= 0
+                     else "too rare or too common:\nno strength")
+    for name, (other, sign) in (rec.get("aliased_tscfs") or {}).items():
+        out[name] = f"{'copy' if sign > 0 else 'complement' if sign < 0 else 'alias'} of {other}"
+    return out
+
+
+# ----------------------------------------------------------------- text
 
 
 def summary_text(records: list[dict[str, Any]], config: dict[str, Any]) -> str:
+    """The plain-text summary the CLI prints: how many analyses completed, every
+    fallback, and for the latest complete one its graphs and the factor that moves the
+    return most, described by what the agent does in it."""
     ok = [r for r in records if r["fallback"] is None]
     lines = [f"{len(records)} causal analyses, {len(ok)} complete, {len(records) - len(ok)} fell back."]
     for r in records:
@@ -87,6 +255,7 @@ def summary_text(records: list[dict[str, Any]], config: dict[str, Any]) -> str:
     if ok:
         last = ok[-1]
         tau = last.get("tscf_strength", {})
+        z = weight_strength(last)
         lines.append(f"Latest complete analysis (refresh {last['refresh']}, {last['n_episodes']} episodes, "
                      f"{last.get('segments_per_episode', 0):.1f} segments per episode):")
         for e in last.get("pag", []):
@@ -96,16 +265,13 @@ def summary_text(records: list[dict[str, Any]], config: dict[str, Any]) -> str:
         nonzero = {k: v for k, v in tau.items() if v}
         if nonzero:
             top = max(nonzero, key=lambda k: abs(nonzero[k]))
-            paths = last.get("paths", {}).get(top, [])
-            # the record keeps the strongest paths only; tau is the sum over all n_paths
-            n_all = last.get("n_paths", {}).get(top, len(paths))
-            listed = "; ".join(" -> ".join(p["path"]) + f" ({p['strength']:+.3f})" for p in paths)
-            via = (f"{n_all} directed path(s): {listed}" if n_all <= len(paths)
-                   else f"{n_all} directed paths, of which the record keeps {len(paths)} (the strongest, "
-                        f"and the direct edge): {listed}")
+            tscf = next((t for t in last.get("tscfs", []) if t["name"] == top), {})
+            c = _centroid(tscf) if tscf else None
+            names = action_names(config, c.shape[1] if c is not None else 1)
             direction = "raises" if nonzero[top] > 0 else "lowers"
-            lines.append(f"  {top} {direction} the return most: tau({top} -> R) = {nonzero[top]:+.3f}, "
-                         f"the sum over {via}")
+            lines.append(f"  {top} ({describe_actions(tscf, names) if tscf else '?'}) {direction} the return most: "
+                         f"tau({top} -> R) = {nonzero[top]:+.3f} (return units), weight strength z = "
+                         f"{z.get(top, 0.0):+.3f}, the sum over its {_paths(last, top)}")
         else:
             lines.append("  No TSCF has a directed path to the return: all transitions keep equal weight.")
         for lat in last.get("latent", []):
@@ -113,7 +279,176 @@ def summary_text(records: list[dict[str, Any]], config: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def _figures(records: list[dict[str, Any]], out: Path, temperature: float, signed: bool) -> list[str]:
+def _intro(records: list[dict[str, Any]], config: dict[str, Any], run_dir: Path) -> list[str]:
+    """The page's opening: what ran, and how to read what follows."""
+    buffer = config.get("buffer", {}) if isinstance(config.get("buffer"), dict) else {}
+    algo = (config.get("algo") or {}).get("name", "?") if isinstance(config.get("algo"), dict) else "?"
+    try:  # the run directory's <algo>-<buffer> names the controls (a flat run's config says erci)
+        ids = parse_run_dir(Path(run_dir).resolve())
+        model = model_name(str(ids["algo"]), str(ids["buffer"]))
+    except ValueError:
+        try:
+            model = model_name(str(algo), str(buffer.get("name", "?")))
+        except ValueError:
+            model = f"{str(algo).upper()} with {buffer.get('name', '?')} replay"
+    env_id = recorded_env_id(config) or "?"
+    temperature = float(buffer.get("temperature", 1.0))
+    signed = bool(buffer.get("signed_strength", False))
+    source = next((r.get("strength_source") for r in records if r.get("strength_source")), "causal")
+    ok = [r for r in records if r["fallback"] is None]
+    control = {"shuffled": " **This is the placebo control**: each TSCF's weight strength is another TSCF's "
+                           "(a derangement per refresh), so the table's z is not its own τ / sd(R).",
+               "zero": " **This is the flat control**: every weight strength is 0, so the weights stay equal "
+                       "whatever τ says."}.get(str(source), "")
+    sign = ("z itself (buffer.signed_strength=true): a factor that raises the return is replayed more, one "
+            "that lowers it less" if signed else
+            "|z| (buffer.signed_strength=false): a factor that lowers the return is replayed more, as one "
+            "that raises it by as much")
+    return [
+        f"# Why `{run_dir}` weighted what it weighted", "",
+        f"{model} on {env_id}: {len(records)} causal refreshes, "
+        f"{len(ok)} complete, {len(records) - len(ok)} fell back.{control}", "",
+        f"Action dimensions: {_dimensions(records, config)}.", "",
+        "**How to read this page.** At each refresh the causal module takes the episodes in the temporary "
+        "buffer, cuts each episode's actions into segments (TICC) and groups similar segments into "
+        "time-series causal factors, TSCFs (DTW k-means). F1, F2, ... are numbered within a refresh by when "
+        "they first occur in an episode, so F2 in one refresh need not be F2 in the next; the figures follow "
+        "a factor across refreshes by its centroid (a *track*). A TSCF is described here by its **centroid**: "
+        "the typical action sequence of its segments, per action dimension in standard deviations (sd) of "
+        "the actions that refresh analysed, so *high* / *low* mean above / below the refresh's mean action by "
+        f"at least {LEVEL_SD} sd. GFCI then learns a PAG over the TSCFs' presence in an episode and the "
+        "episode's return R, the PAG is resolved into a DAG, and τ(F → R), the total effect of F on R along "
+        "the DAG's directed paths, is in return units: episodes with F score τ more, other factors as the "
+        "DAG has them. The replay weights use the **weight strength** z = τ / sd(R) of the refresh: each "
+        f"transition of F gets weight ∝ exp(s / T), T = {temperature:g}, with s = {sign}. A TSCF with no "
+        "directed path to R has z = 0. These weights draw the causal share μ of each batch (μ = η at the first "
+        "episode, falling to 0 at the last); the rest is drawn "
+        + ("by PER's TD priorities." if str(buffer.get("name", "")).startswith("perci") else "uniformly."), ""]
+
+
+def _dimensions(records: list[dict[str, Any]], config: dict[str, Any]) -> str:
+    """The run's action dimensions as the page names them, with what each drives."""
+    dims = next((c.shape[1] for r in records for c in map(_centroid, r.get("tscfs") or []) if c is not None), 0)
+    if not dims:
+        return "none recorded"
+    names = action_names(config, dims)
+    note = ACTION_NOTES.get(recorded_env_id(config) or "") if names != action_names({}, dims) else None
+    return ", ".join(long for long, _ in names) + (f" ({note})" if note else "")
+
+
+def _refresh_section(rec: dict[str, Any], config: dict[str, Any], temperature: float, signed: bool,
+                     figure: str | None) -> list[str]:
+    """One refresh: its TSCFs described by what the agent does, their effects and weights,
+    the PAG and DAG (as a figure and as lists), and the time it took."""
+    first, last = rec["episode_ids"]
+    md = [f"## Refresh {rec['refresh']}: episodes {first}–{last}", ""]
+    if rec["fallback"] is not None:
+        return md + [f"The analysis fell back: {rec['fallback']}. The transitions it covered keep the weights "
+                     "they had (those never weighted, the mean weight).", ""]
+    length = _episode_length(rec)
+    sd = rec.get("outcome_sd")
+    md += [f"{rec['n_episodes']} episodes, {rec['n_transitions']} transitions"
+           + (f" (an episode lasts {length:.0f} steps on average)" if length else "")
+           + f", {rec.get('segments_per_episode', 0):.1f} segments per episode"
+           + (f"; the return's sd over these episodes is {sd:.3g}." if sd else "."), ""]
+    tscfs = rec.get("tscfs") or []
+    dims = next((c.shape[1] for c in map(_centroid, tscfs) if c is not None), 1)
+    names = action_names(config, dims)
+    tau = rec.get("tscf_strength") or {}
+    z = weight_strength(rec)
+    share_w, share_t = weight_shares(rec, temperature, signed), transition_shares(rec)
+    md += ["| TSCF | what the agent does (its centroid) | in episodes | lasts | first occurs | "
+           "τ(F → R) | z | share of transitions → of weight |", "|---|---|---|---|---|---|---|---|"]
+    for t in tscfs:
+        n = t["name"]
+        lasts = (f"{t['mean_length']:.0f} step{'' if round(t['mean_length']) == 1 else 's'}"
+                 + (f" ({_pct(t['mean_length'] / length)})" if length else ""))
+        pos = t.get("mean_first_position")
+        segs = f"{t['n_segments']} segment{'' if t['n_segments'] == 1 else 's'}"
+        md.append(f"| {n} | {describe_actions(t, names)} | {_pct(t['presence_rate'])} ({segs}) | "
+                  f"{lasts} | {'—' if pos is None else f'{_pct(pos)} into it'} | {_num(tau.get(n, 0.0))} | "
+                  f"{_num(z.get(n, 0.0))} | {_pct(share_t.get(n, 0))} → {_pct(share_w.get(n, 0))} |")
+    md += ["", "_lasts_: the mean segment length (and its share of a mean episode); _first occurs_: how far into "
+           "an episode (where it occurs) the factor first appears.", ""]
+    nonzero = sorted((k for k, v in tau.items() if v), key=lambda k: -abs(tau[k]))
+    by_name = {t["name"]: t for t in tscfs}
+    for k in nonzero:
+        verb = "raises" if tau[k] > 0 else "lowers"
+        md.append(f"- **{k}** ({describe_actions(by_name.get(k, {}), names)}) {verb} the return: "
+                  f"τ = {_num(tau[k])}, z = {_num(z.get(k, 0.0))}, through its {_paths(rec, k)}.")
+    zero = [k for k, v in tau.items() if not v]
+    notes = factor_notes(rec)
+    if zero:
+        md.append(f"- No directed path to R: {', '.join(zero)} (τ = 0; their transitions get the base weight"
+                  + (", exp(0)" if not signed else "") + ").")
+    for k, why in notes.items():
+        md.append(f"- {k} has no place in the graph: {why.replace(chr(10), ' ')}.")
+    for lat in rec.get("latent", []):
+        md.append(f"- `{lat}`: a hidden common cause of its two ends (no directed path between them); "
+                  "it carries no strength.")
+    if rec.get("placebo_mapping"):
+        md.append("- Placebo: each TSCF's weight strength is that of another, "
+                  + ", ".join(f"{a} gets {b}'s" for a, b in rec["placebo_mapping"].items()) + ".")
+    for n in rec.get("notes", []):
+        md.append(f"- Temporal order: {n}.")
+    md.append("")
+    if figure:
+        md += [f"![PAG and DAG of refresh {rec['refresh']}]({figure})", ""]
+    md.append("PAG: " + (", ".join(f"`{e['text']}`" for e in rec.get("pag", [])) or "no edges"))
+    md.append("")
+    md.append("DAG: " + (", ".join(f"`{e['source']} -> {e['target']}` {e['strength']:+.3f} ({e['rule']})"
+                                   for e in rec.get("dag", [])) or "no edges")
+              + " (an edge into R in return units, one between factors as a regression coefficient of "
+                "presence on presence).")
+    md.append("")
+    tm = rec.get("timings", {})
+    md += ["Time: " + ", ".join(f"{k.removesuffix('_s')} {v:.2f} s" for k, v in tm.items()), ""]
+    return md
+
+
+# ----------------------------------------------------------------- figures
+
+
+def _palette(n: int) -> list[str]:
+    """One colour per track (or TSCF), as every figure of the report draws them."""
+    from erci.explain.figures import tscf_color
+
+    return [tscf_color(i) for i in range(n)]
+
+
+def track_series(records: list[dict[str, Any]], config: dict[str, Any], temperature: float,
+                 signed: bool) -> list[dict[str, Any]]:
+    """Per track (a TSCF followed across refreshes by its centroid, erci.explain.tracks),
+    what strengths.png draws: ``z`` (its weight strength at each refresh, the record's
+    weight_strength, NaN where the track is absent), ``share`` (its share of the causal
+    replay weight), ``names`` (its name in each refresh) and ``label`` (the track and its
+    latest centroid's levels)."""
+    tracks = track_tscfs(records)
+    n_tracks = 1 + max((t for m in tracks for t in m.values()), default=-1)
+    shares = [weight_shares(r, temperature, signed) for r in records]
+    out = []
+    for k in range(n_tracks):
+        z, share, names = np.full(len(records), np.nan), np.zeros(len(records)), [""] * len(records)
+        reading = ""
+        for i, (r, m) in enumerate(zip(records, tracks, strict=True)):
+            for name, t in m.items():
+                if t != k:
+                    continue
+                z[i] = weight_strength(r).get(name, np.nan)
+                share[i] = shares[i].get(name, 0.0)
+                names[i] = name
+                tscf = next(x for x in r.get("tscfs", []) if x["name"] == name)
+                c = _centroid(tscf)
+                reading = short_reading(tscf, action_names(config, c.shape[1])) if c is not None else ""
+        out.append({"z": z, "share": share, "names": names,
+                    "label": f"track {k + 1}" + (f": {reading}" if reading else "")})
+    return out
+
+
+def _figures(records: list[dict[str, Any]], out: Path, temperature: float, signed: bool,
+             config: dict[str, Any]) -> list[str]:
+    """strengths.png (z per track and each track's share of the weight) and timings.png;
+    returns their file names."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -121,45 +456,34 @@ def _figures(records: list[dict[str, Any]], out: Path, temperature: float, signe
     from matplotlib.ticker import MaxNLocator
 
     from erci.analysis.plots import save_figure
-    from erci.explain.figures import TSCF_COLORS
 
     made = []
     refresh = np.array([r["refresh"] for r in records])
-    tracks = track_tscfs(records)
-    n_tracks = 1 + max((t for m in tracks for t in m.values()), default=-1)
-    if n_tracks:
-        fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
-        shares = [weight_shares(r, temperature, signed) for r in records]
+    series = track_series(records, config, temperature, signed)
+    if series:
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4.0))
         bottom = np.zeros(len(records))
-        palette = TSCF_COLORS if n_tracks <= len(TSCF_COLORS) else [
-            matplotlib.colormaps["tab20"](i % 20) for i in range(n_tracks)]
-        for k in range(n_tracks):
-            color = palette[k]
-            # NaN where the track is absent, so a line joins only consecutive refreshes that have it
-            tau, share, names = np.full(len(records), np.nan), np.zeros(len(records)), [""] * len(records)
-            for i, (r, m) in enumerate(zip(records, tracks, strict=True)):
-                for name, t in m.items():
-                    if t == k:
-                        tau[i] = (r.get("tscf_strength") or {}).get(name, np.nan)
-                        share[i] = shares[i].get(name, 0.0)
-                        names[i] = name
-            axes[0].plot(refresh, tau, "o-", color=color, ms=4, lw=1.2, label=f"track {k + 1}")
+        for k, tr in enumerate(series):
+            color = _palette(len(series))[k]
+            axes[0].plot(refresh, tr["z"], "o-", color=color, ms=4, lw=1.2, label=tr["label"])
             # only factors with a path to R are named: the many at 0 would pile up
-            for i in np.flatnonzero(np.isfinite(tau) & (tau != 0)):
-                axes[0].annotate(names[i], (refresh[i], tau[i]), xytext=(3, 3), textcoords="offset points",
-                                 fontsize=6.5, color=color)
-            axes[1].bar(refresh, share, bottom=bottom, color=color, label=f"track {k + 1}")
-            bottom += share
+            for i in np.flatnonzero(np.isfinite(tr["z"]) & (tr["z"] != 0)):
+                axes[0].annotate(tr["names"][i], (refresh[i], tr["z"][i]), xytext=(3, 3),
+                                 textcoords="offset points", fontsize=6.5, color=color)
+            axes[1].bar(refresh, tr["share"], bottom=bottom, color=color, label=tr["label"])
+            bottom += tr["share"]
         axes[0].axhline(0, color="black", lw=0.7)
-        axes[0].set(xlabel="refresh", ylabel="tau(F -> R)",
-                    title="Causal strength per TSCF, matched across refreshes by centroid")
+        axes[0].set(xlabel="refresh", ylabel="z = τ / sd(R)",
+                    title="Weight strength z per TSCF (what the replay weights use"
+                          + (")" if signed else ", as |z|)"))
         axes[1].set(xlabel="refresh", ylabel="share", ylim=(0, 1),
                     title="Share of the causal replay weight per TSCF")
         for ax in axes:
             ax.xaxis.set_major_locator(MaxNLocator(integer=True))
             ax.title.set_fontsize(9)
         axes[1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0),
-                       title="point labels: the\nrefresh's own names", title_fontsize=6.5)
+                       title="tracks: a TSCF followed by its\ncentroid (its latest centroid's\n"
+                             "levels, in sd); point labels:\nthe refresh's own names", title_fontsize=6.5)
         fig.tight_layout()
         save_figure(fig, out, "strengths", dpi=120)
         made.append("strengths.png")
@@ -177,6 +501,50 @@ def _figures(records: list[dict[str, Any]], out: Path, temperature: float, signe
     save_figure(fig, out, "timings", dpi=120)
     made.append("timings.png")
     return made
+
+
+def graph_figure(rec: dict[str, Any], out: Path, config: dict[str, Any], track: dict[str, int] | None = None,
+                 n_tracks: int = 0) -> str | None:
+    """``refresh_<k>_graphs.png``: the refresh's PAG beside its resolved DAG (the
+    overtaking study's drawing, erci.explain.figures), every TSCF a node coloured as its
+    track in strengths.png, its centroid's levels beside it and, for a factor left out of
+    the graph, why; returns the file name (None for a fallback)."""
+    if rec["fallback"] is not None or not rec.get("tscfs"):
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from erci.analysis.plots import save_figure
+    from erci.explain.figures import draw_dag, draw_pag
+
+    outcome = rec.get("outcome", "R")
+    tscfs = rec["tscfs"]
+    names = [t["name"] for t in tscfs]
+    palette = _palette(max(n_tracks, len(names)))
+    track = track or {n: i for i, n in enumerate(names)}
+    colors = {n: palette[track.get(n, i) % len(palette)] for i, n in enumerate(names)}
+    colors[outcome] = "#333333"
+    dims = next((c.shape[1] for c in map(_centroid, tscfs) if c is not None), 1)
+    readings = {t["name"]: short_reading(t, action_names(config, dims)) for t in tscfs}
+    readings = {k: v for k, v in readings.items() if v}
+    notes = factor_notes(rec)
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5.0))
+    draw_pag(axes[0], rec.get("pag", []), [*names, outcome], outcome,
+             f"refresh {rec['refresh']}: PAG (GFCI) over the TSCFs and the return {outcome}", colors, notes, readings)
+    draw_dag(axes[1], rec.get("dag", []), [*names, outcome], outcome,
+             "resolved DAG (edge strengths: into R in return units)", colors, notes=notes, readings=readings)
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    fig.text(0.5, 0.04, "beside each TSCF: its centroid's level per action dimension (the two farthest from the "
+             "refresh's mean action where it has more), in sd of the refresh's actions", ha="center", fontsize=8,
+             color="#333333")
+    name = f"refresh_{rec['refresh']}_graphs"
+    save_figure(fig, out, name, dpi=110)
+    return f"{name}.png"
+
+
+# ----------------------------------------------------------------- the report
 
 
 def default_out(run_dir: Path, reference: Path = REFERENCE, reference_explain: Path = REFERENCE_EXPLAIN) -> Path:
@@ -199,34 +567,23 @@ def write_report(run_dir: Path, out: Path | None = None) -> Path:
     records, config = load_records(run_dir)
     out = Path(out) if out is not None else default_out(run_dir)
     out.mkdir(parents=True, exist_ok=True)
-    buffer = config.get("buffer", {})
+    buffer = config.get("buffer", {}) if isinstance(config.get("buffer"), dict) else {}
     temperature = float(buffer.get("temperature", 1.0))
     signed = bool(buffer.get("signed_strength", False))
-    figs = _figures(records, out, temperature, signed)
-    md = [f"# Causal analysis of `{run_dir}`", "", "```", summary_text(records, config), "```", ""]
-    md += [f"![{f}]({f})" for f in figs]
-    md += ["", "## Every refresh", ""]
-    for r in records:
-        md.append(f"### Refresh {r['refresh']} (episodes {r['episode_ids'][0]}–{r['episode_ids'][1]}, "
-                  f"{r['n_episodes']} episodes)")
-        if r["fallback"] is not None:
-            md += [f"Fell back: {r['fallback']}", ""]
-            continue
-        md.append("| TSCF | segments | presence | mean length | mean start | tau(F -> R) |")
-        md.append("|---|---|---|---|---|---|")
-        for t in r.get("tscfs", []):
-            pos = t.get("mean_first_position")
-            md.append(f"| {t['name']} | {t['n_segments']} | {t['presence_rate']:.2f} | {t['mean_length']:.1f} | "
-                      f"{pos if pos is None else round(pos, 2)} | {r['tscf_strength'].get(t['name'], 0):+.3f} |")
-        md.append("")
-        md.append("PAG: " + (", ".join(f"`{e['text']}`" for e in r.get("pag", [])) or "no edges"))
-        md.append("")
-        md.append("DAG: " + (", ".join(f"`{e['source']} -> {e['target']}` {e['strength']:+.3f} ({e['rule']})"
-                                       for e in r.get("dag", [])) or "no edges"))
-        md.append("")
-        tm = r.get("timings", {})
-        md.append("Time: " + ", ".join(f"{k.removesuffix('_s')} {v:.2f} s" for k, v in tm.items()))
-        md.append("")
+    figs = _figures(records, out, temperature, signed, config)
+    tracks = track_tscfs(records)
+    n_tracks = 1 + max((t for m in tracks for t in m.values()), default=-1)
+    md = _intro(records, config, Path(run_dir))
+    md += ["## In short", "", "```", summary_text(records, config), "```", ""]
+    if "strengths.png" in figs:
+        md += ["## Over training", "",
+               "Left: each TSCF's weight strength z at each refresh, a line joining the refreshes where the same "
+               "factor (by its centroid) appears. Right: the share of the causal replay weight each received.", "",
+               "![weight strength and share of weight per TSCF](strengths.png)", ""]
+    md += ["![time per stage of each refresh](timings.png)", ""]
+    for rec, track in zip(records, tracks, strict=True):
+        figure = graph_figure(rec, out, config, track, n_tracks)
+        md += _refresh_section(rec, config, temperature, signed, figure)
     path = out / "explain.md"
     path.write_text("\n".join(md))
     return path
