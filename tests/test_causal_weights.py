@@ -3,7 +3,6 @@ placebo's derangement, and the effective sample size that episodes.csv logs."""
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import math
 from collections import Counter
@@ -17,7 +16,7 @@ from erci.replay.samplers import CausalWeights, ERCISampler
 from erci.replay.storage import TransitionStorage
 from tests.test_causal_pipeline import planted_effect_episodes
 
-PARAMS = {**dataclasses.asdict(CausalConfig()), "ticc_clusters": 3, "n_tscf": 3}
+CAUSAL = CausalConfig(ticc_clusters=3, n_tscf=3)
 
 
 def filled_storage(scale: float) -> TransitionStorage:
@@ -37,7 +36,7 @@ def provider_output(scale: float, strength_scale: str = "outcome_sd", strengths:
                     ) -> tuple[np.ndarray, CausalProvider]:
     kw = {"strength_scale": strength_scale, "strengths": strengths}
     storage = filled_storage(scale)
-    provider = CausalProvider(PARAMS, storage, None, seed=3, **kw)
+    provider = CausalProvider(CAUSAL, storage, None, seed=3, **kw)
     out = provider(np.arange(storage.size))
     assert out is not None
     return out, provider

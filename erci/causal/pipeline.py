@@ -10,9 +10,11 @@ Degenerate input never raises: the result then carries ``strengths=None`` and th
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -20,6 +22,7 @@ import numpy as np
 
 from erci.causal.analysis import TableAnalysis, analyse_table
 from erci.causal.segment import TSCFs, extract_tscfs
+from erci.config import CausalConfig
 
 log = logging.getLogger(__name__)
 OUTCOME = "R"
@@ -92,12 +95,34 @@ def independent_columns(x: np.ndarray, candidates: list[int], outcome: np.ndarra
     return kept, aliases
 
 
-def analyse_episodes(episodes: list[Episode], params: dict[str, Any], rng: np.random.Generator) -> Analysis:
-    """The full analysis; never raises for degenerate data (returns the reason instead)."""
+def causal_config(params: CausalConfig | Mapping[str, Any]) -> CausalConfig:
+    """The analysis' knobs as :class:`erci.config.CausalConfig`, the one place their
+    defaults are defined: a mapping's missing keys take the dataclass' defaults, and a key
+    the dataclass does not define is refused by name (a misspelt knob would otherwise be
+    ignored without a word)."""
+    if isinstance(params, CausalConfig):
+        return params
+    if not isinstance(params, Mapping):
+        raise TypeError(f"causal parameters must be a CausalConfig or a mapping, got {type(params).__name__}")
+    known = {f.name for f in dataclasses.fields(CausalConfig)}
+    unknown = sorted(k for k in params if k not in known)
+    if unknown:
+        raise ValueError(f"invalid config key 'causal.{unknown[0]}': not a field of CausalConfig"
+                         + (f" (also unknown: {', '.join(unknown[1:])})" if len(unknown) > 1 else ""))
+    return CausalConfig(**params)
+
+
+def analyse_episodes(episodes: list[Episode], params: CausalConfig | Mapping[str, Any],
+                     rng: np.random.Generator) -> Analysis:
+    """The full analysis; never raises for degenerate data (returns the reason instead).
+
+    ``params`` is a :class:`~erci.config.CausalConfig` (or a mapping of some of its fields,
+    the rest at their defaults, as :func:`causal_config` reads it)."""
+    c = causal_config(params)
     t_start = time.perf_counter()
     record: dict[str, Any] = {"n_episodes": len(episodes), "n_transitions": int(sum(len(e.slots) for e in episodes))}
     returns = np.array([e.ret for e in episodes])
-    min_eps = int(params.get("min_episodes", 10))
+    min_eps = int(c.min_episodes)
 
     def fail(reason: str, **extra: Any) -> Analysis:
         record.update(extra)
@@ -115,12 +140,12 @@ def analyse_episodes(episodes: list[Episode], params: dict[str, Any], rng: np.ra
         return fail("actions are constant: no time-series structure to segment")
     try:
         tscfs = extract_tscfs(
-            actions, window=params["ticc_window"], clusters=params["ticc_clusters"],
-            sparsity=params["ticc_sparsity"], switch_cost=params["ticc_switch_cost"],
-            ticc_max_iter=params["ticc_max_iter"], ticc_admm=params.get("ticc_admm", "vectorised"),
-            n_tscf=params["n_tscf"],
-            dtw_max_iter=params["dtw_max_iter"], dtw_max_fit=params["dtw_max_fit"],
-            dtw_radius=params.get("dtw_radius"), dtw_impl=params.get("dtw_impl", "numba"), rng=rng)
+            actions, window=c.ticc_window, clusters=c.ticc_clusters,
+            sparsity=c.ticc_sparsity, switch_cost=c.ticc_switch_cost,
+            ticc_max_iter=c.ticc_max_iter, ticc_admm=c.ticc_admm,
+            n_tscf=c.n_tscf,
+            dtw_max_iter=c.dtw_max_iter, dtw_max_fit=c.dtw_max_fit,
+            dtw_radius=c.dtw_radius, dtw_impl=c.dtw_impl, rng=rng)
     except Exception as exc:  # TICC/k-means failures on degenerate data must not stop training
         return fail(f"TSCF extraction failed: {type(exc).__name__}: {exc}")
     record["timings"] = dict(tscfs.timings)
@@ -135,7 +160,7 @@ def analyse_episodes(episodes: list[Episode], params: dict[str, Any], rng: np.ra
          "centroid": np.round(tscfs.centroids[i], 4).tolist()}
         for i in range(tscfs.n_tscf)]
     record["segments_per_episode"] = len(tscfs.segments) / len(episodes)
-    floor = presence_floor(len(episodes), float(params.get("min_presence", 0.0)))
+    floor = presence_floor(len(episodes), float(c.min_presence))
     counts = x.sum(0)
     informative = [i for i in range(tscfs.n_tscf) if floor <= counts[i] <= len(episodes) - floor]
     record["excluded_tscfs"] = [tscf_name(i) for i in range(tscfs.n_tscf) if i not in informative]
@@ -161,8 +186,8 @@ def analyse_episodes(episodes: list[Episode], params: dict[str, Any], rng: np.ra
         return float(np.mean(fa < fb) + 0.5 * np.mean(fa == fb))
 
     try:
-        table = analyse_table(columns, OUTCOME, precedence, names + [OUTCOME], alpha=params["alpha"],
-                              penalty_discount=params.get("penalty_discount", 1.0))
+        table = analyse_table(columns, OUTCOME, precedence, names + [OUTCOME], alpha=c.alpha,
+                              penalty_discount=c.penalty_discount)
     except Exception as exc:  # singular covariances etc.
         return fail(f"causal discovery failed: {type(exc).__name__}: {exc}")
     record["timings"].update(table.timings)

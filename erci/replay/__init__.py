@@ -26,27 +26,35 @@ __all__ = ["Batch", "ReplayBuffer", "Sampler", "StrengthProvider", "SumTree", "T
 
 def make_sampler(name: str, capacity: int, *, alpha: float = 0.6, beta_start: float = 0.4,
                  beta_end: float = 1.0, priority_eps: float = 1e-6, eta: float = 0.5,
-                 temperature: float = 1.0, temp_capacity: int = 100_000,
+                 temperature: float = 1.0, temp_capacity: int | None = None,
                  importance_sampling: bool = False, signed_strength: bool = False,
                  provider: StrengthProvider | None = None, weight_scope: str = "slots",
                  temp_start: int = 0, stratified: bool = True, perci_mix: str = "share") -> Sampler:
-    """Build a sampler by name; ERCI and PERCI need a strength provider.
+    """Build a sampler by name (the ``buffer.*`` keys of erci/config.py's BufferConfig).
 
+    ERCI and PERCI need a strength provider (``erci.causal.provider.CausalProvider``, or
+    any callable slots -> strengths) and ``temp_capacity``, the transitions per causal
+    analysis: it has no default here because the paper's 100,000 never fills in a short
+    run (``erci.causal.provider.refresh_capacity`` derives one from the run's length).
     ``weight_scope``, ``temp_start`` (transitions kept out of the temporary buffer, e.g. the
     random warm-up), ``stratified`` and ``perci_mix`` select readings of the paper's open
-    steps (docs/causal.md, "Readings"); the defaults are the committed runs' reading."""
+    steps (docs/causal.md, "Readings"); the defaults are the committed runs' reading. For
+    your own training loop, ``erci.causal.CausalReplay`` builds all of it (docs/library.md)."""
     if name == "uniform":
         return UniformSampler()
     if name == "per":
         return PERSampler(capacity, alpha, beta_start, beta_end, priority_eps)
     if name in ("erci", "perci") and provider is None:
         raise ValueError(f"buffer={name} needs a causal-strength provider")
+    if name in ("erci", "perci") and temp_capacity is None:
+        raise ValueError(f"buffer.temp_capacity: buffer={name} needs it (transitions per causal analysis; "
+                         "the paper's is 100,000)")
     if name == "erci":
-        assert provider is not None
+        assert provider is not None and temp_capacity is not None
         return ERCISampler(capacity, provider, eta, temperature, temp_capacity, signed_strength,
                            importance_sampling, beta_start, beta_end, weight_scope, temp_start, stratified)
     if name == "perci":
-        assert provider is not None
+        assert provider is not None and temp_capacity is not None
         return PERCISampler(capacity, provider, eta, temperature, temp_capacity, alpha, beta_start,
                             beta_end, priority_eps, signed_strength, weight_scope, temp_start, stratified,
                             perci_mix)
