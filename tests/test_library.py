@@ -1,10 +1,14 @@
 """ERCI as a library (docs/library.md): erci.causal.CausalReplay in a loop of one's own, its
-checks and warnings, and its equality with what ``python -m erci.train`` builds."""
+checks and warnings, its equality with what ``python -m erci.train`` builds, and the example
+script under scripts/examples/ trained for real."""
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
+import subprocess
+import sys
 import warnings
 
 import numpy as np
@@ -16,6 +20,7 @@ from erci.causal.pipeline import analyse_episodes, causal_config
 from erci.config import ConfigError
 from erci.replay import ReplayBuffer, TransitionStorage, make_sampler
 from erci.replay.samplers import curriculum_mu
+from tests.conftest import ROOT
 from tests.test_causal_pipeline import planted_effect_episodes
 from tests.test_causal_weights import CAUSAL, provider_output
 
@@ -291,3 +296,32 @@ def test_the_library_samples_what_train_py_builds():
     assert timeless[0] == timeless[1]
     assert np.array_equal(lib.sampler.causal.strength, ref.sampler.causal.strength, equal_nan=True)
     assert lib.stats() == ref.sampler.stats(storage.size)
+
+
+# --- the example, trained for real ------------------------------------------------------------
+
+def test_the_example_trains_td3_with_real_causal_refreshes(tmp_path):
+    """scripts/examples/erci_in_your_loop.py: 20 Pendulum episodes of 100 steps, two analyses
+    of 10 episodes each (causal.min_episodes), neither falling back."""
+    out = tmp_path / "run"
+    cmd = [sys.executable, str(ROOT / "scripts/examples/erci_in_your_loop.py"), "--out", str(out),
+           "--episodes", "20", "--episode-length", "100", "--refreshes", "2", "--learning-starts", "1000",
+           "--batch-size", "64", "--hidden", "64"]
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["temp_capacity"] == 1000 and summary["env_steps"] == 2000
+    assert summary["analyses"] == 2 and summary["refreshes"] == 2 and summary["fallbacks"] == [None, None]
+    records = [json.loads(line) for line in (out / "causal_records.jsonl").read_text().splitlines()]
+    assert [(r["refresh"], r["n_episodes"], r["n_transitions"], r["fallback"]) for r in records] == [
+        (0, 10, 1000, None), (1, 10, 1000, None)]
+    assert [r["episode_ids"] for r in records] == [[0, 9], [10, 19]]
+    # an analysis that ran may still find no path to the return (all z = 0); one here does
+    assert any(any(v != 0 for v in r["weight_strength"].values()) for r in records)
+    rows = (out / "episodes.csv").read_text().splitlines()
+    header, values = rows[0].split(","), [dict(zip(rows[0].split(","), row.split(","), strict=True)) for row in rows[1:]]
+    assert header[:3] == ["episode", "return", "mu"] and len(values) == 20
+    assert [float(v["mu"]) for v in values] == pytest.approx([round(curriculum_mu(0.5, e, 20), 4) for e in range(20)])
+    # the first analysis ran in the last add of episode 9, the second in the last add of the run
+    assert [int(v["causal_refreshes"]) for v in values] == [0] * 9 + [1] * 10 + [2]
+    assert float(values[-1]["causal_ess"]) < 1.0  # the weights are no longer uniform
