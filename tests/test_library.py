@@ -1,10 +1,11 @@
 """ERCI as a library (docs/library.md): erci.causal.CausalReplay in a loop of one's own, its
-checks and warnings, its equality with what ``python -m erci.train`` builds, and the example
-script under scripts/examples/ trained for real."""
+checks and warnings, its equality with what ``python -m erci.train`` builds, the example
+script under scripts/examples/ trained for real, and the stable-baselines3 adapter."""
 
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import json
 import math
 import subprocess
@@ -20,7 +21,7 @@ from erci.causal.pipeline import analyse_episodes, causal_config
 from erci.config import ConfigError
 from erci.replay import ReplayBuffer, TransitionStorage, make_sampler
 from erci.replay.samplers import curriculum_mu
-from tests.conftest import ROOT
+from tests.conftest import ROOT, torch_threads
 from tests.test_causal_pipeline import planted_effect_episodes
 from tests.test_causal_weights import CAUSAL, provider_output
 
@@ -325,3 +326,66 @@ def test_the_example_trains_td3_with_real_causal_refreshes(tmp_path):
     # the first analysis ran in the last add of episode 9, the second in the last add of the run
     assert [int(v["causal_refreshes"]) for v in values] == [0] * 9 + [1] * 10 + [2]
     assert float(values[-1]["causal_ess"]) < 1.0  # the weights are no longer uniform
+
+
+# --- stable-baselines3 ----------------------------------------------------------------------------
+
+def sb3_example():  # noqa: ANN201 (the example module)
+    """scripts/examples/sb3_erci.py as the module ``sb3_erci`` (so that pickling finds its class)."""
+    if "sb3_erci" not in sys.modules:
+        spec = importlib.util.spec_from_file_location("sb3_erci", ROOT / "scripts/examples/sb3_erci.py")
+        assert spec is not None and spec.loader is not None
+        module = importlib.util.module_from_spec(spec)
+        sys.modules["sb3_erci"] = module
+        spec.loader.exec_module(module)
+    return sys.modules["sb3_erci"]
+
+
+def test_sb3_td3_trains_through_the_erci_buffer(tmp_path):
+    """SB3's own TD3 with replay_buffer_class=ERCIReplayBuffer: 20 Pendulum episodes of 100
+    steps, two analyses of 10 episodes that do not fall back, mu at SB3's episodes, the
+    stored episodes equal to what SB3's Monitor counted, and the buffer pickles."""
+    from stable_baselines3.common.save_util import load_from_pkl
+
+    ex = sb3_example()
+    with torch_threads(1):
+        model, summary = ex.train("erci", episodes=20, episode_length=100, refreshes=2, learning_starts=1500,
+                                  batch_size=64, hidden=32, seed=0, out=tmp_path)
+    buf = model.replay_buffer
+    assert isinstance(buf, ex.ERCIReplayBuffer)
+    assert (summary["temp_capacity"], summary["analyses"], summary["refreshes"]) == (1000, 2, 2)
+    assert summary["fallbacks"] == [None, None]
+    assert [json.loads(line)["n_episodes"] for line in (tmp_path / "causal_records.jsonl").read_text().splitlines()] \
+        == [10, 10]
+    assert summary["final_mu"] == pytest.approx(curriculum_mu(0.5, 19, 20))
+    s = buf.replay.storage
+    assert buf.size() == len(buf.replay) == 2000
+    assert s.episode[:2000].tolist() == [e for e in range(20) for _ in range(100)]
+    assert s.step[:2000].tolist() == list(range(100)) * 20
+    assert not s.terminated[:2000].any()  # Pendulum only hits its time limit: every bootstrap is kept
+    per_episode = s.rewards[:2000].astype(np.float64).reshape(20, 100).sum(1)
+    assert per_episode == pytest.approx(summary["returns"], abs=0.06)  # Monitor's, rounded to 0.1
+    model.save_replay_buffer(tmp_path / "buffer.pkl")
+    loaded = load_from_pkl(tmp_path / "buffer.pkl")
+    assert np.array_equal(loaded.replay.draw(64)[0], buf.replay.draw(64)[0])
+
+
+def test_sb3_buffer_refuses_what_sb3_cannot_feed():
+    from gymnasium import spaces
+
+    ex = sb3_example()
+    box = spaces.Box(-1.0, 1.0, (3,), np.float32)
+    act = spaces.Box(-1.0, 1.0, (1,), np.float32)
+    with pytest.raises(ValueError, match="variant: SB3's TD3/DDPG neither weight"):
+        ex.ERCIReplayBuffer(1000, box, act, max_episodes=5, temp_capacity=100, variant="perci")
+    with pytest.raises(ValueError, match="n_envs: ERCIReplayBuffer takes one environment, got 2"):
+        ex.ERCIReplayBuffer(1000, box, act, n_envs=2, max_episodes=5, temp_capacity=100)
+    with pytest.raises(ValueError, match="observation_space: ERCIReplayBuffer stores flat Box"):
+        ex.ERCIReplayBuffer(1000, spaces.Discrete(4), act, max_episodes=5, temp_capacity=100)
+    # a time-limit end keeps the bootstrap and still ends the episode; a termination cuts it
+    b = ex.ERCIReplayBuffer(1000, box, act, max_episodes=5, temp_capacity=100)
+    o = np.zeros((1, 3), np.float32)
+    for done, info in ((True, {"TimeLimit.truncated": True}), (True, {}), (False, {})):
+        b.add(o, o, np.zeros((1, 1), np.float32), np.ones(1, np.float32), np.array([done]), [info])
+    s = b.replay.storage
+    assert s.terminated[:3].tolist() == [0.0, 1.0, 0.0] and s.episode[:3].tolist() == [0, 1, 2]
