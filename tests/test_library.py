@@ -8,7 +8,6 @@ import dataclasses
 import importlib.util
 import json
 import math
-import subprocess
 import sys
 import warnings
 
@@ -301,15 +300,26 @@ def test_the_library_samples_what_train_py_builds():
 
 # --- the example, trained for real ------------------------------------------------------------
 
+def example(name: str):  # noqa: ANN201 (a module)
+    """scripts/examples/<name>.py imported as the module ``name`` (registered in sys.modules, so
+    that pickling finds the classes it defines)."""
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / "examples" / f"{name}.py")
+        assert spec is not None and spec.loader is not None
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+    return sys.modules[name]
+
+
 def test_the_example_trains_td3_with_real_causal_refreshes(tmp_path):
     """scripts/examples/erci_in_your_loop.py: 20 Pendulum episodes of 100 steps, two analyses
     of 10 episodes each (causal.min_episodes), neither falling back."""
     out = tmp_path / "run"
-    cmd = [sys.executable, str(ROOT / "scripts/examples/erci_in_your_loop.py"), "--out", str(out),
-           "--episodes", "20", "--episode-length", "100", "--refreshes", "2", "--learning-starts", "1000",
-           "--batch-size", "64", "--hidden", "64"]
-    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr[-3000:]
+    with torch_threads(1):  # the script pins one thread; give the test process its count back
+        example("erci_in_your_loop").main(
+            ["--out", str(out), "--episodes", "20", "--episode-length", "100", "--refreshes", "2",
+             "--learning-starts", "1500", "--batch-size", "64", "--hidden", "64"])
     summary = json.loads((out / "summary.json").read_text())
     assert summary["temp_capacity"] == 1000 and summary["env_steps"] == 2000
     assert summary["analyses"] == 2 and summary["refreshes"] == 2 and summary["fallbacks"] == [None, None]
@@ -330,24 +340,13 @@ def test_the_example_trains_td3_with_real_causal_refreshes(tmp_path):
 
 # --- stable-baselines3 ----------------------------------------------------------------------------
 
-def sb3_example():  # noqa: ANN201 (the example module)
-    """scripts/examples/sb3_erci.py as the module ``sb3_erci`` (so that pickling finds its class)."""
-    if "sb3_erci" not in sys.modules:
-        spec = importlib.util.spec_from_file_location("sb3_erci", ROOT / "scripts/examples/sb3_erci.py")
-        assert spec is not None and spec.loader is not None
-        module = importlib.util.module_from_spec(spec)
-        sys.modules["sb3_erci"] = module
-        spec.loader.exec_module(module)
-    return sys.modules["sb3_erci"]
-
-
 def test_sb3_td3_trains_through_the_erci_buffer(tmp_path):
     """SB3's own TD3 with replay_buffer_class=ERCIReplayBuffer: 20 Pendulum episodes of 100
     steps, two analyses of 10 episodes that do not fall back, mu at SB3's episodes, the
     stored episodes equal to what SB3's Monitor counted, and the buffer pickles."""
     from stable_baselines3.common.save_util import load_from_pkl
 
-    ex = sb3_example()
+    ex = example("sb3_erci")
     with torch_threads(1):
         model, summary = ex.train("erci", episodes=20, episode_length=100, refreshes=2, learning_starts=1500,
                                   batch_size=64, hidden=32, seed=0, out=tmp_path)
@@ -373,7 +372,7 @@ def test_sb3_td3_trains_through_the_erci_buffer(tmp_path):
 def test_sb3_buffer_refuses_what_sb3_cannot_feed():
     from gymnasium import spaces
 
-    ex = sb3_example()
+    ex = example("sb3_erci")
     box = spaces.Box(-1.0, 1.0, (3,), np.float32)
     act = spaces.Box(-1.0, 1.0, (1,), np.float32)
     with pytest.raises(ValueError, match="variant: SB3's TD3/DDPG neither weight"):
