@@ -12,6 +12,8 @@ defaults:
   # per-(profile, environment) budgets, e.g. profile_env/quick_racetrack.yaml
   - optional profile_env: ${profile}_${env}
   - _self_
+  # `--help`: the groups, the keys users change and the docs (conf/hydra/help/erci.yaml)
+  - override hydra/help: erci
 
 seed: 0
 device: auto          # auto | cpu | cuda | cuda:N
