@@ -45,8 +45,12 @@ hydra:
     dir: ${results_dir}/.hydra
     subdir: ${profile.name}/${env.name}/${algo.name}-${hydra:runtime.choices.buffer}/seed_${seed}
   output_subdir: .
-  # a sweep logs cells finished / total, running and an ETA at each cell's end (erci/sweep_progress.py)
   callbacks:
+    # first: notes what exists where Hydra writes, before it writes, so that a refused command
+    # removes what it created (erci.train.HydraFilesBefore; docs/runs.md)
+    hydra_files_before:
+      _target_: erci.train.HydraFilesBefore
+    # a sweep logs cells finished / total, running and an ETA at each cell's end (erci/sweep_progress.py)
     sweep_progress:
       _target_: erci.sweep_progress.SweepProgress
   job:

@@ -9,8 +9,10 @@ again resumes it from its last checkpoint, or does nothing if it is finished.
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import json
 import logging
+import os
 import platform
 import random
 import shutil
@@ -21,10 +23,12 @@ from collections import deque
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
-from omegaconf import OmegaConf
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig, OmegaConf
 
 from erci import checkpoint as ckpt
 from erci import numerics, preemption, provenance
@@ -451,28 +455,273 @@ def _end_of_sweep() -> bool:
     return report is not None
 
 
+# A refused command leaves nothing behind (issue 28). Hydra creates its output directory
+# (<results_dir>/.hydra/<cell>/), opens the job's log there and writes its files before any of
+# erci.train's code runs, and train() creates the run directory and its lock before some of
+# its refusals. After a refusal the job removes what the command created, and only that.
+
+HYDRA_FILES = ("config.yaml", "hydra.yaml", "overrides.yaml")  # what Hydra writes in output_subdir
+SWEEP_DIRS_VAR = "ERCI_SWEEP_DIRS"  # the directories under the sweep's dir when it started
+_SWEEP_DIRS_MAX = 64 * 1024  # characters; an environment variable must stay well under 128 KiB
+# This process's job, as HydraFilesBefore saw it: its Hydra output directory ("out"), a shared
+# flock on it ("fd"), its log files and their sizes at the job's start ("logs"); a single run's
+# output directory before Hydra wrote into it ("created", "files", "yamls").
+_JOB: dict[str, Any] = {}
+
+
+def config_dir() -> Path:
+    """The project's Hydra config directory, for ``hydra.main``: ``conf/`` beside the package in
+    a source tree (a checkout, an editable install, a copy run with ``python -m``), else
+    ``erci/conf/`` inside an installed wheel (pyproject.toml ships conf/ there)."""
+    package = Path(__file__).resolve().parent
+    for path in (package / "conf", package.parent / "conf"):
+        if (path / "config.yaml").is_file():
+            return path
+    raise FileNotFoundError(f"erci's Hydra configs are neither in {package / 'conf'} nor in "
+                            f"{package.parent / 'conf'}: reinstall erci (pip install .)")
+
+
+def _check_device(name: str) -> None:
+    """Refuse a device this machine does not have before anything is written (train() would
+    create the run directory and its lock before it looks at the device)."""
+    try:
+        device = resolve_device(name)
+    except RuntimeError as exc:  # torch's own parse error, e.g. cuda:x
+        raise ConfigError(f"invalid config key 'device': {exc}") from None
+    if device.type == "cuda" and device.index is not None and device.index >= torch.cuda.device_count():
+        raise ConfigError(f"invalid config key 'device': {name} was requested but torch sees "
+                          f"{torch.cuda.device_count()} GPU(s)")
+
+
+def _dirs_under(root: Path) -> list[str] | None:
+    """Every directory under ``root`` (relative, POSIX), not descending into submitit's job
+    folders; None when they would not fit in :data:`SWEEP_DIRS_VAR`."""
+    out: list[str] = []
+    size = 0
+    for top, dirs, _ in os.walk(root):
+        dirs[:] = sorted(d for d in dirs if d != ".submitit")
+        for d in dirs:
+            out.append((Path(top) / d).relative_to(root).as_posix())
+            size += len(out[-1]) + 4
+            if size > _SWEEP_DIRS_MAX:
+                return None
+    return out
+
+
+class HydraFilesBefore(Callback):
+    """Hydra callback (conf/config.yaml, listed first): notes what exists where Hydra is about
+    to write a command's files, so that a refused command removes what it created and puts
+    back what it overwrote (:func:`_leave_nothing`). A single run: the bytes of Hydra's files
+    and which directories exist; a sweep (in the launching process): the directories under
+    the sweep's directory, handed to its jobs in ``ERCI_SWEEP_DIRS``. Every job holds a shared
+    flock on its output directory while it runs: a refused job clears it only when no other
+    job uses it (two cells of a sweep that differ only in keys outside the directory's name)."""
+
+    def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
+        from hydra.core.hydra_config import HydraConfig
+
+        _release_job_dir()
+        _JOB.clear()
+        HydraConfig.instance().set_config(config)  # as run_job does: run.dir reads hydra:runtime.choices
+        out = Path(str(OmegaConf.select(config, "hydra.run.dir"))).absolute()
+        sub = config.hydra.output_subdir
+        yamls = [] if sub is None else [out / str(sub) / name for name in HYDRA_FILES]
+        _JOB.update(run_out=out, created=_first_missing(out),
+                    files=set(out.iterdir()) if out.is_dir() else set(),
+                    yamls={p: p.read_bytes() if p.is_file() else None for p in yamls})
+
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        os.environ.pop(SWEEP_DIRS_VAR, None)
+        root = Path(str(OmegaConf.select(config, "hydra.sweep.dir"))).absolute()
+        dirs = _dirs_under(root) if root.is_dir() else []
+        if dirs is not None:  # else unknown (too many): a refused cell leaves Hydra's files
+            # set before any job exists, so that every job inherits it
+            os.environ[SWEEP_DIRS_VAR] = json.dumps({"root": str(root), "existed": root.is_dir(), "dirs": dirs})
+
+    def on_job_start(self, config: DictConfig, **kwargs: Any) -> None:
+        _release_job_dir()
+        out = Path(str(config.hydra.runtime.output_dir)).absolute()
+        fd = os.open(out, os.O_RDONLY | os.O_DIRECTORY)
+        fcntl.flock(fd, fcntl.LOCK_SH)  # waits while a refused job clears the directory
+        _JOB.update(out=out, fd=fd, logs=_job_logs(out))
+
+    def on_job_end(self, config: DictConfig, job_return: Any, **kwargs: Any) -> None:
+        _release_job_dir()
+
+
+def _release_job_dir() -> None:
+    """Close this process's flock on its last job's output directory."""
+    fd = _JOB.pop("fd", None)
+    if fd is not None:
+        os.close(fd)
+
+
+def _job_logs(out: Path) -> dict[Path, int]:
+    """The log files Hydra opened for this job under its output directory, and their sizes."""
+    logs = {}
+    for h in logging.getLogger().handlers:
+        if isinstance(h, logging.FileHandler) and Path(h.baseFilename).is_relative_to(out):
+            path = Path(h.baseFilename)
+            logs[path] = path.stat().st_size if path.exists() else 0
+    return logs
+
+
+def _close_job_logs(logs: dict[Path, int]) -> None:
+    """Detach and close this job's log handlers (a closed FileHandler reopens its file at the
+    next record), so that their files can be removed."""
+    root = logging.getLogger()
+    for h in list(root.handlers):
+        if isinstance(h, logging.FileHandler) and Path(h.baseFilename) in logs:
+            root.removeHandler(h)
+            h.close()
+
+
+def _remove_empty_dirs(path: Path, created: Path) -> None:
+    """Remove ``path`` and its parents up to ``created`` (included) while they are empty."""
+    for d in (path, *path.parents):
+        if not d.is_relative_to(created):
+            break
+        try:
+            d.rmdir()
+        except OSError:  # not empty (another cell's files), or gone already
+            break
+
+
+def _sole_user() -> bool:
+    """Whether no other job uses this job's output directory (an exclusive flock on it)."""
+    try:
+        fcntl.flock(_JOB["fd"], fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except (KeyError, BlockingIOError):
+        return False
+    return True
+
+
+def _leave_nothing() -> None:
+    """After a refusal, undo what Hydra wrote for this command: a single run puts back the
+    bytes of Hydra's files it overwrote and removes the files and directories it created; a
+    sweep's cell removes its Hydra directory if the sweep created it. Either only while no
+    other job uses the directory; a directory that existed before the sweep is left as it is
+    (with this sweep's Hydra files in it)."""
+    from hydra.core.hydra_config import HydraConfig
+
+    if "out" not in _JOB or not HydraConfig.initialized():
+        return  # HydraFilesBefore is not configured: nothing is known of what was there
+    hc = HydraConfig.get()
+    out: Path = _JOB["out"]
+    logs: dict[Path, int] = _JOB["logs"]
+    first = out / str(hc.output_subdir) if hc.output_subdir is not None else out
+    if not _in_multirun():
+        if _JOB.get("run_out") != out:
+            return
+        for path, data in _JOB["yamls"].items():  # the previous command's files, byte for byte
+            if data is not None and (not path.is_file() or path.read_bytes() != data):
+                path.write_bytes(data)
+        if not _sole_user():
+            return
+        _close_job_logs(logs)
+        for path in [*logs, *_JOB["yamls"]]:
+            if path not in _JOB["files"] and _JOB["yamls"].get(path) is None:
+                path.unlink(missing_ok=True)
+        if _JOB["created"] is not None:
+            _remove_empty_dirs(first, _JOB["created"])
+        return
+    created = _created_in_sweep(out)
+    if created is None or not _sole_user():
+        return
+    # Hydra's files only if they are this cell's (the overrides Hydra wrote for it), its log
+    # only if the job found it empty (an earlier cell of this sweep in this directory logged).
+    overrides = first / "overrides.yaml"
+    if overrides.is_file() and overrides.read_text() == OmegaConf.to_yaml(hc.overrides.task):
+        for name in HYDRA_FILES:
+            (first / name).unlink(missing_ok=True)
+    _close_job_logs(logs)
+    for path, size in logs.items():
+        if size == 0:
+            path.unlink(missing_ok=True)
+    _remove_empty_dirs(first, created)
+
+
+def _created_in_sweep(out: Path) -> Path | None:
+    """The outermost directory of this job's output directory that did not exist when its
+    sweep started (from ``ERCI_SWEEP_DIRS``); None if it existed or nothing is known."""
+    try:
+        record = json.loads(os.environ[SWEEP_DIRS_VAR])
+        root = Path(record["root"])
+        rel = out.relative_to(root)
+    except (KeyError, ValueError, TypeError):
+        return None
+    if not record["existed"]:
+        return root
+    dirs = set(record["dirs"])
+    for i in range(1, len(rel.parts) + 1):
+        if Path(*rel.parts[:i]).as_posix() not in dirs:
+            return root.joinpath(*rel.parts[:i])
+    return None
+
+
+def _run_dir_before(run_dir: Path) -> tuple[Path | None, set[str] | None]:
+    """What a refusal inside :func:`train` may have to undo: the outermost directory of the run
+    directory that does not exist yet, and the names in the run directory if it exists."""
+    created = _first_missing(run_dir)
+    return created, set(os.listdir(run_dir)) if created is None and run_dir.is_dir() else None
+
+
+def _undo_run_dir(run_dir: Path, created: Path | None, names: set[str] | None) -> None:
+    """Remove what a refused :func:`train` created: the lock (and log) it left in a run
+    directory that existed (a committed one has no .lock), or the run directory it created.
+    Under the run's lock; left alone if another process holds it by then."""
+    if not run_dir.is_dir() or (created is None and names is None):
+        return
+    new = [n for n in os.listdir(run_dir) if names is None or n not in names]
+    if not new:
+        return
+    try:
+        with run_lock(run_dir):
+            for name in new:
+                path = run_dir / name
+                if name == LOCK:
+                    continue
+                if path.is_dir() and not path.is_symlink():
+                    shutil.rmtree(path, ignore_errors=True)
+                else:
+                    path.unlink(missing_ok=True)
+            if LOCK in new:  # held by this process: nobody else trains the run meanwhile
+                (run_dir / LOCK).unlink(missing_ok=True)
+    except RunLocked:
+        return
+    if created is not None:
+        _remove_empty_dirs(run_dir, created)
+
+
 def _hydra_main() -> None:
+    """``python -m erci.train``: Hydra's command line around :func:`train`;
+    a refusal exits with status 2 (a sweep's cell: that cell fails) and leaves nothing behind."""
     import hydra
     from hydra.utils import get_original_cwd
-    from omegaconf import DictConfig
 
     from erci.sweep_progress import TreeChanged
 
-    @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
+    @hydra.main(version_base="1.3", config_path=str(config_dir()), config_name="config")
     def main(raw: DictConfig) -> None:
         preemption.install()  # from the first line: a signal during setup is not lost
         try:
             cfg = load_config(raw)
+            _check_device(cfg.device)
         except ConfigError as exc:
+            _leave_nothing()
             raise _refusal(exc) from None
         run_dir = run_directory(cfg)
         if not run_dir.is_absolute():
             run_dir = Path(get_original_cwd()) / run_dir
+        before = _run_dir_before(run_dir)
         try:
             out = train(cfg, run_dir)
         except (ConfigError, ckpt.CheckpointError) as exc:
+            _undo_run_dir(run_dir, *before)
+            _leave_nothing()
             raise _refusal(exc) from None
         except RunLocked as exc:
+            _leave_nothing()
             print(f"error: {exc}", file=sys.stderr)
             if _in_multirun():
                 # As for a refused cell: this one is left to the process that holds it, the
@@ -504,4 +753,8 @@ def _hydra_main() -> None:
 
 
 if __name__ == "__main__":
-    _hydra_main()
+    # One module object for `python -m erci.train`: Hydra imports the callback above as
+    # erci.train.HydraFilesBefore, and the job must read the state it wrote there.
+    from erci.train import _hydra_main as _main
+
+    _main()

@@ -1,18 +1,35 @@
-"""The command line (issue 30): ``erci-train --help`` says what a user chooses and where
-to read on. Real subprocesses of ``python -m erci.train``, real Hydra."""
+"""The command line (issues 28 and 30): ``erci-train --help`` says what a user chooses and
+where to read on; a refused command leaves nothing behind. Real subprocesses of
+``python -m erci.train``, real Hydra."""
 
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import pytest
+import torch
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 from omegaconf import OmegaConf
 
-from tests.conftest import CONF, ROOT, run_cli
+from erci.runlock import run_lock
+from erci.sweep_progress import PROGRESS, read_state
+from erci.train import train
+from tests.conftest import CONF, ROOT, run_cli, smoke_cfg
 
+CELL = ["env=pendulum", "profile=smoke", "env.max_episode_steps=40", "env.learning_starts=20",
+        "logging.progress_bar=false"]
+RUNS = Path("smoke/pendulum/td3-uniform")
 GROUPS = ("algo", "buffer", "env", "causal", "profile")
+# a device this machine does not have: the issue's case where there is no GPU
+NO_DEVICE = "cuda" if not torch.cuda.is_available() else f"cuda:{torch.cuda.device_count()}"
+
+def tree(root: Path) -> dict[str, bytes | None]:
+    """Every path under ``root`` (directories: None, files: their bytes)."""
+    if not root.exists():
+        return {}
+    return {p.relative_to(root).as_posix(): None if p.is_dir() else p.read_bytes() for p in sorted(root.rglob("*"))}
 
 
 # --- --help -----------------------------------------------------------------------------------
@@ -95,3 +112,85 @@ def test_help_says_how_to_sweep_and_which_docs_to_read(help_text: str):
     for page in ("docs/design.md", "docs/causal.md", "docs/runs.md", "docs/cluster.md", "docs/protocol.md"):
         assert page in docs and (ROOT / page).is_file(), page
     assert '"Readings"' in docs and re.search(r"^## Readings", (ROOT / "docs/causal.md").read_text(), re.M)
+
+
+# --- a refused command leaves nothing behind --------------------------------------------------
+
+
+def test_refused_commands_create_nothing(tmp_path: Path):
+    """A new results_dir: not even it exists after an invalid value, a device this machine
+    lacks (the run directory and its .lock were left), or a locked run (its Hydra files were)."""
+    out = tmp_path / "res"
+    for bad, key in (("algo.gamma=1.5", "'algo.gamma'"), (f"device={NO_DEVICE}", "'device'")):
+        proc = run_cli([*CELL, bad, f"results_dir={out}"], timeout=120)
+        assert proc.returncode == 2 and f"invalid config key {key}" in proc.stderr, proc.stderr[-2000:]
+        assert not out.exists(), sorted(tree(tmp_path))
+    with run_lock(out / RUNS / "seed_0"):
+        proc = run_cli([*CELL, f"results_dir={out}"], timeout=120)
+    assert proc.returncode == 75 and "is being trained by another process" in proc.stderr
+    assert sorted(tree(out)) == ["smoke", "smoke/pendulum", "smoke/pendulum/td3-uniform",
+                                 "smoke/pendulum/td3-uniform/seed_0", "smoke/pendulum/td3-uniform/seed_0/.lock"]
+
+
+def test_refused_commands_leave_a_finished_run_byte_for_byte(tmp_path: Path):
+    """Over a finished run whose directory is as committed (no .lock): a refused command
+    rewrote Hydra's files of the run's command and created the run's .lock."""
+    out = tmp_path / "res"
+    proc = run_cli([*CELL, f"results_dir={out}"], timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    (out / RUNS / "seed_0" / ".lock").unlink()
+    before = tree(out)
+    assert "smoke/pendulum/td3-uniform/seed_0/summary.json" in before
+    assert ".hydra/smoke/pendulum/td3-uniform/seed_0/overrides.yaml" in before
+    for bad, message in (("algo.gamma=1.5", "invalid config key 'algo.gamma'"),
+                         (f"device={NO_DEVICE}", "invalid config key 'device'"),
+                         ("algo.batch_size=32", "holds results of a different config: algo.batch_size")):
+        proc = run_cli([*CELL, bad, f"results_dir={out}"], timeout=120)
+        assert proc.returncode == 2 and message in proc.stderr, proc.stderr[-2000:]
+        now = tree(out)
+        assert sorted(now) == sorted(before), (bad, set(now) ^ set(before))
+        assert [k for k in before if now[k] != before[k]] == [], bad
+
+
+def test_a_refused_sweep_cell_removes_only_what_it_created(tmp_path: Path):
+    """seed -1 (invalid) and seed 2 (finished with another batch size, as committed: no
+    .lock) are refused, seed -2 too, whose Hydra directory existed before the sweep; seed 0
+    trains. The sweep's records stay; the refused cells' new directories go."""
+    out = tmp_path / "res"
+    other = train(smoke_cfg(*CELL[2:], "seed=2", "algo.batch_size=32", tmp=out))
+    (other / ".lock").unlink()
+    kept = out / ".hydra" / RUNS / "seed_-2"
+    kept.mkdir(parents=True)
+    (kept / "note.txt").write_text("was here before the sweep\n")
+    before = tree(out)
+    proc = run_cli(["-m", *CELL, "seed=-1,0,2,-2", f"results_dir={out}"], timeout=400)
+    assert proc.returncode == 1, proc.stderr[-3000:]
+    state = read_state(out / ".hydra" / PROGRESS)
+    assert state.line().startswith("sweep: 4/4 cells finished (3 refused), 0 running"), state.line()
+    assert (out / RUNS / "seed_0" / "summary.json").exists()
+    assert (out / ".hydra" / RUNS / "seed_0" / "overrides.yaml").exists()  # a trained cell keeps Hydra's files
+    assert (out / ".hydra" / "multirun.yaml").exists()
+    assert not (out / ".hydra" / RUNS / "seed_-1").exists() and not (out / RUNS / "seed_-1").exists()
+    assert not (out / ".hydra" / RUNS / "seed_2").exists()
+    assert (kept / "note.txt").read_text() == "was here before the sweep\n"  # existed: left as it is
+    now = tree(out)
+    for path, data in before.items():  # the finished run refused: byte for byte, no .lock
+        assert now.get(path, b"gone") == data, path
+    new = {p for p in now if p not in before}
+    assert {p for p in new if not p.startswith((".hydra/smoke/pendulum/td3-uniform/seed_-2/",
+                                                 ".hydra/smoke/pendulum/td3-uniform/seed_0",
+                                                 "smoke/pendulum/td3-uniform/seed_0"))} == \
+        {".hydra/multirun.yaml", ".hydra/sweep_progress.jsonl"}
+
+
+def test_a_refused_cell_leaves_the_hydra_files_of_a_cell_running_in_them(tmp_path: Path):
+    """Two cells of one sweep that differ only in a key outside the directory names share
+    one Hydra directory: the refused one (a device this machine lacks, refused at once) must
+    not remove the files of the one training beside it (joblib)."""
+    out = tmp_path / "res"
+    proc = run_cli(["-m", *CELL, "profile.episodes=4", f"device=cpu,{NO_DEVICE}", f"results_dir={out}",
+                    "hydra/launcher=joblib", "hydra.launcher.n_jobs=2"], timeout=400)
+    assert proc.returncode == 1, proc.stderr[-3000:]
+    assert (out / RUNS / "seed_0" / "summary.json").exists()
+    log = out / ".hydra" / RUNS / "seed_0" / "train.log"
+    assert log.exists() and f"finished {out / RUNS / 'seed_0'}" in log.read_text()
