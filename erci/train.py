@@ -694,7 +694,7 @@ def _undo_run_dir(run_dir: Path, created: Path | None, names: set[str] | None) -
 
 
 def _hydra_main() -> None:
-    """``python -m erci.train``: Hydra's command line around :func:`train`;
+    """``python -m erci.train`` and ``erci-train``: Hydra's command line around :func:`train`;
     a refusal exits with status 2 (a sweep's cell: that cell fails) and leaves nothing behind."""
     import hydra
     from hydra.utils import get_original_cwd
@@ -752,9 +752,14 @@ def _hydra_main() -> None:
         raise SystemExit(1)
 
 
-if __name__ == "__main__":
-    # One module object for `python -m erci.train`: Hydra imports the callback above as
-    # erci.train.HydraFilesBefore, and the job must read the state it wrote there.
-    from erci.train import _hydra_main as _main
+def cli() -> None:
+    """The ``erci-train`` console script (pyproject.toml): the same as ``python -m erci.train``."""
+    _hydra_main()
 
-    _main()
+
+if __name__ == "__main__":
+    # One module object for `python -m erci.train` and `erci-train`: Hydra imports the callback
+    # above as erci.train.HydraFilesBefore, and the job must read the state it wrote there.
+    from erci.train import cli as _cli
+
+    _cli()

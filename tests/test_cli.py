@@ -1,10 +1,19 @@
 """The command line (issues 28 and 30): ``erci-train --help`` says what a user chooses and
-where to read on; a refused command leaves nothing behind. Real subprocesses of
-``python -m erci.train``, real Hydra."""
+where to read on; a refused command leaves nothing behind; the wheel ships the configs and
+the console scripts, and an installed (not editable) erci trains. Real subprocesses of
+``python -m erci.train``, real Hydra, real wheels."""
 
 from __future__ import annotations
 
+import importlib
+import importlib.metadata
+import os
 import re
+import shutil
+import subprocess
+import sys
+import tomllib
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -15,7 +24,7 @@ from omegaconf import OmegaConf
 
 from erci.runlock import run_lock
 from erci.sweep_progress import PROGRESS, read_state
-from erci.train import train
+from erci.train import config_dir, train
 from tests.conftest import CONF, ROOT, run_cli, smoke_cfg
 
 CELL = ["env=pendulum", "profile=smoke", "env.max_episode_steps=40", "env.learning_starts=20",
@@ -24,6 +33,8 @@ RUNS = Path("smoke/pendulum/td3-uniform")
 GROUPS = ("algo", "buffer", "env", "causal", "profile")
 # a device this machine does not have: the issue's case where there is no GPU
 NO_DEVICE = "cuda" if not torch.cuda.is_available() else f"cuda:{torch.cuda.device_count()}"
+PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
+
 
 def tree(root: Path) -> dict[str, bytes | None]:
     """Every path under ``root`` (directories: None, files: their bytes)."""
@@ -194,3 +205,119 @@ def test_a_refused_cell_leaves_the_hydra_files_of_a_cell_running_in_them(tmp_pat
     assert (out / RUNS / "seed_0" / "summary.json").exists()
     log = out / ".hydra" / RUNS / "seed_0" / "train.log"
     assert log.exists() and f"finished {out / RUNS / 'seed_0'}" in log.read_text()
+
+
+# --- packaging ----------------------------------------------------------------------------------
+
+
+def test_the_source_tree_finds_its_configs_beside_the_package():
+    assert config_dir() == ROOT / "conf"
+
+
+def test_pyproject_lists_every_package_and_ships_the_configs():
+    st = PYPROJECT["tool"]["setuptools"]
+    found = {".".join(p.parent.relative_to(ROOT).parts) for top in ("erci", "hydra_plugins")
+             for p in (ROOT / top).rglob("*.py") if "__pycache__" not in p.parts}
+    # hydra_plugins, a namespace package, too: without it an editable install's hydra_plugins
+    # has no path of ours, and Hydra does not find the SLURM launcher
+    assert set(st["packages"]) == found | {"erci.conf", "hydra_plugins"}
+    assert st["package-dir"] == {"erci.conf": "conf"}
+    assert st["package-data"]["erci.conf"] == ["*.yaml", "**/*.yaml"]
+
+
+def test_hydra_finds_the_slurm_launcher_plugin_in_this_install():
+    from hydra.core.plugins import Plugins
+    from hydra.plugins.launcher import Launcher
+
+    assert "hydra_plugins.erci_launcher.slurm_launcher" in {p.__module__ for p in Plugins.instance().discover(Launcher)}
+
+
+def test_console_scripts_are_the_modules_commands():
+    scripts = PYPROJECT["project"]["scripts"]
+    assert scripts["erci-train"] == "erci.train:cli"
+    assert {"erci-explain", "erci-tables", "erci-verdict", "erci-plots", "erci-compare"} <= set(scripts)
+    for name, target in scripts.items():
+        module, _, attr = target.partition(":")
+        assert callable(getattr(importlib.import_module(module), attr)), name
+
+
+def test_stable_baselines3_is_in_dev_while_a_test_imports_it():
+    """bench: what scripts/bench_*.py need beyond dev-less installs; dev keeps it as long as a
+    test imports it (tests/test_library.py trains SB3's TD3 through the ERCI buffer)."""
+    extras = PYPROJECT["project"]["optional-dependencies"]
+    assert any(d.startswith("stable-baselines3") for d in extras["bench"])
+    imported = any(re.search(r"^\s*(from|import) stable_baselines3", p.read_text(), re.M)
+                   for p in (ROOT / "tests").glob("*.py"))
+    assert any(d.startswith("stable-baselines3") for d in extras["dev"]) == imported
+
+
+def build_wheel(dst: Path) -> Path:
+    """erci's wheel, built from a copy of what it is made of (the tree is shared: no build/
+    or egg-info in it), with this environment's setuptools."""
+    src = dst / "src"
+    for name in ("erci", "hydra_plugins", "conf"):
+        shutil.copytree(ROOT / name, src / name, ignore=shutil.ignore_patterns("__pycache__"))
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy(ROOT / name, src / name)
+    proc = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation",
+                           "-w", str(dst / "dist"), str(src)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    (wheel,) = (dst / "dist").glob("erci-*.whl")
+    return wheel
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    setuptools = tuple(int(x) for x in importlib.metadata.version("setuptools").split(".")[:2])
+    if setuptools < (77, 0):
+        pytest.skip(f"pyproject.toml's build needs setuptools>=77, this environment has {setuptools}")
+    return build_wheel(tmp_path_factory.mktemp("wheel"))
+
+
+def test_the_wheel_holds_the_configs_the_plugin_and_the_scripts(wheel: Path):
+    names = set(zipfile.ZipFile(wheel).namelist())
+    yamls = {f"erci/conf/{p.relative_to(CONF).as_posix()}" for p in CONF.rglob("*.yaml")}
+    assert yamls and yamls <= names, sorted(yamls - names)
+    assert "erci/conf/hydra/help/erci.yaml" in names and "erci/conf/hydra/launcher/slurm.yaml" in names
+    code = {p.relative_to(ROOT).as_posix() for top in ("erci", "hydra_plugins") for p in (ROOT / top).rglob("*.py")
+            if "__pycache__" not in p.parts}
+    assert code <= names, sorted(code - names)
+    assert "erci/data/paper_table1.csv" in names
+    assert not any(n.startswith(("conf/", "tests/", "scripts/")) for n in names)
+    info = next(n for n in names if n.endswith(".dist-info/entry_points.txt"))
+    entry_points = zipfile.ZipFile(wheel).read(info).decode()
+    assert "erci-train = erci.train:cli" in entry_points
+
+
+@pytest.mark.slow
+def test_an_installed_wheel_trains_and_finds_its_configs_and_plugin(wheel: Path, tmp_path: Path):
+    """A throwaway venv with the wheel installed (not editable), its dependencies those of
+    this environment (a .pth line; the editable install's finder is not loaded from there):
+    erci-train --help, a Pendulum run, and Hydra finds the SLURM launcher plugin."""
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True, timeout=120)
+    site = next((venv / "lib").glob("python3.*/site-packages"))
+    deps = next(p for p in map(Path, sys.path) if p.name == "site-packages" and (p / "torch").is_dir())
+    (site / "_erci_deps.pth").write_text(f"{deps}\n")
+    py = venv / "bin" / "python"
+    proc = subprocess.run([py, "-m", "pip", "install", "-q", "--no-deps", str(wheel)], capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    where = subprocess.run([py, "-c", "import erci.train as t; print(t.__file__); print(t.config_dir())"],
+                           capture_output=True, text=True, cwd=tmp_path, env=env, timeout=120)
+    assert where.stdout.splitlines() == [str(site / "erci" / "train.py"), str(site / "erci" / "conf")], where.stderr
+    script = venv / "bin" / "erci-train"
+    helped = subprocess.run([script, "--help"], capture_output=True, text=True, cwd=tmp_path, env=env, timeout=120)
+    assert helped.returncode == 0 and "== Config groups" in helped.stdout, helped.stderr[-2000:]
+    out = tmp_path / "x"
+    ran = subprocess.run([script, "profile=smoke", "env=pendulum", "profile.episodes=1", f"results_dir={out}",
+                          "logging.progress_bar=false"], capture_output=True, text=True, cwd=tmp_path, env=env,
+                         timeout=600)
+    assert ran.returncode == 0, ran.stderr[-3000:]
+    assert (out / RUNS / "seed_0" / "summary.json").exists()
+    plugins = subprocess.run(
+        [py, "-c", "from hydra.core.plugins import Plugins; from hydra.plugins.launcher import Launcher; "
+                   "print([p.__module__ for p in Plugins.instance().discover(Launcher)])"],
+        capture_output=True, text=True, cwd=tmp_path, env=env, timeout=120)
+    assert "hydra_plugins.erci_launcher.slurm_launcher" in plugins.stdout, plugins.stderr[-2000:]
