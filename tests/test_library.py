@@ -388,3 +388,14 @@ def test_sb3_buffer_refuses_what_sb3_cannot_feed():
         b.add(o, o, np.zeros((1, 1), np.float32), np.ones(1, np.float32), np.array([done]), [info])
     s = b.replay.storage
     assert s.terminated[:3].tolist() == [0.0, 1.0, 0.0] and s.episode[:3].tolist() == [0, 1, 2]
+
+
+@pytest.mark.slow
+def test_sb3_td3_learns_pendulum_through_the_erci_buffer():
+    """The measured run of docs/library.md: SB3's TD3 with SB3's defaults and ERCI's buffer, 60
+    Pendulum episodes (4 analyses of 15 episodes), seed 0. Measured: first 10 episodes -1331,
+    last 10 -146.8 (SB3's own buffer: -1328, -139.5)."""
+    with torch_threads(1):
+        _, summary = example("sb3_erci").train("erci", episodes=60, seed=0)
+    assert summary["refreshes"] == 4 and summary["fallbacks"] == [None] * 4
+    assert summary["first10_return"] < -1000 and summary["last10_return"] > -400
