@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import pytest
 from hydra.errors import ConfigCompositionException
 
@@ -101,11 +103,16 @@ def test_rejected_command_writes_nothing_into_run_directories(tmp_path):
 def test_help_lists_the_real_choices_only():
     proc = run_cli(["--help"], timeout=120)
     assert proc.returncode == 0, proc.stderr
-    groups = {line.split(":")[0]: [o.strip() for o in line.split(":", 1)[1].split(",")]
-              for line in proc.stdout.split("== Config ==")[0].splitlines()
-              if ":" in line and not line.startswith(("Compose", "=="))}
-    assert groups["algo"] == ["ddpg", "td3"]
-    assert groups["env"] == ["highway", "humanoid", "intersection", "pendulum", "racetrack", "reacher"]
+    # conf/hydra/help/erci.yaml: "group  option  description", the group left out on the lines
+    # after its first (tests/test_cli.py checks every group against conf/)
+    groups: dict[str, list[str]] = {}
+    group = None
+    for line in proc.stdout.split("== Config groups", 1)[1].split("\n== ", 1)[0].splitlines()[2:]:
+        if m := re.match(r"^(\w+)?\s+(\w+)\s{2,}\S", line):
+            group = m.group(1) or group
+            groups.setdefault(group, []).append(m.group(2))
+    assert sorted(groups["algo"]) == ["ddpg", "td3"]
+    assert sorted(groups["env"]) == ["highway", "humanoid", "intersection", "pendulum", "racetrack", "reacher"]
     assert "uniform" in groups["buffer"] and not any(o.startswith("base_") for g in groups.values() for o in g)
     assert groups["causal"] == ["default"]
 
