@@ -541,9 +541,14 @@ class HydraFilesBefore(Callback):
     def on_job_start(self, config: DictConfig, **kwargs: Any) -> None:
         _release_job_dir()
         out = Path(str(config.hydra.runtime.output_dir)).absolute()
+        _JOB.update(out=out, logs=_job_logs(out))
         fd = os.open(out, os.O_RDONLY | os.O_DIRECTORY)
-        fcntl.flock(fd, fcntl.LOCK_SH)  # waits while a refused job clears the directory
-        _JOB.update(out=out, fd=fd, logs=_job_logs(out))
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH)  # waits while a refused job clears the directory
+        except OSError:  # a filesystem without flock on directories: a refused job then keeps its files
+            os.close(fd)
+            return
+        _JOB["fd"] = fd
 
     def on_job_end(self, config: DictConfig, job_return: Any, **kwargs: Any) -> None:
         _release_job_dir()
@@ -591,7 +596,7 @@ def _sole_user() -> bool:
     """Whether no other job uses this job's output directory (an exclusive flock on it)."""
     try:
         fcntl.flock(_JOB["fd"], fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except (KeyError, BlockingIOError):
+    except (KeyError, OSError):  # held by another job (BlockingIOError), or no flock here
         return False
     return True
 
