@@ -37,11 +37,13 @@ def make_env(cfg: EnvConfig, exact_speedups: bool = True) -> gym.Env:
     highway-env environments are configured through ``config=`` at construction (its
     ``configure`` replaces a top-level key whole, so the config files carry the full
     ``action`` dict). Deprecation warnings from highway-env are turned into errors
-    so an out-of-date version id cannot slip into a study unnoticed. Two exact speed-ups
-    are installed in them: the kinematics observation without pandas
-    (erci/highway_obs.py) and lane projections computed once per traffic decision pass
-    (erci/highway_road.py), both the same numbers bit for bit; ``exact_speedups=False``
-    keeps the library's own code, for comparisons.
+    so an out-of-date version id cannot slip into a study unnoticed. Exact speed-ups are
+    installed in them, the same numbers bit for bit (tests/test_highway_speedups.py): the
+    kinematics and occupancy-grid observations without pandas (erci/highway_obs.py); the
+    road's decision pass, neighbour searches, collision pairs and right-of-way predictions
+    computed once (erci/highway_road.py); closest-lane searches that skip lanes which
+    cannot be the closest (erci/highway_network.py). ``exact_speedups=False`` keeps the
+    library's own code, for comparisons.
     """
     env_id = cfg.fast_id if cfg.fast and cfg.fast_id else cfg.id
     kwargs: dict[str, Any] = dict(cfg.kwargs)

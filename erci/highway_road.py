@@ -1,29 +1,83 @@
-"""highway-env's traffic decisions with each lane coordinate computed once per decision pass.
+"""highway-env's road simulation without its redundant work, the same numbers bit for bit.
 
-In every simulation sub-step ``Road.act`` lets each vehicle decide (IDM acceleration,
-MOBIL lane changes), and each decision calls ``Road.neighbour_vehicles``, which projects
-*every* vehicle onto the lane in question with ``lane.local_coordinates(position)``. The
-same projections are recomputed for every deciding vehicle: O(N²) calls per sub-step, the
-largest single cost of a highway step. :class:`MemoRoad` memoises
-``local_coordinates`` for the length of one ``act`` pass, keyed on the lane and the
-exact bytes of the position. The function is pure (the lane is fixed, the result depends
-only on the position's values), so a cached result is the one the call would return, bit
-for bit; nothing is cached across passes, and vehicles do not move inside one.
-``tests/test_envs.py`` steps environments built with and without it and compares every
-observation, reward and ending.
+A simulation sub-step is ``Road.act`` (each vehicle decides: IDM acceleration, MOBIL lane
+changes, lateral control) then ``Road.step`` (kinematics, then collisions); Intersection's
+``RegulatedRoad.step`` first resolves right of way every few sub-steps. Four things in them
+repeat work whose result is already known, and :class:`FastRoad` does each once:
+
+1. **Lane projections per decision pass.** Within one ``act`` pass no vehicle moves (the
+   library's ``act`` methods store an action, a target lane or speed, never a position),
+   yet the same ``lane.local_coordinates(position)`` is recomputed by every deciding
+   vehicle. During the pass each lane's ``local_coordinates`` is memoised on the exact
+   bytes of the position (a pure function: the cached result is the call's own).
+2. **Neighbour search** (``Road.neighbour_vehicles``, several calls per vehicle and
+   sub-step: IDM on the current and target lane, MOBIL per candidate lane). The library
+   projects every vehicle onto the lane (and, with ``neighbour_vehicles_connected_lanes``,
+   onto the next and previous lanes) and keeps the nearest ahead and behind. Here, once per
+   pass and lane, each vehicle's projection and ``on_lane`` test are computed with the
+   lane's own methods, and the vehicles on the lane are kept in the road's order; a query
+   then runs the library's own comparisons over those vehicles only, in the same order, so
+   it returns the same vehicles with the same tie-breaking (ahead: the last of the least
+   ``s``; behind: the first of the greatest). Vehicles that are on none of the searched
+   lanes are exactly those the library's loop skips with ``continue``.
+3. **Collision pairs** (``Road.step``: ``handle_collisions`` for every pair of vehicles and
+   every vehicle-object pair). The library's own test begins with a spherical pre-check,
+   ``|p_j - p_i| > (diag_i + diag_j) / 2 + speed_i * dt``, and a pair that passes it
+   returns with no effect at all. All pairs are first bounded at once with numpy: a pair
+   is left out only where its squared distance exceeds ``((diag_i + diag_j) / 2 +
+   |speed_i| dt) * (1 + 1e-9) + 1e-6`` squared, which implies the library's pre-check
+   fails it (the margins are orders of magnitude above the rounding of either computation,
+   ~1e-16 relative; a NaN or infinite operand never leaves a pair out). Every other pair
+   goes through the library's ``handle_collisions`` in the library's order (row by row,
+   vehicles then objects), so impacts and crash flags are set the same way. Left out are
+   only pairs whose first vehicle uses the library's ``handle_collisions`` and
+   ``_is_colliding``.
+4. **Right-of-way predictions** (``RegulatedRoad.enforce_road_rules``, Intersection): for
+   each pair of vehicles it predicts both trajectories (``predict_trajectory_constant_speed``;
+   the ego's deep-copies it with the road and steps it 11 times), so every vehicle's
+   prediction is recomputed for every pair it is in. The rule pass writes only
+   ``target_speed``, ``color``, ``is_yielding`` and ``yield_timer``, which no prediction
+   of the library's vehicle classes reads, and its consumer ``is_conflict_possible`` does
+   not modify a prediction, so each vehicle's prediction is computed once per pass.
+
+Closest-lane searches are sped up too (erci/highway_network.py). The library's code stays
+selectable (``make_env(..., exact_speedups=False)``); ``tests/test_highway_speedups.py``
+steps environments built both ways and compares every vehicle's trajectory, observations,
+rewards, endings and infos bit for bit.
 """
 
 from __future__ import annotations
 
+import copy
+import math
 import types
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from highway_env.road.road import Road
+from highway_env.road.lane import CircularLane, StraightLane
+from highway_env.road.regulation import RegulatedRoad
+from highway_env.road.road import LaneIndex, Road
+from highway_env.vehicle.behavior import IDMVehicle
+from highway_env.vehicle.controller import ControlledVehicle, MDPVehicle
+from highway_env.vehicle.dynamics import BicycleVehicle
+from highway_env.vehicle.kinematics import Vehicle
+from highway_env.vehicle.objects import Landmark, RoadObject
+
+from erci import highway_network
+
+# ``act`` methods that move no vehicle (they set actions, targets, timers, routes): a pass
+# whose vehicles all use one of them sees fixed positions
+_STILL_ACTS = frozenset({Vehicle.act, ControlledVehicle.act, MDPVehicle.act, IDMVehicle.act})
+
+# pairs below this many are checked by the library's loop: numpy's set-up costs more
+_MIN_PAIRS = 8
+_COLLISION_PAD = 1e-6  # metres
+_COLLISION_REL = 1e-9
 
 
 def _memoised(fn: Callable[[np.ndarray], tuple[float, float]]) -> Callable[[Any], tuple[float, float]]:
+    """``fn`` (a lane's ``local_coordinates``) with its results kept per position value."""
     cache: dict[bytes, tuple[float, float]] = {}
 
     def local_coordinates(position: Any) -> tuple[float, float]:
@@ -37,46 +91,378 @@ def _memoised(fn: Callable[[np.ndarray], tuple[float, float]]) -> Callable[[Any]
     return local_coordinates
 
 
-class MemoRoad(Road):
-    """``Road`` (or, through :func:`memo_class`, a subclass of it such as Intersection's
-    ``RegulatedRoad``) whose ``act`` pass computes each (lane, position) projection once."""
+def _could_be_on_lane(lane: Any, pos: np.ndarray) -> np.ndarray | None:
+    """Indexes of the positions that ``lane.on_lane(position, s, lat, margin=1)`` could
+    accept, from a conservative approximation; None where no bound is known (every
+    position is then projected).
+
+    ``on_lane`` needs ``|lat| <= width / 2 + 1`` and ``-VEHICLE_LENGTH <= s < length +
+    VEHICLE_LENGTH``. On a straight lane ``s`` and ``lat`` are the position's offsets from
+    ``start`` along ``direction`` and ``direction_lateral``: they are approximated here
+    with numpy's elementwise arithmetic, within ~1e-16 of the coordinates' magnitude of
+    the library's values, and a position is left out only where an approximation exceeds a
+    limit by the margins of the collision bound. On a circular lane a position ``on_lane``
+    accepts is within ``width / 2 + 1`` of a point of the centre line, or of the centre line
+    continued by up to ``VEHICLE_LENGTH`` (the continuation's chord is no longer than its
+    arc), so within ``width / 2 + 1 + VEHICLE_LENGTH`` of the centre line's box
+    (erci/highway_network.py). A NaN or infinite position is left out, as on_lane rejects it."""
+    kind = type(lane)
+    if kind not in (StraightLane, CircularLane):
+        return None
+    half, vl = float(lane.width) / 2 + 1, float(lane.VEHICLE_LENGTH)
+    if not (math.isfinite(half) and math.isfinite(vl)):
+        return None
+    if kind is StraightLane:
+        start, d, n = (np.asarray(a, dtype=np.float64) for a in (lane.start, lane.direction, lane.direction_lateral))
+        length = float(lane.length)
+        if (start.shape != (2,) or d.shape != (2,) or n.shape != (2,) or not math.isfinite(length)
+                or not (np.isfinite(start).all() and np.isfinite(d).all() and np.isfinite(n).all())):
+            return None
+        dx, dy = pos[:, 0] - start[0], pos[:, 1] - start[1]
+        s, lat = dx * d[0] + dy * d[1], dx * n[0] + dy * n[1]
+        scale = np.abs(pos).sum(axis=1) + float(np.abs(start).sum()) + abs(length)
+        tol = _COLLISION_PAD + _COLLISION_REL * scale
+        ok = (np.abs(lat) <= half + tol) & (s >= -vl - tol) & (s < length + vl + tol)
+    else:
+        box = highway_network.lane_box(lane)
+        if box is None:
+            return None
+        xmin, xmax, ymin, ymax = box
+        reach = (abs(half) + abs(vl)) * (1 + _COLLISION_REL) + _COLLISION_PAD
+        ex = np.maximum(np.maximum(xmin - pos[:, 0], pos[:, 0] - xmax), 0.0)
+        ey = np.maximum(np.maximum(ymin - pos[:, 1], pos[:, 1] - ymax), 0.0)
+        ok = ex * ex + ey * ey <= reach * reach
+    return np.flatnonzero(ok)
+
+
+class _LaneTable:
+    """One lane's view of the pass's vehicles: each one's longitudinal coordinate, and
+    which are on the lane (the library's ``on_lane`` with ``margin=1``), in road order.
+    Vehicles that cannot be on the lane (:func:`_could_be_on_lane`) are not projected."""
+
+    __slots__ = ("s", "on")
+
+    def __init__(self, lane: Any, entries: list[Any], pos: np.ndarray | None) -> None:
+        self.s: dict[int, Any] = {}
+        near = _could_be_on_lane(lane, pos) if pos is not None else None
+        on = []
+        for i in (range(len(entries)) if near is None else near.tolist()):
+            v = entries[i]
+            s_v, lat_v = lane.local_coordinates(v.position)
+            self.s[id(v)] = s_v
+            if lane.on_lane(v.position, s_v, lat_v, margin=1):
+                on.append(i)
+        self.on = frozenset(on)
+
+
+class _Pass:
+    """What one ``act`` pass has computed: lane tables and merged searches."""
+
+    def __init__(self, road: Road) -> None:
+        # the library's loop skips landmarks and the querying vehicle; landmarks are fixed
+        self.entries = [v for v in road.vehicles + road.objects if not isinstance(v, Landmark)]
+        try:
+            pos: np.ndarray | None = np.array([v.position for v in self.entries], dtype=np.float64)
+        except (TypeError, ValueError):
+            pos = None
+        self.pos = pos if pos is not None and pos.shape == (len(self.entries), 2) else None
+        self.tables: dict[int, _LaneTable] = {}
+        self.merged: dict[tuple[int, ...], list[tuple[Any, Any, int]]] = {}
+        self.searches: dict[Any, list[tuple[Any, Any]]] = {}
+        self.lanes: list[Any] = []  # held, so the ids keyed on cannot be reused
+
+    def table(self, lane: Any) -> _LaneTable:
+        t = self.tables.get(id(lane))
+        if t is None:
+            t = self.tables[id(lane)] = _LaneTable(lane, self.entries, self.pos)
+            self.lanes.append(lane)
+        return t
+
+    def members(self, search: list[tuple[Any, Any]]) -> list[tuple[Any, Any, int]]:
+        """(vehicle, s on the first searched lane it is on, that lane's position in
+        ``search``) for every vehicle on one of them, in road order."""
+        key = tuple(id(lane) for lane, _ in search)
+        out = self.merged.get(key)
+        if out is None:
+            tables = [self.table(lane) for lane, _ in search]
+            out = []
+            for i, v in enumerate(self.entries):
+                for k, t in enumerate(tables):
+                    if i in t.on:
+                        out.append((v, t.s[id(v)], k))
+                        break  # the library stops at the first lane the vehicle is on
+            self.merged[key] = out
+        return out
+
+
+class FastRoad(Road):
+    """``Road`` computing its decision pass, neighbour searches and collision checks once
+    (module docstring); through :func:`memo_class`, the same in front of a subclass."""
+
+    _pass: _Pass | None = None
 
     def act(self) -> None:
         lanes = self.network.lanes_list()
         for lane in lanes:  # an instance attribute shadows the class's method for the pass
             lane.local_coordinates = _memoised(type(lane).local_coordinates.__get__(lane))
+        still = all(type(v).act in _STILL_ACTS for v in self.vehicles)
+        self._pass = _Pass(self) if still else None
         try:
-            Road.act(self)  # only classes that do not override act are swapped (see _swap)
+            Road.act(self)
         finally:
+            self._pass = None
             for lane in lanes:
                 lane.__dict__.pop("local_coordinates", None)
 
+    def _search(self, lane_index: LaneIndex, lane: Any) -> list[tuple[Any, Any]]:
+        """The library's list of (lane, offset) searched for ``lane_index``."""
+        lanes_offsets: list[tuple[Any, Any]] = [(lane, 0)]
+        if self.neighbour_vehicles_connected_lanes:  # as Road.neighbour_vehicles builds it
+            _from, _to, _id = lane_index
+            for next_lanes in self.network.graph.get(_to, {}).values():
+                if _id < len(next_lanes):
+                    lanes_offsets.append((next_lanes[_id], lane.length))
+                elif next_lanes:
+                    lanes_offsets.append((next_lanes[0], lane.length))
+            for to_dict in self.network.graph.values():
+                if _from in to_dict:
+                    prev_lanes = to_dict[_from]
+                    if _id < len(prev_lanes):
+                        prev_lane = prev_lanes[_id]
+                    elif prev_lanes:
+                        prev_lane = prev_lanes[0]
+                    else:
+                        continue
+                    lanes_offsets.append((prev_lane, -prev_lane.length))
+        return lanes_offsets
 
-_MEMO_CLASSES: dict[type, type] = {Road: MemoRoad}
+    def neighbour_vehicles(self, vehicle: Any, lane_index: LaneIndex = None) -> tuple[Any, Any]:
+        p = self._pass
+        if p is None:
+            return Road.neighbour_vehicles(self, vehicle, lane_index)
+        lane_index = lane_index or vehicle.lane_index
+        if not lane_index:
+            return None, None
+        lane = self.network.get_lane(lane_index)
+        own = p.table(lane).s.get(id(vehicle))
+        s = own if own is not None else lane.local_coordinates(vehicle.position)[0]
+        key = (tuple(lane_index), id(lane))
+        search = p.searches.get(key)
+        if search is None:
+            search = p.searches[key] = self._search(lane_index, lane)
+        s_front = s_rear = None
+        v_front = v_rear = None
+        for v, s_v, k in p.members(search):
+            if v is vehicle:
+                continue
+            s_v += search[k][1]  # the library adds the lane's offset (0 on the lane itself)
+            if s <= s_v and (s_front is None or s_v <= s_front):
+                s_front = s_v
+                v_front = v
+            if s_v < s and (s_rear is None or s_v > s_rear):
+                s_rear = s_v
+                v_rear = v
+        return v_front, v_rear
+
+    def step(self, dt: float) -> None:
+        network = self.network
+        fast_network = isinstance(network, highway_network.FastNetwork)
+        if fast_network:
+            network._lane_bounds()  # listed once here: vehicles' steps do not change it
+            network._trusted = True
+        try:
+            for vehicle in self.vehicles:
+                vehicle.step(dt)
+        finally:
+            if fast_network:
+                network._trusted = False
+        self._handle_collisions(dt)
+
+    def _handle_collisions(self, dt: float) -> None:
+        """``Road.step``'s collision loop over the pairs the distance bound keeps."""
+        vehicles, objects = self.vehicles, self.objects
+        n = len(vehicles)
+        others = vehicles + objects
+        if n * (n - 1) // 2 + n * len(objects) < _MIN_PAIRS:
+            for i, vehicle in enumerate(vehicles):
+                for other in others[i + 1:n]:
+                    vehicle.handle_collisions(other, dt)
+                for other in objects:
+                    vehicle.handle_collisions(other, dt)
+            return
+        try:
+            pos = np.array([o.position for o in others], dtype=np.float64)
+        except (TypeError, ValueError):
+            pos = None
+        if pos is None or pos.shape != (len(others), 2):  # not planar points: every pair is checked
+            keep = np.ones((n, len(others)), dtype=bool)
+        else:
+            half = np.array([o.diagonal for o in others], dtype=np.float64) / 2
+            reach = np.abs(np.array([v.speed for v in vehicles], dtype=np.float64) * dt)
+            bound = (half[:n, None] + half[None, :] + reach[:, None]) * (1 + _COLLISION_REL) + _COLLISION_PAD
+            dx = pos[:n, None, 0] - pos[None, :, 0]
+            dy = pos[:n, None, 1] - pos[None, :, 1]
+            keep = ~(dx * dx + dy * dy > bound * bound)  # NaN compares False: kept
+            exact = np.array([type(v).handle_collisions is RoadObject.handle_collisions
+                              and type(v)._is_colliding is RoadObject._is_colliding for v in vehicles])
+            keep[~exact] = True
+        keep &= np.arange(len(others))[None, :] > np.arange(n)[:, None]  # the library's pairs
+        for i, j in zip(*np.nonzero(keep), strict=True):  # row-major: the library's order
+            vehicles[i].handle_collisions(others[j], dt)
+
+
+def _prediction(v: Any) -> Callable[[np.ndarray], Any] | None:
+    """``v``'s prediction for the right-of-way pass, computed once per pass, or None where
+    it might read what the pass writes (``target_speed``, ``color``, ``is_yielding``,
+    ``yield_timer``): the library's own predictions only."""
+    cls = type(v)
+    if cls.predict_trajectory_constant_speed is ControlledVehicle.predict_trajectory_constant_speed:
+        # reads the lane, position, route, speed and lane index
+        return type(v).predict_trajectory_constant_speed.__get__(v)
+    if cls in (Vehicle, BicycleVehicle):  # the library's stepping of a copy
+        return types.MethodType(_predict_sharing_road, v)
+    return None
+
+
+def _predict_sharing_road(self: Any, times: np.ndarray) -> tuple[list[np.ndarray], list[float]]:
+    """``Vehicle.predict_trajectory_constant_speed`` with the copy of the vehicle on the
+    vehicle's own road instead of on a deep copy of the whole road (all its vehicles and
+    its network). The copy's steps only read the road: its network's geometry
+    (``get_closest_lane_index``, ``get_lane``) and ``record_history``; nothing in
+    ``Vehicle.step`` or ``BicycleVehicle.step`` writes to the road, and the geometry of a
+    copied network is the same numbers. The rest is the library's code line for line."""
+    if self.prediction_type == "zero_steering":
+        action = {"acceleration": 0.0, "steering": 0.0}
+    elif self.prediction_type == "constant_steering":
+        action = {"acceleration": 0.0, "steering": self.action["steering"]}
+    else:
+        raise ValueError("Unknown predition type")
+
+    dt = np.diff(np.concatenate(([0.0], times)))
+
+    positions = []
+    headings = []
+    v = copy.deepcopy(self, {id(self.road): self.road})
+    v.act(action)
+    for t in dt:
+        v.step(t)
+        positions.append(v.position.copy())
+        headings.append(v.heading)
+    return (positions, headings)
+
+
+def _memo_prediction(fn: Callable[[np.ndarray], Any]) -> Callable[[np.ndarray], Any]:
+    """``fn`` (a vehicle's bound prediction) with its result kept per ``times`` value."""
+    cache: dict[tuple[Any, ...], Any] = {}
+
+    def predict_trajectory_constant_speed(times: np.ndarray) -> Any:
+        arr = np.asarray(times)
+        key = (arr.dtype.str, arr.shape, arr.tobytes())
+        out = cache.get(key)
+        if out is None:
+            out = cache[key] = fn(times)
+        return out
+    return predict_trajectory_constant_speed
+
+
+# RegulatedRoad.is_conflict_possible's defaults, the arguments enforce_road_rules uses
+_CONFLICT_HORIZON, _CONFLICT_STEP = 3, 0.25
+
+
+def _far_pairs(vehicles: list[Any]) -> set[tuple[int, int]] | None:
+    """Pairs ``(id(v1), id(v2))`` whose predicted positions stay, at every predicted time,
+    farther apart than ``is_conflict_possible``'s spherical pre-check lets through
+    (``|p2 - p1| > v1.LENGTH``), with the margins of the collision bound: for them the
+    library's test ``continue``s at every time and returns None, and skipping the call
+    changes nothing (predictions have no side effects). None where the predictions are
+    not all arrays of planar points of one length."""
+    times = np.arange(_CONFLICT_STEP, _CONFLICT_HORIZON, _CONFLICT_STEP)
+    try:
+        paths = np.array([np.asarray(v.predict_trajectory_constant_speed(times)[0], dtype=np.float64)
+                          for v in vehicles])
+        length = np.array([float(v.LENGTH) for v in vehicles])
+    except (TypeError, ValueError):
+        return None
+    if paths.ndim != 3 or paths.shape[2] != 2:
+        return None
+    d = paths[:, None, :, :] - paths[None, :, :, :]
+    d2 = (d * d).sum(axis=-1)  # (i, j, time)
+    bound = (np.abs(length) * (1 + _COLLISION_REL) + _COLLISION_PAD)[:, None, None]
+    far = (d2 > bound * bound).all(axis=-1)  # a NaN distance is not "far"
+    ids = [id(v) for v in vehicles]
+    return {(ids[i], ids[j]) for i, j in zip(*np.nonzero(far), strict=True) if i < j}
+
+
+def _enforce_road_rules(self: Any) -> None:
+    """``RegulatedRoad.enforce_road_rules`` with each vehicle's prediction computed once and
+    the pairs that cannot conflict (:func:`_far_pairs`) not tested."""
+    memoised = []
+    for v in self.vehicles:
+        fn = _prediction(v)
+        if fn is not None:  # an instance attribute shadows the class's method for the pass
+            v.predict_trajectory_constant_speed = _memo_prediction(fn)
+            memoised.append(v)
+    far = _far_pairs(self.vehicles) if len(memoised) == len(self.vehicles) else None
+    if far:
+        def is_conflict_possible(v1: Any, v2: Any, horizon: int = 3, step: float = 0.25) -> Any:
+            if horizon == _CONFLICT_HORIZON and step == _CONFLICT_STEP and (id(v1), id(v2)) in far:
+                return None  # what the library's test returns for such a pair
+            return RegulatedRoad.is_conflict_possible(v1, v2, horizon, step)
+        self.is_conflict_possible = is_conflict_possible
+    try:
+        RegulatedRoad.enforce_road_rules(self)
+    finally:
+        self.__dict__.pop("is_conflict_possible", None)
+        for v in memoised:
+            v.__dict__.pop("predict_trajectory_constant_speed", None)
+
+
+_FAST_CLASSES: dict[type, type] = {Road: FastRoad}
 
 
 def memo_class(cls: type) -> type:
-    """The memoising version of a ``Road`` class: ``MemoRoad`` for ``Road`` itself, else a
-    subclass with ``MemoRoad.act`` in front of ``cls``'s own (its other methods unchanged)."""
-    if cls not in _MEMO_CLASSES:
-        _MEMO_CLASSES[cls] = type(f"Memo{cls.__name__}", (cls,), {"act": MemoRoad.act,
-                                                                  "__doc__": MemoRoad.__doc__})
-    return _MEMO_CLASSES[cls]
+    """The sped-up version of a ``Road`` class: :class:`FastRoad` for ``Road`` itself, else
+    ``cls`` in front of ``FastRoad`` (so ``cls``'s own methods, and their ``super()`` calls,
+    reach FastRoad's versions of Road's), plus the memoised right-of-way pass where ``cls``
+    uses RegulatedRoad's."""
+    if cls not in _FAST_CLASSES:
+        attrs: dict[str, Any] = {"__doc__": FastRoad.__doc__}
+        if (issubclass(cls, RegulatedRoad) and cls.enforce_road_rules is RegulatedRoad.enforce_road_rules
+                and cls.is_conflict_possible is RegulatedRoad.is_conflict_possible):
+            attrs["enforce_road_rules"] = _enforce_road_rules
+        _FAST_CLASSES[cls] = type(f"Fast{cls.__name__}", (cls, FastRoad), attrs)
+    return _FAST_CLASSES[cls]
 
 
 def _swap(road: Any) -> None:
-    cls = type(road)
-    if isinstance(road, Road) and cls not in _MEMO_CLASSES.values() and cls.act is Road.act:
-        road.__class__ = memo_class(cls)
+    if isinstance(road, Road) and type(road) not in _FAST_CLASSES.values():
+        road.__class__ = memo_class(type(road))
+        highway_network.swap(road.network)
 
 
 def install(env: Any) -> None:
-    """Make a highway-env environment's road (rebuilt at every reset) a :class:`MemoRoad`."""
+    """Make a highway-env environment's road (rebuilt at every reset) a sped-up one, from
+    its construction on (Intersection simulates traffic inside its reset)."""
     unwrapped = env.unwrapped
+    # bound to the instance (not closures over it): a deep copy of the environment
+    # rebinds them to the copy
+    for name, method in (("_make_road", _make_road_then_swap), ("_create_road", _create_road_then_swap)):
+        if callable(getattr(type(unwrapped), name, None)):
+            setattr(unwrapped, name, types.MethodType(method, unwrapped))
     unwrapped._reset = types.MethodType(_reset_then_swap, unwrapped)
     _swap(getattr(unwrapped, "road", None))
 
 
+def _make_road_then_swap(self: Any) -> None:
+    type(self)._make_road(self)
+    _swap(self.road)
+
+
+def _create_road_then_swap(self: Any) -> None:
+    type(self)._create_road(self)
+    _swap(self.road)
+
+
 def _reset_then_swap(self: Any) -> None:
-    type(self)._reset(self)
+    type(self)._reset(self)  # a road built elsewhere than in _make_road/_create_road
     _swap(self.road)

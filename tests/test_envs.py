@@ -37,49 +37,6 @@ def test_env_builds_with_flat_obs_and_unit_actions(name: str):
     env.close()
 
 
-@pytest.mark.parametrize("overrides", [["env=highway"], ["env=intersection"],
-                                       ["env=intersection", "+env.highway_config.observation.order=shuffled"],
-                                       ["env=racetrack"]])
-def test_exact_speedups_are_the_librarys_bit_for_bit(overrides: list[str]):
-    """erci/highway_obs.py and erci/highway_road.py: an environment built with and without
-    the pandas-free kinematics observation and the memoised lane projections, stepped with
-    the same random actions over several episodes (resets included), gives the same
-    observations, rewards and endings, bit for bit. Highway's
-    observation has no feature ranges configured (the library derives them from the road);
-    the shuffled order and Racetrack (its own observation, the memoised road) are covered too."""
-    from highway_env.envs.common.observation import KinematicObservation
-    from highway_env.road.road import Road
-
-    from erci.highway_obs import ArrayKinematicObservation
-    from erci.highway_road import memo_class
-
-    cfg = compose_cfg(["profile=smoke", *overrides]).env
-    fast, stock = make_env(cfg), make_env(cfg, exact_speedups=False)
-    rng = np.random.default_rng(0)
-    steps, episodes = 0, 0
-    while steps < 120:
-        a, _ = fast.reset(seed=episodes)
-        b, _ = stock.reset(seed=episodes)
-        if type(stock.unwrapped.observation_type) is KinematicObservation:
-            assert type(fast.unwrapped.observation_type) is ArrayKinematicObservation
-        else:  # Racetrack's occupancy grid: only the road is sped up
-            assert type(fast.unwrapped.observation_type) is type(stock.unwrapped.observation_type)
-        assert isinstance(stock.unwrapped.road, Road)
-        assert type(fast.unwrapped.road) is memo_class(type(stock.unwrapped.road))
-        assert a.dtype == b.dtype == np.float32 and np.array_equal(a, b)
-        done = False
-        while not done:
-            action = rng.uniform(-1, 1, fast.action_space.shape).astype(np.float32)
-            ra, rb = fast.step(action), stock.step(action)
-            assert np.array_equal(ra[0], rb[0]) and ra[1:4] == rb[1:4]
-            done = bool(ra[2] or ra[3])
-            steps += 1
-        episodes += 1
-    assert episodes >= 2
-    fast.close()
-    stock.close()
-
-
 def test_array_observation_survives_a_deepcopy_of_the_environment():
     """highway-env deep-copies environments (its planners, simplify()): a copy's reset must
     rebuild the copy's own observation, array-based, and leave the original's alone."""
