@@ -55,6 +55,11 @@ def test_cli_writes_the_report_and_refuses_bad_input(tmp_path, capsys):
     text = (out / "readings.md").read_text()
     assert "| copy | TD3-ERCI [copy] vs TD3-ERCI | all | 5 / 5 | 0.50" in text
     assert (out / "readings.csv").exists() and (out / "causal.csv").exists()
+    # below the minimum seed count no interval is printed, only the point estimate
+    assert R.main(["--paper", str(PAPER), "--readings", str(root), "--out", str(out), "--reps", "200",
+                   "--min-seeds", "6"]) == 0
+    assert "| all | 5 / 5 | 0.50 (no CI: too few seeds) | +0.0 % (no CI: too few seeds) |" in \
+        (out / "readings.md").read_text()
     with pytest.raises(SystemExit, match="--readings .*: no such directory"):
         R.main(["--paper", str(PAPER), "--readings", str(tmp_path / "nope"), "--out", str(out)])
     bad = reading(tmp_path / "bad", "uniform_reading", arm="td3-uniform")

@@ -163,10 +163,15 @@ def report(verdicts: pd.DataFrame, diagnostics: pd.DataFrame) -> str:
              "| reading | claim | scope | seeds A / B | P(A > B) | AS change | outcome |",
              "|---|---|---|---|---|---|---|"]
     for _, r in verdicts.iterrows():
+        # below the minimum seed count a bootstrap interval is not an honest one: point only
+        enough = bool(r["min_seeds_met"])
+        poi = _ci(r["poi"], r["poi_lo"], r["poi_hi"]) if enough else f"{r['poi']:.2f} (no CI: too few seeds)"
+        change = "—"
+        if r["scope"] == "all":
+            change = (_ci(r["AS"], r["AS_lo"], r["AS_hi"], pct=True) if enough
+                      else f"{r['AS']:+.1f} % (no CI: too few seeds)")
         lines.append(f"| {r['reading']} | {r['claim']} | {r['scope']} | {r['seeds_A']} / {r['seeds_B']} | "
-                     f"{_ci(r['poi'], r['poi_lo'], r['poi_hi'])} | "
-                     f"{_ci(r['AS'], r['AS_lo'], r['AS_hi'], pct=True) if r['scope'] == 'all' else '—'} | "
-                     f"{r['outcome']} |")
+                     f"{poi} | {change} | {r['outcome']} |")
     lines += ["", "AS change: over the environments of the claim (its 'all' row).", "",
               "## What the reading did to the causal module", "",
               "| reading | env | model | runs | median of per-run min ESS / pool | analyses with a path to R | "
