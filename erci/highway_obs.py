@@ -95,7 +95,8 @@ class ArrayOccupancyGridObservation(OccupancyGridObservation):
             return OccupancyGridObservation.observe(self)
         self.grid.fill(np.nan)
         keys = list(records[0]) if records else []
-        self.normalize(pd.DataFrame(columns=keys))  # the library's default ranges, if unset
+        if not self.features_range:  # normalize's only effect on no rows: the default ranges
+            self.normalize(pd.DataFrame(columns=keys))
         try:  # the DataFrame's values: its rows are float64 when every column is numeric
             table = np.array([[float(r[k]) for k in keys] for r in records], dtype=np.float64)
         except (TypeError, ValueError):

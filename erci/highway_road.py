@@ -51,6 +51,7 @@ from __future__ import annotations
 import copy
 import math
 import types
+import weakref
 from collections.abc import Callable
 from typing import Any
 
@@ -91,10 +92,11 @@ def _memoised(fn: Callable[[np.ndarray], tuple[float, float]]) -> Callable[[Any]
     return local_coordinates
 
 
-def _could_be_on_lane(lane: Any, pos: np.ndarray) -> np.ndarray | None:
-    """Indexes of the positions that ``lane.on_lane(position, s, lat, margin=1)`` could
-    accept, from a conservative approximation; None where no bound is known (every
-    position is then projected).
+def _could_be_on_lanes(lanes: list[Any], pos: np.ndarray) -> dict[int, list[int] | None]:
+    """For each lane (by id), the indexes of the positions that ``lane.on_lane(position,
+    s, lat, margin=1)`` could accept, from a conservative approximation; None where no
+    bound is known (every position is then projected). All lanes at once: one numpy
+    expression per lane kind.
 
     ``on_lane`` needs ``|lat| <= width / 2 + 1`` and ``-VEHICLE_LENGTH <= s < length +
     VEHICLE_LENGTH``. On a straight lane ``s`` and ``lat`` are the position's offsets from
@@ -106,6 +108,42 @@ def _could_be_on_lane(lane: Any, pos: np.ndarray) -> np.ndarray | None:
     continued by up to ``VEHICLE_LENGTH`` (the continuation's chord is no longer than its
     arc), so within ``width / 2 + 1 + VEHICLE_LENGTH`` of the centre line's box
     (erci/highway_network.py). A NaN or infinite position is left out, as on_lane rejects it."""
+    out: dict[int, list[int] | None] = {}
+    straight, circle = [], []
+    for lane in lanes:
+        params = _ON_LANE_PARAMS.get(lane, _UNSET)
+        if params is _UNSET:
+            params = _ON_LANE_PARAMS[lane] = _on_lane_params(lane)
+        if params is None:
+            out[id(lane)] = None
+        else:
+            (straight if params[0] == "straight" else circle).append((lane, params[1:]))
+    x, y = pos[None, :, 0], pos[None, :, 1]  # (1, vehicles), against (lanes, 1)
+    if straight:
+        sx, sy, d0, d1, n0, n1, half, lo, hi, rest = np.array([p for _, p in straight]).T[:, :, None]
+        dx, dy = x - sx, y - sy
+        s_, lat = dx * d0 + dy * d1, dx * n0 + dy * n1
+        tol = _COLLISION_PAD + _COLLISION_REL * (np.abs(x) + np.abs(y) + rest)
+        ok = (np.abs(lat) <= half + tol) & (s_ >= lo - tol) & (s_ < hi + tol)
+        for (lane, _), row in zip(straight, ok, strict=True):
+            out[id(lane)] = np.flatnonzero(row).tolist()
+    if circle:
+        xmin, xmax, ymin, ymax, reach = np.array([p for _, p in circle]).T[:, :, None]
+        ex = np.maximum(np.maximum(xmin - x, x - xmax), 0.0)
+        ey = np.maximum(np.maximum(ymin - y, y - ymax), 0.0)
+        ok = ex * ex + ey * ey <= reach * reach
+        for (lane, _), row in zip(circle, ok, strict=True):
+            out[id(lane)] = np.flatnonzero(row).tolist()
+    return out
+
+
+_UNSET = object()
+# per lane object: what _could_be_on_lanes needs (lane geometry is fixed after construction)
+_ON_LANE_PARAMS: weakref.WeakKeyDictionary[Any, tuple[Any, ...] | None] = weakref.WeakKeyDictionary()
+
+
+def _on_lane_params(lane: Any) -> tuple[Any, ...] | None:
+    """The numbers :func:`_could_be_on_lanes` bounds a lane's ``on_lane`` with, or None."""
     kind = type(lane)
     if kind not in (StraightLane, CircularLane):
         return None
@@ -118,35 +156,27 @@ def _could_be_on_lane(lane: Any, pos: np.ndarray) -> np.ndarray | None:
         if (start.shape != (2,) or d.shape != (2,) or n.shape != (2,) or not math.isfinite(length)
                 or not (np.isfinite(start).all() and np.isfinite(d).all() and np.isfinite(n).all())):
             return None
-        dx, dy = pos[:, 0] - start[0], pos[:, 1] - start[1]
-        s, lat = dx * d[0] + dy * d[1], dx * n[0] + dy * n[1]
-        scale = np.abs(pos).sum(axis=1) + float(np.abs(start).sum()) + abs(length)
-        tol = _COLLISION_PAD + _COLLISION_REL * scale
-        ok = (np.abs(lat) <= half + tol) & (s >= -vl - tol) & (s < length + vl + tol)
-    else:
-        box = highway_network.lane_box(lane)
-        if box is None:
-            return None
-        xmin, xmax, ymin, ymax = box
-        reach = (abs(half) + abs(vl)) * (1 + _COLLISION_REL) + _COLLISION_PAD
-        ex = np.maximum(np.maximum(xmin - pos[:, 0], pos[:, 0] - xmax), 0.0)
-        ey = np.maximum(np.maximum(ymin - pos[:, 1], pos[:, 1] - ymax), 0.0)
-        ok = ex * ex + ey * ey <= reach * reach
-    return np.flatnonzero(ok)
+        rest = float(np.abs(start).sum()) + abs(length)
+        return ("straight", float(start[0]), float(start[1]), float(d[0]), float(d[1]), float(n[0]), float(n[1]),
+                half, -vl, length + vl, rest)
+    box = highway_network.lane_box(lane)
+    if box is None:
+        return None
+    reach = (abs(half) + abs(vl)) * (1 + _COLLISION_REL) + _COLLISION_PAD
+    return ("circle", *box, reach)
 
 
 class _LaneTable:
     """One lane's view of the pass's vehicles: each one's longitudinal coordinate, and
     which are on the lane (the library's ``on_lane`` with ``margin=1``), in road order.
-    Vehicles that cannot be on the lane (:func:`_could_be_on_lane`) are not projected."""
+    Only the vehicles ``near`` lists (:func:`_could_be_on_lanes`; None: all) are projected."""
 
     __slots__ = ("s", "on")
 
-    def __init__(self, lane: Any, entries: list[Any], pos: np.ndarray | None) -> None:
+    def __init__(self, lane: Any, entries: list[Any], near: list[int] | None) -> None:
         self.s: dict[int, Any] = {}
-        near = _could_be_on_lane(lane, pos) if pos is not None else None
         on = []
-        for i in (range(len(entries)) if near is None else near.tolist()):
+        for i in (range(len(entries)) if near is None else near):
             v = entries[i]
             s_v, lat_v = lane.local_coordinates(v.position)
             self.s[id(v)] = s_v
@@ -158,7 +188,7 @@ class _LaneTable:
 class _Pass:
     """What one ``act`` pass has computed: lane tables and merged searches."""
 
-    def __init__(self, road: Road) -> None:
+    def __init__(self, road: Road, lanes: list[Any]) -> None:
         # the library's loop skips landmarks and the querying vehicle; landmarks are fixed
         self.entries = [v for v in road.vehicles + road.objects if not isinstance(v, Landmark)]
         try:
@@ -166,15 +196,26 @@ class _Pass:
         except (TypeError, ValueError):
             pos = None
         self.pos = pos if pos is not None and pos.shape == (len(self.entries), 2) else None
+        self.network_lanes = lanes
+        self.near: dict[int, list[int] | None] | None = None  # the network's lanes, on first use
         self.tables: dict[int, _LaneTable] = {}
         self.merged: dict[tuple[int, ...], list[tuple[Any, Any, int]]] = {}
         self.searches: dict[Any, list[tuple[Any, Any]]] = {}
         self.lanes: list[Any] = []  # held, so the ids keyed on cannot be reused
 
+    def _near(self, lane: Any) -> list[int] | None:
+        if self.pos is None:
+            return None
+        if self.near is None:
+            self.near = _could_be_on_lanes(self.network_lanes, self.pos)
+        if id(lane) not in self.near:  # a lane outside the network's list
+            return _could_be_on_lanes([lane], self.pos)[id(lane)]
+        return self.near[id(lane)]
+
     def table(self, lane: Any) -> _LaneTable:
         t = self.tables.get(id(lane))
         if t is None:
-            t = self.tables[id(lane)] = _LaneTable(lane, self.entries, self.pos)
+            t = self.tables[id(lane)] = _LaneTable(lane, self.entries, self._near(lane))
             self.lanes.append(lane)
         return t
 
@@ -206,7 +247,7 @@ class FastRoad(Road):
         for lane in lanes:  # an instance attribute shadows the class's method for the pass
             lane.local_coordinates = _memoised(type(lane).local_coordinates.__get__(lane))
         still = all(type(v).act in _STILL_ACTS for v in self.vehicles)
-        self._pass = _Pass(self) if still else None
+        self._pass = _Pass(self, lanes) if still else None
         try:
             Road.act(self)
         finally:

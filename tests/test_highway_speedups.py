@@ -247,7 +247,7 @@ def _in_pass(road: Any) -> Iterator[None]:
     """The road as inside a decision pass (its lane tables built on demand)."""
     from erci.highway_road import _Pass
 
-    road._pass = _Pass(road)
+    road._pass = _Pass(road, road.network.lanes_list())
     try:
         yield
     finally:
