@@ -4,14 +4,18 @@ For each environment (as the training loop builds it, erci.envs.make_env), rando
 actions from a fixed seed, episodes reset as they end: wall time per step split into the
 simulation (highway-env's ``_simulate``: the other vehicles' IDM/MOBIL behaviour and
 kinematics at the simulation frequency), the observation, the reward and the rest
-(wrappers, info with its per-term rewards, termination; "reward" is ``_reward``), once with
-the library's own code and once with the exact speed-ups erci.envs.make_env installs
-(erci/highway_obs.py: the kinematics observation without pandas; erci/highway_road.py:
-lane projections computed once per traffic decision pass), the same numbers bit for bit
-(tests/test_envs.py). Runs alternate, medians over the repetitions, ratio in the same
-invocation.
+(wrappers, info with its per-term rewards, termination; "reward" is ``_reward``), and the
+time of a reset (Intersection simulates three seconds of traffic in it), once with the
+library's own code and once with the exact speed-ups erci.envs.make_env installs
+(erci/highway_obs.py: the kinematics and occupancy-grid observations without pandas;
+erci/highway_road.py: the decision pass, neighbour searches, collision pairs and
+right-of-way predictions computed once; erci/highway_network.py: closest-lane searches
+over the lanes that can be the closest), the same numbers bit for bit
+(tests/test_highway_speedups.py). Runs alternate, medians over the repetitions, ratio in
+the same invocation.
 
-    .venv/bin/python scripts/bench_highway_step.py [--steps 300] [--reps 3] [--envs highway-fast,intersection]
+    .venv/bin/python scripts/bench_highway_step.py [--steps 300] [--reps 3] \
+        [--envs highway-fast,intersection,highway,racetrack]
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ ENVS = {
     "highway-fast": ["env=highway", "env.fast=true"],
     "highway": ["env=highway", "env.fast=false"],
     "intersection": ["env=intersection"],
+    "racetrack": ["env=racetrack"],
 }
 PARTS = ("simulate", "observe", "reward")
 
@@ -74,7 +79,7 @@ def profile_steps(overrides: list[str], speedups: bool, steps: int, seed: int) -
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
     spent.update(dict.fromkeys(PARTS, 0.0))  # the first reset's observation is not a step's
-    total, n, episodes = 0.0, 0, 0
+    total, n, episodes, resets = 0.0, 0, 0, 0.0
     while n < steps:
         t = time.perf_counter()
         _, _, terminated, truncated, _ = env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
@@ -82,13 +87,17 @@ def profile_steps(overrides: list[str], speedups: bool, steps: int, seed: int) -
         n += 1
         if terminated or truncated:
             episodes += 1
-            before = dict(spent)  # reset's own observation is not a step's
+            before = dict(spent)  # reset's own observation and simulation are not a step's
+            t = time.perf_counter()
             env.reset(seed=seed + episodes)
+            resets += time.perf_counter() - t
             spent.update(before)
     env.close()
     out = {k: v / n * 1e3 for k, v in spent.items()}
     out["total"] = total / n * 1e3
     out["rest"] = out["total"] - sum(out[k] for k in PARTS)
+    out["reset"] = resets / episodes * 1e3 if episodes else float("nan")
+    out["with_resets"] = (total + resets) / n * 1e3  # what a training loop's step costs
     return out
 
 
@@ -96,7 +105,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--steps", type=int, default=300)
     ap.add_argument("--reps", type=int, default=3)
-    ap.add_argument("--envs", default="highway-fast,intersection", help=f"comma-separated, of {', '.join(ENVS)}")
+    ap.add_argument("--envs", default="highway-fast,intersection,racetrack",
+                    help=f"comma-separated, of {', '.join(ENVS)}")
     args = ap.parse_args()
     names = args.envs.split(",")
     for name in names:
@@ -112,6 +122,9 @@ def main() -> None:
         med = {a: {k: statistics.median(r[k] for r in res[a]) for k in res[a][0]} for a in res}
         for k in ("simulate", "observe", "reward", "rest", "total"):
             print(f"  {k:28s} {med[False][k]:10.2f} {med[True][k]:16.2f}")
+        print(f"  {'reset (per episode)':28s} {med[False]['reset']:10.2f} {med[True]['reset']:16.2f}")
+        print(f"  {'step with its share of resets':28s} {med[False]['with_resets']:10.2f} "
+              f"{med[True]['with_resets']:16.2f}  ({med[False]['with_resets'] / med[True]['with_resets']:.2f}x)")
         paired = [s["total"] / f["total"] for s, f in zip(res[False], res[True], strict=True)]
         print(f"  step speed-up {med[False]['total'] / med[True]['total']:.2f}x "
               f"(per rep {', '.join(f'{r:.2f}' for r in paired)}); the simulation is "
