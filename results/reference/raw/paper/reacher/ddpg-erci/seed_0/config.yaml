@@ -73,3 +73,89 @@ versions:
   env_id: Reacher-v5
   highway_env: 1.12.1
   mujoco: 4.0.1
+provenance_source: a rerun at commit 6ed1157 on 2026-12-21 (Intel Xeon model 106)
+  whose episodes.csv, summary.json and causal records equal this cell's in every field
+  but wall times; this cell's own run recorded no provenance
+provenance:
+  cpu:
+    model_name: Intel(R) Xeon(R) Processor @ 2.60GHz
+    vendor: GenuineIntel
+    family: '6'
+    model: '106'
+    stepping: '6'
+    machine: x86_64
+    logical_cpus: 2
+    usable_cpus: 2
+    isa_flags:
+    - sse4_2
+    - avx
+    - avx2
+    - fma
+    - f16c
+    - avx512f
+    - avx512dq
+    - avx512bw
+    - avx512vl
+    - avx512_vnni
+    torch_capability: AVX512
+    mkl_auto_branch: AVX512_E1
+    numba_target: icelake-server
+  libraries:
+    torch: 2.13.0+cpu
+    torch_git: cf30153c4c131c8164ee7798e5022d810682e2cb
+    mkl: Intel(R) oneAPI Math Kernel Library Version 2024.2-Product Build 20240605
+      for Intel(R) 64 architecture applications
+    mkldnn: v3.12.0
+    openmp: '201511'
+    parallel_backend: OpenMP
+    numpy: 2.4.6
+    numpy_blas: libscipy_openblas 0.3.31.188.0 (SkylakeX)
+    numba: 0.68.1
+  mkl:
+    cbwr: 'OFF'
+    cbwr_strict: false
+    dynamic: false
+  threads:
+    torch: 1
+    torch_interop: 2
+    omp_dynamic:
+    - false
+    numba_layer: default
+    pools:
+    - user_api: openmp
+      internal_api: openmp
+      prefix: libgomp
+      version: null
+      num_threads: 1
+      threading_layer: null
+      architecture: null
+    - user_api: blas
+      internal_api: openblas
+      prefix: libscipy_openblas
+      version: 0.3.31.188.0
+      num_threads: 2
+      threading_layer: pthreads
+      architecture: SkylakeX
+    - user_api: blas
+      internal_api: openblas
+      prefix: libscipy_openblas
+      version: 0.3.30
+      num_threads: 2
+      threading_layer: pthreads
+      architecture: SkylakeX
+  env: {}
+  device:
+    type: cpu
+    float32_matmul_precision: highest
+    deterministic_algorithms: false
+  fast_paths:
+    algo.fused_adam: true
+    algo.batched_critics: true
+    env.async_step: false
+    env.fast: false
+    causal.dtw_impl: numba
+    causal.ticc_admm: vectorised
+    replay.sum_tree: numba
+  code:
+    commit: 6ed1157b99d4f29a0cb19f8c61efb3f6b857e7dd
+    dirty: false
