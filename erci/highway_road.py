@@ -19,7 +19,8 @@ repeat work whose result is already known, and :class:`FastRoad` does each once:
    then runs the library's own comparisons over those vehicles only, in the same order, so
    it returns the same vehicles with the same tie-breaking (ahead: the last of the least
    ``s``; behind: the first of the greatest). Vehicles that are on none of the searched
-   lanes are exactly those the library's loop skips with ``continue``.
+   lanes are exactly those the library's loop skips with ``continue``; vehicles that a
+   conservative bound puts off a lane (:func:`_could_be_on_lanes`) are not projected on it.
 3. **Collision pairs** (``Road.step``: ``handle_collisions`` for every pair of vehicles and
    every vehicle-object pair). The library's own test begins with a spherical pre-check,
    ``|p_j - p_i| > (diag_i + diag_j) / 2 + speed_i * dt``, and a pair that passes it
@@ -38,7 +39,10 @@ repeat work whose result is already known, and :class:`FastRoad` does each once:
    prediction is recomputed for every pair it is in. The rule pass writes only
    ``target_speed``, ``color``, ``is_yielding`` and ``yield_timer``, which no prediction
    of the library's vehicle classes reads, and its consumer ``is_conflict_possible`` does
-   not modify a prediction, so each vehicle's prediction is computed once per pass.
+   not modify a prediction, so each vehicle's prediction is computed once per pass; the
+   ego's copy is stepped on the shared road instead of a deep copy of it
+   (:func:`_predict_sharing_road`), and pairs whose predictions never come within the
+   test's spherical pre-check distance are not tested (:func:`_far_pairs`).
 
 Closest-lane searches are sped up too (erci/highway_network.py). The library's code stays
 selectable (``make_env(..., exact_speedups=False)``); ``tests/test_highway_speedups.py``
