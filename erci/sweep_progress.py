@@ -436,6 +436,19 @@ class SweepProgress(Callback):
         log.info("%s%s", st.line().split(", ETA")[0], took)
 
 
+def record_not_submitted(run_dir: Path) -> None:
+    """Record a cell the SLURM launcher leaves out because its run is finished, as a cell
+    that started complete and completed: it is not a cell the sweep "never started"."""
+    if not _LAUNCHED:
+        return
+    cell = "/".join(Path(run_dir).parts[-4:])
+    t = time.time()
+    _append(_LAUNCHED["path"], {"event": "start", "sweep": _LAUNCHED["sweep"], "cell": cell, "t": t,
+                                "complete": True, "resumed": False})
+    _append(_LAUNCHED["path"], {"event": "end", "sweep": _LAUNCHED["sweep"], "cell": cell, "t": t,
+                                "status": "COMPLETED"})
+
+
 def sweep_report() -> str | None:
     """The summary the launching process prints when its sweep ends early or with cells that
     did not complete: one line per such cell (locked, refused, failed, stopped; started but

@@ -39,7 +39,7 @@ class ErciSlurmLauncher(submitit_launcher.SlurmLauncher):
         return super().__call__(*args, **kwargs)
 
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:
-        from erci import preemption
+        from erci import preemption, sweep_progress
 
         assert self.config is not None and self.hydra_context is not None
         done: dict[int, JobReturn] = {}
@@ -51,6 +51,7 @@ class ErciSlurmLauncher(submitit_launcher.SlurmLauncher):
                 pending.append(overrides)
                 continue
             log.info("\t%s : finished in %s, not submitted", " ".join(filter_overrides(overrides)), run_dir)
+            sweep_progress.record_not_submitted(run_dir)
             done[i] = JobReturn(overrides=list(overrides), status=JobStatus.COMPLETED,
                                 _return_value=None, working_dir=str(run_dir))
         log.info("%d of %d cells to submit (%d finished)", len(pending), len(job_overrides), len(done))
