@@ -124,7 +124,10 @@ def test_finished_cells_are_not_submitted(cluster, tmp_path):
     assert summary.stat().st_mtime_ns == stamp
     # the SLURM job inherited its sweep's id, so its cell counts in that sweep's progress
     state = read_state(results / ".hydra" / PROGRESS)
-    assert state.sweep_id and list(state.finished.values()) == ["COMPLETED"], state
+    # (and the finished cell left out counts as completed, not as a cell that never started)
+    cells = {f"smoke/pendulum/td3-uniform/seed_{n}": "COMPLETED" for n in (0, 1)}
+    assert state.sweep_id and state.finished == cells, state
+    assert state.skipped == {"smoke/pendulum/td3-uniform/seed_0"}, state
 
     log = tmp_path / "again.log"
     text = finish(multirun(CELL + SLURM + ["seed=0,1", f"results_dir={results}"], log), log, 600)
