@@ -108,6 +108,7 @@ def analyse(paper: Path, readings: Path, reps: int = DEFAULT_REPS,
     if base_runs.empty:
         raise ValueError(f"{paper}: no finished paper-protocol runs")
     verdicts, diagnostics = [], []
+    committed: dict[str, pd.DataFrame] = {}
     for name, root in readings_of(readings):
         runs, _ = load_runs(root)
         if runs.empty:
@@ -125,9 +126,10 @@ def analyse(paper: Path, readings: Path, reps: int = DEFAULT_REPS,
         verdicts.append(v.merge(impr, on="claim", how="left").assign(reading=name))
         diag = causal_diagnostics(root)
         diagnostics.append(diag.assign(reading=name))
-        for arm in set(runs["arm"]):
-            committed = causal_diagnostics_of_arm(paper, arm, envs)
-            diagnostics.append(committed.assign(reading="committed"))
+        for env in sorted(envs - set(committed)):  # each committed environment read once
+            committed[env] = causal_diagnostics(paper / env)
+        mine = pd.concat([committed[e] for e in sorted(envs)], ignore_index=True)
+        diagnostics.append(mine[mine["arm"].isin(set(runs["arm"]))].assign(reading="committed"))
     v = pd.concat(verdicts, ignore_index=True) if verdicts else pd.DataFrame()
     d = pd.concat(diagnostics, ignore_index=True) if diagnostics else pd.DataFrame()
     if not d.empty:
@@ -136,14 +138,6 @@ def analyse(paper: Path, readings: Path, reps: int = DEFAULT_REPS,
              .agg(runs=("seed", "size"), median_min_ess=("min_ess", "median"), path_to_R=("path_to_R", "mean"),
                   fallback=("fallback", "mean"), mean_abs_z=("mean_abs_z", "mean")))
     return v, d
-
-
-def causal_diagnostics_of_arm(paper: Path, arm: str, envs: set[str]) -> pd.DataFrame:
-    """The committed runs' diagnostics for one model on the given environments."""
-    frames = [causal_diagnostics(env_root) for env_root in sorted(paper.glob("*"))
-              if env_root.name in envs]
-    d = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
-    return d[d["arm"] == arm] if not d.empty else d
 
 
 def _ci(est: float, lo: float, hi: float, pct: bool = False) -> str:
