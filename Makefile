@@ -111,7 +111,7 @@ paper-tables: $(STAMP) ## rebuild the committed paper tables, figures and verdic
 	done
 
 paper-reference: paper-tables ## make those the committed ones
-	$(PY) -m erci.reference --add --runs $(PAPER_RUNS) --reference $(REFERENCE) --profile paper \
+	$(PY) -m erci.analysis.reference --add --runs $(PAPER_RUNS) --reference $(REFERENCE) --profile paper \
 		--tables $(RESULTS)/tables/paper --figures $(RESULTS)/figures/paper
 
 ## Which cells of $(RESULTS) equal the committed reference, which differ and by how much.
@@ -124,13 +124,13 @@ compare: $(STAMP) ## how RESULTS' runs compare with the committed reference
 
 ## Make $(RESULTS)'s runs, tables and figures of PROFILE the committed reference (then review and commit).
 update-reference: $(STAMP) ## make RESULTS' runs, tables, figures of PROFILE the reference
-	$(PY) -m erci.reference --runs $(RESULTS)/raw/$(PROFILE) --tables $(RESULTS)/tables/$(PROFILE) \
+	$(PY) -m erci.analysis.reference --runs $(RESULTS)/raw/$(PROFILE) --tables $(RESULTS)/tables/$(PROFILE) \
 		--figures $(RESULTS)/figures/$(PROFILE) --reference $(REFERENCE) --profile $(PROFILE)
 
 ## Add $(RESULTS)'s finished runs of PROFILE to the committed reference, beside the cells there
 ## (a long sweep's cells as they complete; unfinished ones are listed and left out).
 add-reference: $(STAMP) ## add RESULTS' finished runs of PROFILE to the reference
-	$(PY) -m erci.reference --add --runs $(RESULTS)/raw/$(PROFILE) --reference $(REFERENCE) --profile $(PROFILE)
+	$(PY) -m erci.analysis.reference --add --runs $(RESULTS)/raw/$(PROFILE) --reference $(REFERENCE) --profile $(PROFILE)
 
 ## A verdict per claim (X-ERCI vs X, X-PERCI vs X-PER, ERCI vs its placebo) from PROFILE's runs
 ## into $(RESULTS)/tables/PROFILE/verdict; RUNS=results/reference/raw/paper PROFILE=paper (or
@@ -161,4 +161,4 @@ clean-venv: ## delete .venv
 
 ## The overtaking study (paper RQ1, Figures 3-4): 300 highway-env instances -> causal module -> figures.
 figure4: $(STAMP) ## the overtaking study (paper RQ1, Figures 3-4)
-	$(PY) scripts/overtaking.py --n 300 --seed 0 --out $(RESULTS)/figures/overtaking
+	$(PY) -m erci.explain.figure4 --n 300 --seed 0 --out $(RESULTS)/figures/overtaking

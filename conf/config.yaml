@@ -50,8 +50,8 @@ hydra:
     # removes what it created (erci.train.HydraFilesBefore; docs/runs.md)
     hydra_files_before:
       _target_: erci.train.HydraFilesBefore
-    # a sweep logs cells finished / total, running and an ETA at each cell's end (erci/sweep_progress.py)
+    # a sweep logs cells finished / total, running and an ETA at each cell's end (erci/sweep/progress.py)
     sweep_progress:
-      _target_: erci.sweep_progress.SweepProgress
+      _target_: erci.sweep.progress.SweepProgress
   job:
     chdir: false

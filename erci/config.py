@@ -185,7 +185,7 @@ _CAUSAL_ONLY = ("eta", "temperature", "temp_capacity", "importance_sampling", "s
 _READING_DEFAULTS = {"buffer": {"weight_scope": "slots", "analyse_warmup": True, "stratified": True,
                                 "perci_mix": "share"},
                      "causal": {"min_presence": 0.0}}
-# the same tuples as erci.replay.samplers' (this module stays torch-free; test_config checks)
+# The readings' choices, validated here and used by erci.replay.samplers (one source).
 WEIGHT_SCOPES = ("slots", "refresh")
 PERCI_MIXES = ("share", "dilute")
 _PER_ONLY = ("alpha", "beta_start", "beta_end", "priority_eps")
@@ -304,7 +304,8 @@ def validate(c: RunConfig) -> None:
            f"must be vectorised or fast_ticc, got {k.ticc_admm!r}")
     _check(k.n_tscf >= 2, "causal.n_tscf", f"must be >= 2, got {k.n_tscf}")
     _check(k.dtw_max_iter >= 1, "causal.dtw_max_iter", f"must be >= 1, got {k.dtw_max_iter}")
-    _check(k.dtw_max_fit >= k.n_tscf, "causal.dtw_max_fit", f"must be >= causal.n_tscf ({k.n_tscf}), got {k.dtw_max_fit}")
+    _check(k.dtw_max_fit >= k.n_tscf, "causal.dtw_max_fit",
+           f"must be >= causal.n_tscf ({k.n_tscf}), got {k.dtw_max_fit}")
     _check(k.dtw_radius is None or k.dtw_radius >= 1, "causal.dtw_radius", f"must be >= 1 or null, got {k.dtw_radius}")
     _check(k.dtw_impl in ("numba", "tslearn"), "causal.dtw_impl", f"must be numba or tslearn, got {k.dtw_impl!r}")
     _check(0 < k.alpha < 1, "causal.alpha", f"must lie in (0, 1), got {k.alpha}")

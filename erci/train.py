@@ -30,31 +30,36 @@ import torch
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
-from erci import checkpoint as ckpt
-from erci import numerics, preemption, provenance
 from erci.agents import TD3Agent
 from erci.config import (
     ConfigError,
     RunConfig,
-    buffer_label,
     load_config,
     n_episodes,
     semantic_dict,
 )
 from erci.envs import SubprocessEnv, env_spec, episode_seed, make_env
 from erci.replay import ReplayBuffer, StrengthProvider, TransitionStorage, make_sampler
-from erci.results import EpisodeLog, read_rows
-from erci.runlock import LOCK, RunLocked, run_lock
+from erci.run import checkpoint as ckpt
+from erci.run import numerics, preemption, provenance
+from erci.run.episodes import EpisodeLog, read_rows
+from erci.run.layout import (
+    CHECKPOINT,
+    CONFIG,
+    EPISODES,
+    FINAL_MODEL,
+    RUN_DIRS,
+    RUN_FILES,
+    SUMMARY,
+    TRAIN_LOG,
+    config_diff,
+    recorded_config_diff,
+    run_directory,
+)
+from erci.run.lock import LOCK, RunLocked, run_lock
 
 log = logging.getLogger("erci.train")
 
-CHECKPOINT = "checkpoint.pt"
-SUMMARY = "summary.json"
-# What a run writes into its directory; overwrite=true deletes exactly these (the run
-# directory may be one a user named with run_dir=, so nothing else in it is touched).
-RUN_FILES = ("episodes.csv", "episodes.csv.tmp", "config.yaml", SUMMARY, CHECKPOINT, CHECKPOINT + ".tmp",
-             "final_model.pt", "causal_records.jsonl", "train.log")
-RUN_DIRS = ("wandb",)
 RETRAIN_HINT = "Retrain it with overwrite=true (deletes its results), or use another results_dir."
 ProviderFactory = Callable[[RunConfig, TransitionStorage, Path], StrengthProvider]
 LOCKED_EXIT = 75  # EX_TEMPFAIL: another process trains the run; the same command works later
@@ -73,13 +78,6 @@ class Counters:
     episode: int = 0
     total_steps: int = 0
     elapsed: float = 0.0
-
-
-def run_directory(cfg: RunConfig) -> Path:
-    if cfg.run_dir:
-        return Path(cfg.run_dir)
-    return (Path(cfg.results_dir) / cfg.profile.name / cfg.env.name
-            / f"{cfg.algo.name}-{buffer_label(cfg)}" / f"seed_{cfg.seed}")
 
 
 def recorded_run_dir(cfg: RunConfig, run_dir: Path) -> str | None:
@@ -170,7 +168,7 @@ def _clear_run(run_dir: Path) -> None:
 def _run_log(run_dir: Path) -> Iterator[None]:
     """Append this process's log records to ``<run_dir>/train.log`` while it trains the run
     (Hydra's own log sits under <results_dir>/.hydra/, apart from the run)."""
-    handler = logging.FileHandler(run_dir / "train.log", delay=True)
+    handler = logging.FileHandler(run_dir / TRAIN_LOG, delay=True)
     handler.setFormatter(logging.Formatter("[%(asctime)s][%(name)s][%(levelname)s] - %(message)s"))
     root = logging.getLogger()
     root.addHandler(handler)
@@ -186,7 +184,7 @@ def _train(cfg: RunConfig, run_dir: Path, provider_factory: ProviderFactory | No
     """The training loop of a locked run directory whose config was checked."""
     device = resolve_device(cfg.device)
     # From the config alone, never inherited from the calling process or the machine's load:
-    # the thread count decides the run's float results (erci/numerics.py).
+    # the thread count decides the run's float results (erci/run/numerics.py).
     threads = numerics.pin_threads(cfg)
     if cfg.env.async_step:
         log.info("env.async_step: torch uses %d threads, one core is left to the environment worker", threads)
@@ -221,14 +219,14 @@ def _train(cfg: RunConfig, run_dir: Path, provider_factory: ProviderFactory | No
     if provider is not None and hasattr(provider, "resume"):
         provider.resume(getattr(sampler, "n_analyses", 0))
     wandb_run = _wandb(cfg, run_dir, semantic, created)
-    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(
+    (run_dir / CONFIG).write_text(OmegaConf.to_yaml(OmegaConf.create(
         {"config": semantic, "run_dir": recorded_run_dir(cfg, run_dir), "episodes": total_episodes,
          "learning_starts": starts, "versions": _versions(env_id),
          "provenance": provenance.collect(cfg, device)})))
 
-    episodes = EpisodeLog(run_dir / "episodes.csv", keep_rows=counters.episode)
+    episodes = EpisodeLog(run_dir / EPISODES, keep_rows=counters.episode)
     recent: deque[float] = deque(maxlen=10)
-    for _, row in zip(range(counters.episode), read_rows(run_dir / "episodes.csv")[1], strict=False):
+    for _, row in zip(range(counters.episode), read_rows(run_dir / EPISODES)[1], strict=False):
         recent.append(float(row[2]))
     bar = _progress(cfg, total_episodes, counters.episode)
     start = time.perf_counter() - counters.elapsed
@@ -249,7 +247,8 @@ def _train(cfg: RunConfig, run_dir: Path, provider_factory: ProviderFactory | No
                         action = rng.uniform(-1.0, 1.0, spec.act_dim).astype(np.float32)
                     else:
                         action = agent.act(obs)
-                        action = np.clip(action + noise * rng.standard_normal(spec.act_dim), -1.0, 1.0).astype(np.float32)
+                        action = np.clip(action + noise * rng.standard_normal(spec.act_dim), -1.0, 1.0)
+                        action = action.astype(np.float32)
                     # With env.async_step the worker computes the step while this process
                     # runs the gradient steps; a batch that draws the step's own slot waits
                     # for it first, so the result equals the sequential order (tested).
@@ -306,7 +305,7 @@ def _train(cfg: RunConfig, run_dir: Path, provider_factory: ProviderFactory | No
             wandb_run.finish()
 
     torch.save({"actor": agent.actor.state_dict(), "critics": agent.critics.state_dict()},
-               run_dir / "final_model.pt")
+               run_dir / FINAL_MODEL)
     summary = {"episodes": counters.episode, "env_steps": counters.total_steps,
                "wall_time": round(counters.elapsed, 3), "last10_return": float(np.mean(recent)),
                # what the updates ran with at the end, to check that nothing changed torch_threads
@@ -342,7 +341,7 @@ def _restore(run_dir: Path, semantic: dict, agent: TD3Agent, buffer: ReplayBuffe
     """Load the run's checkpoint if there is one; refuse one made with another config."""
     path = run_dir / CHECKPOINT
     if not path.exists():
-        _, rows = read_rows(run_dir / "episodes.csv")
+        _, rows = read_rows(run_dir / EPISODES)
         if rows:
             _check_same_config(run_dir, semantic)
             log.warning("%s has %d episodes but no checkpoint (killed before the first one): "
@@ -350,7 +349,7 @@ def _restore(run_dir: Path, semantic: dict, agent: TD3Agent, buffer: ReplayBuffe
                         run_dir, len(rows))
         return Counters()
     state = ckpt.load(path)
-    diffs = ckpt.config_diff(json.loads(state["config"]), semantic)
+    diffs = config_diff(json.loads(state["config"]), semantic)
     if diffs:
         raise ckpt.CheckpointError(f"checkpoint {path} was made with a different config: "
                                    + "; ".join(diffs) + ". " + RETRAIN_HINT)
@@ -368,7 +367,7 @@ def _restore(run_dir: Path, semantic: dict, agent: TD3Agent, buffer: ReplayBuffe
 def _check_same_config(run_dir: Path, semantic: dict) -> None:
     """Refuse a run directory whose recorded config (finished, checkpointed or partial
     results alike) differs from this one's, naming the keys."""
-    diffs = ckpt.recorded_config_diff(run_dir, semantic)
+    diffs = recorded_config_diff(run_dir, semantic)
     if diffs is None:
         if (run_dir / SUMMARY).exists():
             raise ckpt.CheckpointError(f"{run_dir} holds finished results but no config.yaml to check them "
@@ -379,7 +378,7 @@ def _check_same_config(run_dir: Path, semantic: dict) -> None:
                                    + ". " + RETRAIN_HINT)
 
 
-def _progress(cfg: RunConfig, total: int, initial: int):  # noqa: ANN202 (tqdm type)
+def _progress(cfg: RunConfig, total: int, initial: int):
     from tqdm import tqdm
 
     return tqdm(total=total, initial=initial, unit="ep", dynamic_ncols=True,
@@ -387,7 +386,7 @@ def _progress(cfg: RunConfig, total: int, initial: int):  # noqa: ANN202 (tqdm t
                 disable=not cfg.logging.progress_bar, file=sys.stderr)
 
 
-def _wandb(cfg: RunConfig, run_dir: Path, semantic: dict, created: Path | None):  # noqa: ANN202 (optional dependency)
+def _wandb(cfg: RunConfig, run_dir: Path, semantic: dict, created: Path | None):
     """Start the run's wandb run before the run writes any file, and undo what a failed
     start created (its wandb/ folder; the directories this call made, ``created`` and below)."""
     if not cfg.logging.wandb:
@@ -406,7 +405,7 @@ def _wandb(cfg: RunConfig, run_dir: Path, semantic: dict, created: Path | None):
         if not had_wandb_dir:
             shutil.rmtree(run_dir / "wandb", ignore_errors=True)
         if created is not None:
-            (run_dir / "train.log").unlink(missing_ok=True)
+            (run_dir / TRAIN_LOG).unlink(missing_ok=True)
             (run_dir / LOCK).unlink(missing_ok=True)
             for d in (run_dir, *run_dir.parents):
                 with contextlib.suppress(OSError):  # not empty: something else lives there
@@ -430,7 +429,7 @@ class CellRefused(Exception):
     directory holding results of another config. Raised instead of the single run's exit
     status 2, so that the sweep goes on with its other cells and names this one at its end."""
 
-    sweep_outcome = "refused"  # how the sweep's summary names it (erci.sweep_progress)
+    sweep_outcome = "refused"  # how the sweep's summary names it (erci.sweep.progress)
 
 
 def _refusal(exc: Exception) -> BaseException:
@@ -447,7 +446,7 @@ def _refusal(exc: Exception) -> BaseException:
 def _end_of_sweep() -> bool:
     """Print the summary of the sweep this process launched if some of its cells did not
     complete (and the files changed under it, if any); whether it did."""
-    from erci.sweep_progress import sweep_report
+    from erci.sweep.progress import sweep_report
 
     report = sweep_report()
     if report is not None:
@@ -704,7 +703,7 @@ def _hydra_main() -> None:
     import hydra
     from hydra.utils import get_original_cwd
 
-    from erci.sweep_progress import TreeChanged
+    from erci.sweep.progress import TreeChanged
 
     @hydra.main(version_base="1.3", config_path=str(config_dir()), config_name="config")
     def main(raw: DictConfig) -> None:

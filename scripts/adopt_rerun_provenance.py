@@ -21,6 +21,8 @@ from pathlib import Path
 
 import yaml
 
+from erci.run.layout import read_causal_records
+
 
 def _rows(path: Path) -> list[dict[str, str]]:
     with open(path, newline="") as f:
@@ -28,15 +30,7 @@ def _rows(path: Path) -> list[dict[str, str]]:
 
 
 def _records(path: Path) -> list[dict] | None:
-    if not path.exists():
-        return None
-    out = []
-    for line in path.read_text().splitlines():
-        d = json.loads(line)
-        d.pop("wall_s", None)
-        d.pop("timings", None)
-        out.append(d)
-    return out
+    return read_causal_records(path, timings=False) if path.exists() else None
 
 
 def _summary(path: Path) -> dict:
@@ -75,7 +69,8 @@ def main() -> None:
         print(f"{ref}: {'identical' if diff is None else diff}")
         if diff is None and args.write:
             prov = yaml.safe_load((new / "config.yaml").read_text())["provenance"]
-            note = (f"a rerun at commit {(prov['code']['commit'] or '?')[:7]} on {args.date} ({prov['cpu']['model_name']}, "
+            commit = (prov['code']['commit'] or '?')[:7]
+            note = (f"a rerun at commit {commit} on {args.date} ({prov['cpu']['model_name']}, "
                     f"model {prov['cpu']['model']}) whose episodes.csv, summary.json and causal records equal this "
                     "cell's in every field but wall times; this cell's own run recorded no provenance")
             extra = yaml.safe_dump({"provenance_source": note, "provenance": prov}, sort_keys=False)

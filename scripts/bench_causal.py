@@ -32,14 +32,14 @@ from pathlib import Path
 
 import numpy as np
 
+from erci.causal.pipeline import Episode, analyse_episodes
+from erci.config import CausalConfig
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from erci.causal.pipeline import Episode, analyse_episodes  # noqa: E402
-from erci.config import CausalConfig  # noqa: E402
 
 
-def rollout_episodes(n: int, seed: int, env_id: str = "Reacher-v5", max_transitions: int | None = None) -> list[Episode]:
+def rollout_episodes(n: int, seed: int, env_id: str = "Reacher-v5",
+                     max_transitions: int | None = None) -> list[Episode]:
     """Real rollouts of a smooth exploratory policy (AR(1) actions with per-episode
     intents that switch now and then): ``n`` episodes, or fewer once ``max_transitions``
     transitions are collected (a refresh's temporary buffer)."""
@@ -94,7 +94,7 @@ def stage_times(sizes: list[int]) -> None:
 def solver_times(env_ids: list[str], reps: int) -> None:
     """TICC (stage 1 with the default settings) on the same standardised episodes with our
     ADMM and with fast-ticc's own, alternating, in this process; labels must agree."""
-    from erci.causal.segment import standardised, ticc_labels
+    from erci.causal.tscf.segment import standardised, ticc_labels
 
     k = CausalConfig()
     warm = [e.actions for e in rollout_episodes(12, 99)]

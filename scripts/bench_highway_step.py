@@ -7,9 +7,9 @@ kinematics at the simulation frequency), the observation, the reward and the res
 (wrappers, info with its per-term rewards, termination; "reward" is ``_reward``), and the
 time of a reset (Intersection simulates three seconds of traffic in it), once with the
 library's own code and once with the exact speed-ups erci.envs.make_env installs
-(erci/highway_obs.py: the kinematics and occupancy-grid observations without pandas;
-erci/highway_road.py: the decision pass, neighbour searches, collision pairs and
-right-of-way predictions computed once; erci/highway_network.py: closest-lane searches
+(erci/envs/highway/obs.py: the kinematics and occupancy-grid observations without pandas;
+erci/envs/highway/road.py: the decision pass, neighbour searches, collision pairs and
+right-of-way predictions computed once; erci/envs/highway/network.py: closest-lane searches
 over the lanes that can be the closest), the same numbers bit for bit
 (tests/test_highway_speedups.py). Runs alternate, medians over the repetitions, ratio in
 the same invocation.
@@ -22,13 +22,10 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 # name -> overrides of the study's configs (smoke profile: no episode cap of a profile)
 ENVS = {

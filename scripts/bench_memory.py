@@ -11,15 +11,12 @@ storage needs and what a storage with a second next_obs array would need.
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from erci.replay import make_sampler  # noqa: E402
-from erci.replay.storage import TransitionStorage  # noqa: E402
+from erci.replay import make_sampler
+from erci.replay.storage import TransitionStorage
 
 
 def rss_mb() -> tuple[float, float]:

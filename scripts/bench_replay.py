@@ -16,16 +16,12 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from erci.replay import make_sampler  # noqa: E402
-from erci.replay.sum_tree import SumTree  # noqa: E402
+from erci.replay import make_sampler
+from erci.replay.sum_tree import SumTree
 
 
 class PythonSumSegmentTree:
@@ -92,7 +88,7 @@ def bench_tree(reps: int) -> None:
     print(f"  speed-up                    {mr / mo:8.1f}x")
 
 
-def _time(fn, n: int) -> float:  # noqa: ANN001
+def _time(fn, n: int) -> float:
     t = time.perf_counter()
     for _ in range(n):
         fn()
@@ -114,7 +110,7 @@ def bench_samplers(reps: int) -> None:
         s.on_add(size - 1, size)  # fills the temporary buffer: one refresh for ERCI/PERCI
         s.set_progress(10, 100)
 
-        def step(s=s) -> None:  # noqa: ANN001
+        def step(s=s) -> None:
             idx, _ = s.sample(batch, size, rng)
             s.update_priorities(idx, rng.exponential(size=batch))
 

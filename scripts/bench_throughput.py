@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import statistics
-import sys
 import tempfile
 import time
 from collections.abc import Callable, Iterator
@@ -31,8 +30,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import torch
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 LEARNING_STARTS = 1000
 
@@ -286,7 +283,8 @@ def print_backward_ab(threads: int, reps: int) -> None:
     med = {k: statistics.median(v) for k, v in res.items()}
     paired = [h / a for a, h in zip(res["autograd"], res["hand-derived"], strict=True)]
     print(f"one update, {threads} thread(s), medians of {reps} blocks of 200 (order alternated): autograd backward "
-          f"{med['autograd']:.3f} ms, hand-derived {med['hand-derived']:.3f} ms: ratio {med['hand-derived'] / med['autograd']:.3f}"
+          f"{med['autograd']:.3f} ms, hand-derived {med['hand-derived']:.3f} ms: "
+          f"ratio {med['hand-derived'] / med['autograd']:.3f}"
           f" (per block {', '.join(f'{r:.3f}' for r in paired)}; median {statistics.median(paired):.3f})")
 
 

@@ -21,7 +21,7 @@ where it lives):
         --graphs 100 --seed 0
 
 ``--impl FILE.py`` compares another implementation (a file defining ``gfci`` with
-erci.causal.gfci's signature), e.g. an older erci/causal/gfci.py, on the same graphs.
+erci.causal.discovery.gfci's signature), e.g. an older erci/causal/discovery/gfci.py, on the same graphs.
 """
 
 from __future__ import annotations
@@ -39,9 +39,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from erci.causal.graph import ARROW, CIRCLE, TAIL  # noqa: E402
+from erci.causal.discovery.graph import ARROW, CIRCLE, TAIL
 
 OUTCOME = "R"
 _MARK_LEFT = {"<": ARROW, "o": CIRCLE, "-": TAIL}
@@ -119,13 +117,13 @@ def parse_tetrad_edge(text: str) -> tuple[frozenset, dict[str, str]]:
     return frozenset((a, b)), {a: _MARK_LEFT[mark[0]], b: _MARK_RIGHT[mark[2]]}
 
 
-def erci_marks(edges) -> Marks:  # noqa: ANN001 (list[PagEdge])
+def erci_marks(edges) -> Marks:
     return {frozenset((e.a, e.b)): {e.a: e.mark_a, e.b: e.mark_b} for e in edges}
 
 
 def load_impl(path: str | None) -> Callable:
     if path is None:
-        from erci.causal.gfci import gfci
+        from erci.causal.discovery.gfci import gfci
         return gfci
     spec = importlib.util.spec_from_file_location("gfci_impl", path)
     if spec is None or spec.loader is None:
@@ -188,7 +186,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--binary", action="store_true", help="binary factors (like TSCF presence indicators)")
     ap.add_argument("--alpha", type=float, default=0.05)
     ap.add_argument("--penalty-discount", type=float, default=1.0)
-    ap.add_argument("--impl", default=None, help="a .py file defining gfci() (default: erci.causal.gfci)")
+    ap.add_argument("--impl", default=None, help="a .py file defining gfci() (default: erci.causal.discovery.gfci)")
     ap.add_argument("--show", type=int, default=0, help="print the PAGs of this many disagreeing graphs")
     args = ap.parse_args(argv)
     lo, hi = (int(x) for x in args.factors.split(","))

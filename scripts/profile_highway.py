@@ -14,14 +14,9 @@ from __future__ import annotations
 import argparse
 import cProfile
 import pstats
-import sys
-from pathlib import Path
 
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from scripts.bench_highway_step import ENVS, _cfg  # noqa: E402
+from bench_highway_step import ENVS, _cfg
 
 
 def main() -> None:

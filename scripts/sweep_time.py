@@ -8,14 +8,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import pandas as pd
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from erci.analysis.runs import find_runs, parse_run_dir  # noqa: E402
+from erci.run.layout import find_runs, parse_run_dir
 
 
 def run_times(root: Path) -> pd.DataFrame:

@@ -78,3 +78,23 @@ def signal_after_rows(args: list[str], csv_path: Path, rows: int, signum: int, t
 @pytest.fixture
 def results(tmp_path: Path) -> Path:
     return tmp_path / "raw"
+
+
+# Reacher: 50-step episodes; a 600-transition temporary buffer holds 12 episodes, so
+# 26 episodes give two full analyses per run.
+REACHER = ["env=reacher", "profile.episodes=26", "buffer.temp_capacity=600", "env.learning_starts=200"]
+# The one TD3-ERCI run the whole test session shares (tests that only read its outputs):
+# a fresh process through the CLI, so it also shows what a first TICC call does to threads.
+ERCI_RUN_ARGS = ["algo=td3", "buffer=erci", "profile=smoke", "logging.progress_bar=false",
+                 "profile.checkpoint_every=3", "torch_threads=1", *REACHER]
+ERCI_RUN_REL = Path("smoke/reacher/td3-erci/seed_0")
+
+
+@pytest.fixture(scope="session")
+def erci_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The run directory of the shared TD3-ERCI Reacher run (two analyses). Read it, never
+    write into it: copy it first (shutil.copytree) to damage or extend it."""
+    root = tmp_path_factory.mktemp("shared_erci")
+    res = run_cli([*ERCI_RUN_ARGS, f"results_dir={root / 'raw'}", f"hydra.run.dir={root / 'hydra'}"], timeout=600)
+    assert res.returncode == 0, res.stderr[-2000:]
+    return root / "raw" / ERCI_RUN_REL

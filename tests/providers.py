@@ -25,7 +25,7 @@ class StorageProvider:
     """Strength = a fixed function of each transition's episode and step, read from the
     real storage (what the causal module sees)."""
 
-    def __init__(self, storage) -> None:  # noqa: ANN001 (TransitionStorage)
+    def __init__(self, storage) -> None:
         self.storage = storage
         self.calls: list[np.ndarray] = []
 

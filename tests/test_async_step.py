@@ -20,10 +20,10 @@ from tests.conftest import ROOT, read_episodes, run_cli, smoke_cfg
 from tests.providers import StorageProvider
 
 
-def _run(tmp_path, name: str, *overrides: str):  # noqa: ANN202
+def _run(tmp_path, name: str, *overrides: str):
     providers: list[StorageProvider] = []
 
-    def factory(cfg, storage, run_dir):  # noqa: ANN001, ANN202
+    def factory(cfg, storage, run_dir):
         providers.append(StorageProvider(storage))
         return providers[-1]
 
@@ -37,8 +37,8 @@ def _run(tmp_path, name: str, *overrides: str):  # noqa: ANN202
                                              ("pendulum", "perci"), ("highway", "uniform")])
 def test_async_step_run_equals_sequential_run(tmp_path, env: str, buffer: str):
     # small capacity: the ring wraps, so announced slots overwrite old ones
-    common = (f"env={env}", f"buffer={buffer}", "algo=td3", "buffer.capacity=150", "algo.batch_size=64", "env.max_episode_steps=100",
-              "profile.episodes=3")
+    common = (f"env={env}", f"buffer={buffer}", "algo=td3", "buffer.capacity=150", "algo.batch_size=64",
+              "env.max_episode_steps=100", "profile.episodes=3")
     rows_seq, model_seq, prov_seq = _run(tmp_path, "seq", *common)
     rows_async, model_async, prov_async = _run(tmp_path, "async", *common, "env.async_step=true")
     assert rows_async == rows_seq and len(rows_seq) == 3

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from erci.causal.analysis import analyse_table
+from erci.causal.discovery.gfci import gfci
+from erci.causal.discovery.graph import ARROW, CIRCLE, TAIL, DagEdge, PagEdge
+from erci.causal.discovery.pag import RULE_LATENT, precedence_from_order, resolve_pag
 from erci.causal.effects import estimate_effects, total_strengths
-from erci.causal.gfci import gfci
-from erci.causal.graph import ARROW, CIRCLE, TAIL, DagEdge, PagEdge
-from erci.causal.pag import RULE_LATENT, precedence_from_order, resolve_pag
+from erci.causal.table import analyse_table
 
 N = 3000
 

@@ -11,7 +11,7 @@ import pytest
 from sklearn.metrics import adjusted_rand_score
 
 from erci.causal.pipeline import Episode, analyse_episodes, group_episodes
-from erci.causal.segment import extract_tscfs, fill_unlabelled, segments_of
+from erci.causal.tscf.segment import extract_tscfs, fill_unlabelled, segments_of
 from erci.config import CausalConfig
 from tests.conftest import ROOT
 

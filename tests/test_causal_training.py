@@ -8,19 +8,19 @@ import signal
 import pandas as pd
 import pytest
 
-from erci.causal.provider import RECORDS
+from erci.run.layout import CAUSAL_RECORDS as RECORDS
+from erci.run.layout import read_causal_records
 from erci.train import train
-from tests.conftest import read_episodes, run_cli, signal_after_rows, smoke_cfg
-
-# Reacher: 50-step episodes; a 600-transition temporary buffer holds 12 episodes, so
-# 26 episodes give two full analyses per run.
-REACHER = ["env=reacher", "profile.episodes=26", "buffer.temp_capacity=600", "env.learning_starts=200"]
+from tests.conftest import ERCI_RUN_ARGS, ERCI_RUN_REL, REACHER, read_episodes, run_cli, signal_after_rows, smoke_cfg
 
 
 @pytest.mark.parametrize("buffer", ["erci", "perci"])
 @pytest.mark.parametrize("algo", ["ddpg", "td3"])
-def test_real_module_refreshes_and_records(algo: str, buffer: str, tmp_path):
-    run_dir = train(smoke_cfg(f"algo={algo}", f"buffer={buffer}", *REACHER, tmp=tmp_path))
+def test_real_module_refreshes_and_records(algo: str, buffer: str, tmp_path, request):
+    if (algo, buffer) == ("td3", "erci"):  # the session's shared run is this variant
+        run_dir = request.getfixturevalue("erci_run")
+    else:
+        run_dir = train(smoke_cfg(f"algo={algo}", f"buffer={buffer}", *REACHER, tmp=tmp_path))
     lines = (run_dir / RECORDS).read_text().splitlines()
     assert len(lines) == 2
     records = [json.loads(ln) for ln in lines]
@@ -35,12 +35,9 @@ def test_real_module_refreshes_and_records(algo: str, buffer: str, tmp_path):
     assert df["causal_refreshes"].iloc[-1] + df["failed_refreshes"].iloc[-1] == 2
 
 
-def test_erci_kill_and_resume_equals_uninterrupted(tmp_path):
-    args = ["algo=td3", "buffer=erci", "profile=smoke", "logging.progress_bar=false", "profile.checkpoint_every=3",
-            *REACHER]
-    full = run_cli(args + [f"results_dir={tmp_path / 'full'}"], timeout=400)
-    assert full.returncode == 0, full.stderr
-    rel = "smoke/reacher/td3-erci/seed_0"
+def test_erci_kill_and_resume_equals_uninterrupted(tmp_path, erci_run):
+    args = ERCI_RUN_ARGS  # the uninterrupted run is the session's shared one
+    rel = ERCI_RUN_REL
     out = tmp_path / "killed"
     csv_path = out / rel / "episodes.csv"
     # past the first analysis (episode 12) and between checkpoints
@@ -49,18 +46,9 @@ def test_erci_kill_and_resume_equals_uninterrupted(tmp_path):
     assert proc.returncode == -signal.SIGKILL
     resumed = run_cli(args + [f"results_dir={out}"], timeout=400)
     assert resumed.returncode == 0, resumed.stderr
-    assert read_episodes(csv_path) == read_episodes(tmp_path / "full" / rel / "episodes.csv")
-
-    def records(path):  # noqa: ANN001, ANN202
-        keep = []
-        for ln in path.read_text().splitlines():
-            r = json.loads(ln)
-            r.pop("timings", None)
-            r.pop("wall_s", None)
-            keep.append(r)
-        return keep
-
-    assert records(out / rel / RECORDS) == records(tmp_path / "full" / rel / RECORDS)
+    assert read_episodes(csv_path) == read_episodes(erci_run / "episodes.csv")
+    assert (read_causal_records(out / rel / RECORDS, timings=False)
+            == read_causal_records(erci_run / RECORDS, timings=False))
 
 
 @pytest.mark.slow  # two Reacher runs, about 2 min; the sampler-level check is in test_causal_weights.py
@@ -72,7 +60,7 @@ def test_flat_control_is_erci_without_reweighting(tmp_path):
                                 tmp=tmp_path / "never"))
     assert flat_dir.parent.name == "td3-erci_flat" and never_dir.parent.name == "td3-erci"
     flat, never = (pd.read_csv(d / "episodes.csv") for d in (flat_dir, never_dir))
-    records = [json.loads(ln) for ln in (flat_dir / RECORDS).read_text().splitlines()]
+    records = read_causal_records(flat_dir / RECORDS)
     assert len(records) == 2 and flat["causal_refreshes"].iloc[-1] + flat["failed_refreshes"].iloc[-1] == 2
     assert not (never_dir / RECORDS).exists()
     analysed = [r for r in records if r["fallback"] is None]

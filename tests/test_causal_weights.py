@@ -148,7 +148,7 @@ def test_ess_stat_is_exp_entropy_over_pool_size():
 
 def test_placebo_config_has_its_own_run_directory():
     from erci.config import ConfigError, buffer_label
-    from erci.train import run_directory
+    from erci.run.layout import run_directory
     from tests.conftest import compose_cfg
 
     placebo = compose_cfg(["buffer=erci_placebo", "algo=td3"])
@@ -168,8 +168,8 @@ def test_placebo_config_has_its_own_run_directory():
 
 
 def test_uniform_semantics_leave_out_the_causal_settings():
-    from erci.checkpoint import config_diff
     from erci.config import semantic_dict
+    from erci.run.layout import config_diff
     from tests.conftest import compose_cfg
 
     uni = semantic_dict(compose_cfg(["buffer=uniform"]))

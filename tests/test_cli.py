@@ -22,8 +22,8 @@ from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 from omegaconf import OmegaConf
 
-from erci.runlock import run_lock
-from erci.sweep_progress import PROGRESS, read_state
+from erci.run.lock import run_lock
+from erci.sweep.progress import PROGRESS, read_state
 from erci.train import config_dir, train
 from tests.conftest import CONF, ROOT, run_cli, smoke_cfg
 
@@ -118,7 +118,7 @@ def test_help_keys_exist_and_show_this_commands_values(help_text: str):
 def test_help_says_how_to_sweep_and_which_docs_to_read(help_text: str):
     sweeps = "\n".join(section(help_text, "Sweeps"))
     assert "erci-train -m " in sweeps and "hydra/launcher=joblib" in sweeps and "hydra/launcher=slurm" in sweeps
-    assert "python -m erci.sweep_progress" in sweeps
+    assert "python -m erci.sweep.progress" in sweeps
     docs = "\n".join(section(help_text, "Read more"))
     for page in ("docs/design.md", "docs/causal.md", "docs/runs.md", "docs/cluster.md", "docs/protocol.md"):
         assert page in docs and (ROOT / page).is_file(), page

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 import yaml
 
-from erci import provenance
 from erci.analysis import compare, noise, tables
 from erci.analysis.runs import run_metrics
+from erci.run import provenance
 from tests.conftest import ROOT
 
 REFERENCE = ROOT / "results" / "reference" / "raw" / "quick"
@@ -28,7 +28,7 @@ def _copy(dst: Path) -> Path:
     return dst
 
 
-def _rewrite(csv_path: Path, edit) -> None:  # noqa: ANN001 (row, header) -> row
+def _rewrite(csv_path: Path, edit) -> None:
     with open(csv_path, newline="") as f:
         rows = list(csv.reader(f))
     rows = [rows[0]] + [edit(r, rows[0]) for r in rows[1:]]
@@ -46,7 +46,7 @@ def test_cells_identical_float_different_unfinished_missing(grids):
     cell = new / ENV / "td3-erci" / "seed_0"
     col = "return"
 
-    def last_bit(r, h):  # noqa: ANN001, ANN202
+    def last_bit(r, h):
         if r[h.index("episode")] == "37":
             r[h.index(col)] = repr(math.nextafter(float(r[h.index(col)]), math.inf))
         return r

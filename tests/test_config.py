@@ -2,19 +2,38 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
 
 import pytest
+import yaml
 from hydra.errors import ConfigCompositionException
 
-from erci.config import ConfigError
-from tests.conftest import compose_cfg, run_cli
+from erci.config import CausalConfig, ConfigError, RunConfig
+from tests.conftest import ROOT, compose_cfg, run_cli
 
 
 def test_defaults_compose_and_validate():
     cfg = compose_cfg([])
     assert cfg.algo.name == "td3" and cfg.buffer.name == "uniform" and cfg.env.name == "reacher"
     assert cfg.profile.name == "quick"
+
+
+def _default(f: dataclasses.Field) -> object:
+    return f.default_factory() if f.default is dataclasses.MISSING else f.default
+
+
+def test_yaml_defaults_are_the_schema_defaults():
+    """A library user (CausalConfig(), RunConfig fields) and a CLI user (conf/) get the same
+    defaults: every value the YAML states equals the dataclass default it restates."""
+    causal = yaml.safe_load((ROOT / "conf" / "causal" / "default.yaml").read_text())
+    fields = {f.name: _default(f) for f in dataclasses.fields(CausalConfig)}
+    assert {k: v for k, v in causal.items() if fields.get(k, "<not a field>") != v} == {}
+    top = yaml.safe_load((ROOT / "conf" / "config.yaml").read_text())
+    scalars = {f.name: _default(f) for f in dataclasses.fields(RunConfig)
+               if f.name in top and not isinstance(top[f.name], (dict, list))}
+    assert scalars and {k: top[k] for k, v in scalars.items() if top[k] != v} == {}
+    assert scalars["torch_threads"] == 1
 
 
 @pytest.mark.parametrize("override,key", [

@@ -1,4 +1,4 @@
-"""The compiled DTW k-means (erci/causal/dtw.py) computes what tslearn computes."""
+"""The compiled DTW k-means (erci/causal/tscf/dtw.py) computes what tslearn computes."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import warnings
 import numpy as np
 import pytest
 
-from erci.causal import dtw
+from erci.causal.tscf import dtw
 
 with warnings.catch_warnings():
     warnings.filterwarnings("ignore", message="h5py not installed")

@@ -8,9 +8,9 @@ import networkx as nx
 import numpy as np
 import pytest
 
+from erci.causal.discovery.graph import ARROW, CIRCLE, DagEdge, PagEdge
+from erci.causal.discovery.pag import RULE_LATENT, precedence_from_order, resolve_pag
 from erci.causal.effects import TOP_PATHS, estimate_effects, strongest_paths, total_strengths
-from erci.causal.graph import ARROW, CIRCLE, DagEdge, PagEdge
-from erci.causal.pag import RULE_LATENT, precedence_from_order, resolve_pag
 
 
 def random_dag(seed: int, p: int = 8, density: float = 0.5) -> tuple[list[DagEdge], list[str]]:

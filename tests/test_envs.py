@@ -42,7 +42,7 @@ def test_array_observation_survives_a_deepcopy_of_the_environment():
     rebuild the copy's own observation, array-based, and leave the original's alone."""
     import copy
 
-    from erci.highway_obs import ArrayKinematicObservation
+    from erci.envs.highway.obs import ArrayKinematicObservation
 
     env = make_env(compose_cfg(["profile=smoke", "env=highway"]).env)
     env.reset(seed=0)

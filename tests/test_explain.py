@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
+import re
 import shutil
 import subprocess
 import sys
@@ -22,21 +25,20 @@ from erci.explain.report import (
     weight_strength,
     write_report,
 )
+from erci.explain.report import main as report_main
 from erci.explain.tracks import track_tscfs
 from erci.train import train
 from tests.conftest import ROOT, smoke_cfg
 
-REACHER = ["env=reacher", "profile.episodes=26", "buffer.temp_capacity=600", "env.learning_starts=200"]
-
-
-@pytest.fixture(scope="module")
-def erci_run(tmp_path_factory):
-    return train(smoke_cfg("buffer=erci", *REACHER, tmp=tmp_path_factory.mktemp("erci")))
-
 
 def _explain(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "erci.explain", *args], cwd=ROOT, capture_output=True,
-                          text=True, timeout=120)
+    """``python -m erci.explain ARGS``, called in this process (no signal or lock is
+    involved, and a fresh interpreter costs seconds of imports); test_not_a_run_directory
+    runs the module itself."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = report_main(list(args))
+    return subprocess.CompletedProcess(["erci.explain", *args], code, out.getvalue(), err.getvalue())
 
 
 def test_report_for_an_erci_run(erci_run, tmp_path):
@@ -59,7 +61,8 @@ def test_report_for_an_erci_run(erci_run, tmp_path):
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
     # each TSCF row says what the agent does in it (Reacher's torques), for how long, how often
     rows = [line for line in md.splitlines() if line.startswith("| F")]
-    assert rows and all("shoulder torque" in row and "elbow torque" in row and " steps" in row for row in rows)
+    assert rows and all("shoulder torque" in row and "elbow torque" in row and re.search(r"\| \d+ steps? \(", row)
+                        for row in rows)  # "1 step" where a TSCF's segments last one step (seen on AMD)
 
 
 def test_report_of_a_users_run_goes_beside_it(erci_run, tmp_path):
@@ -131,7 +134,8 @@ def test_uniform_run_has_no_causal_records(tmp_path):
 
 
 def test_not_a_run_directory(tmp_path):
-    proc = _explain(str(tmp_path))
+    proc = subprocess.run([sys.executable, "-m", "erci.explain", str(tmp_path)], cwd=ROOT, capture_output=True,
+                          text=True, timeout=120)
     assert proc.returncode == 2 and "is not a run directory" in proc.stderr
 
 
@@ -142,10 +146,10 @@ def test_damaged_record_names_file_and_line(erci_run, tmp_path):
     lines = path.read_text().splitlines()
     lines[1] = lines[1][: len(lines[1]) // 2]
     path.write_text("\n".join(lines) + "\n")
-    with pytest.raises(ExplainError, match=r"causal_records.jsonl:2: corrupt record"):
+    with pytest.raises(ExplainError, match=r"causal_records.jsonl:2: not a JSON record"):
         load_records(copy)
     proc = _explain(str(copy))
-    assert proc.returncode == 2 and ":2: corrupt record" in proc.stderr
+    assert proc.returncode == 2 and ":2: not a JSON record" in proc.stderr
     with pytest.raises(ExplainError):
         write_report(copy)
 

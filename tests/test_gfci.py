@@ -7,11 +7,11 @@ import itertools
 import numpy as np
 import pytest
 
-from erci.causal.endpoints import ARROW, CIRCLE, TAIL, Knowledge, MixedGraph
-from erci.causal.fci_rules import arrowhead_allowed
-from erci.causal.ges import BicScore, ges
-from erci.causal.gfci import GreedySepsets, _collider, gfci
-from erci.causal.graph import ARROW as PAG_ARROW
+from erci.causal.discovery.endpoints import ARROW, CIRCLE, TAIL, Knowledge, MixedGraph
+from erci.causal.discovery.fci_rules import arrowhead_allowed
+from erci.causal.discovery.ges import BicScore, ges
+from erci.causal.discovery.gfci import GreedySepsets, _collider, gfci
+from erci.causal.discovery.graph import ARROW as PAG_ARROW
 
 N = 3000
 

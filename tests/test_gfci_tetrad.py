@@ -10,17 +10,14 @@ from __future__ import annotations
 
 import os
 import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from erci.causal.gfci import gfci
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from scripts.compare_tetrad import OUTCOME, compare, erci_marks, random_graph, run_tetrad  # noqa: E402
+from erci.causal.discovery.gfci import gfci
+from scripts.compare_tetrad import OUTCOME, compare, erci_marks, random_graph, run_tetrad
 
 TETRAD = os.environ.get("ERCI_TETRAD_PYTHON")
 

@@ -1,5 +1,5 @@
-"""The exact speed-ups of highway-env (erci/highway_obs.py, erci/highway_road.py,
-erci/highway_network.py) change no number.
+"""The exact speed-ups of highway-env (erci/envs/highway/obs.py, erci/envs/highway/road.py,
+erci/envs/highway/network.py) change no number.
 
 Each environment of the study is built twice, with the speed-ups (``make_env``'s default)
 and with the library's own code (``exact_speedups=False``), and driven by the same
@@ -111,9 +111,9 @@ def run_both(env_id: str, episodes: dict[str, int], cap: int | None, seed: int =
     what happened, to check that the run exercised the sped-up code."""
     from highway_env.envs.common.observation import KinematicObservation, OccupancyGridObservation
 
-    from erci.highway_network import FastNetwork
-    from erci.highway_obs import ArrayKinematicObservation, ArrayOccupancyGridObservation
-    from erci.highway_road import memo_class
+    from erci.envs.highway.network import FastNetwork
+    from erci.envs.highway.obs import ArrayKinematicObservation, ArrayOccupancyGridObservation
+    from erci.envs.highway.road import memo_class
 
     overrides = ["profile=smoke", *ENVS[env_id], *extra] + ([f"env.max_episode_steps={cap}"] if cap else [])
     cfg = compose_cfg(overrides).env
@@ -227,7 +227,7 @@ def _points(network: Any, rng: np.random.Generator, n: int) -> Iterator[tuple[np
 def test_closest_lane_is_the_librarys(env_id: str):
     from highway_env.road.road import RoadNetwork
 
-    from erci.highway_network import FastNetwork
+    from erci.envs.highway.network import FastNetwork
 
     env = _env(env_id)
     network = env.unwrapped.road.network
@@ -245,7 +245,7 @@ def test_closest_lane_is_the_librarys(env_id: str):
 @contextlib.contextmanager
 def _in_pass(road: Any) -> Iterator[None]:
     """The road as inside a decision pass (its lane tables built on demand)."""
-    from erci.highway_road import _Pass
+    from erci.envs.highway.road import _Pass
 
     road._pass = _Pass(road, road.network.lanes_list())
     try:
@@ -298,7 +298,7 @@ def test_collision_pairs_at_the_bound_are_the_librarys():
     pre-check distance, some driving at each other (they will intersect within the step
     though apart now), some overlapping several others, get the same crash flags and
     impacts (the last one set wins) from the pruned loop as from the library's."""
-    from erci.highway_road import FastRoad
+    from erci.envs.highway.road import FastRoad
 
     env = _env("highway-v0")
     road = env.unwrapped.road
@@ -338,7 +338,7 @@ def test_occupancy_grid_is_the_librarys_on_cell_boundaries():
     at random poses."""
     from highway_env.envs.common.observation import OccupancyGridObservation
 
-    from erci.highway_obs import ArrayOccupancyGridObservation
+    from erci.envs.highway.obs import ArrayOccupancyGridObservation
 
     env = _env("racetrack-v1")
     u = env.unwrapped

@@ -2,7 +2,8 @@
 
 Threshold (issue 2): mean return of the last 10 episodes >= -400 within 15,000 steps
 (75 Pendulum episodes of 200 steps). A random policy scores about -1200 to -1500.
-TD3 runs in the default suite (about 2 minutes on 2 cores); DDPG is behind `slow`.
+Both are behind `slow` (`make test-slow`; about 2 minutes each on 2 cores): the default
+suite stays under 10 minutes (issue 28), and every other test checks behaviour, not learning.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ def _check(df: pd.DataFrame) -> None:
     assert df["return"].tail(10).mean() >= -400
 
 
+@pytest.mark.slow
 def test_td3_learns_pendulum(tmp_path):
     _check(_learn("td3", tmp_path))
 

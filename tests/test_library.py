@@ -35,7 +35,7 @@ def fill(replay: CausalReplay, episodes: int, length: int, rng: np.random.Genera
             replay.add(OBS, a, 0.0, OBS, False, t == length - 1)
 
 
-def quiet(**kw) -> CausalReplay:  # noqa: ANN003 (CausalReplay's keywords)
+def quiet(**kw) -> CausalReplay:
     """A replay whose temporary buffer never fills in these tests (no analysis runs)."""
     return CausalReplay(3, 1, kw.pop("max_episodes", 10), temp_capacity=kw.pop("temp_capacity", 10_000),
                         capacity=kw.pop("capacity", 10_000), **kw)
@@ -243,7 +243,8 @@ def test_a_mapping_of_knobs_takes_the_dataclass_defaults_and_refuses_unknown_key
     b = analyse_episodes(eps, {"ticc_clusters": 3, "n_tscf": 3}, np.random.default_rng(1))
     assert a.ok and a.tscf_strength == b.tscf_strength
     strip = ("timings",)
-    assert {k: v for k, v in a.record.items() if k not in strip} == {k: v for k, v in b.record.items() if k not in strip}
+    assert ({k: v for k, v in a.record.items() if k not in strip}
+            == {k: v for k, v in b.record.items() if k not in strip})
 
 
 # --- one wiring: the library's replay is the training CLI's ---------------------------------
@@ -300,7 +301,7 @@ def test_the_library_samples_what_train_py_builds():
 
 # --- the example, trained for real ------------------------------------------------------------
 
-def example(name: str):  # noqa: ANN201 (a module)
+def example(name: str):
     """scripts/examples/<name>.py imported as the module ``name`` (registered in sys.modules, so
     that pickling finds the classes it defines)."""
     if name not in sys.modules:
@@ -330,7 +331,8 @@ def test_the_example_trains_td3_with_real_causal_refreshes(tmp_path):
     # an analysis that ran may still find no path to the return (all z = 0); one here does
     assert any(any(v != 0 for v in r["weight_strength"].values()) for r in records)
     rows = (out / "episodes.csv").read_text().splitlines()
-    header, values = rows[0].split(","), [dict(zip(rows[0].split(","), row.split(","), strict=True)) for row in rows[1:]]
+    header = rows[0].split(",")
+    values = [dict(zip(header, row.split(","), strict=True)) for row in rows[1:]]
     assert header[:3] == ["episode", "return", "mu"] and len(values) == 20
     assert [float(v["mu"]) for v in values] == pytest.approx([round(curriculum_mu(0.5, e, 20), 4) for e in range(20)])
     # the first analysis ran in the last add of episode 9, the second in the last add of the run

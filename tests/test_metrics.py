@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from erci.metrics import compute, moving_average
+from erci.analysis.metrics import compute, moving_average
 
 
 def test_hand_computed_sequence():

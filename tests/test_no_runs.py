@@ -55,7 +55,8 @@ def test_hint_follows_the_layout():
     committed = no_runs_error(ROOT / REFERENCE / "raw" / "quick", "no runs (episodes.csv) under it")
     assert "RUNS=" not in committed and "PROFILE=quick" in committed
     # no <results>/raw/<profile> in the path: the layout a run root has
-    assert "give the root of a profile's runs, e.g. results/raw/quick" in no_runs_error(Path("/tmp/x"), "no such directory")
+    hint = no_runs_error(Path("/tmp/x"), "no such directory")
+    assert "give the root of a profile's runs, e.g. results/raw/quick" in hint
 
 
 def test_make_reads_runs_and_writes_outside_the_reference():

@@ -16,11 +16,13 @@ from erci.explain.overtaking_report import draw_graphs, graph_nodes, write_study
 
 @pytest.fixture(scope="module")
 def instances():
-    return generate(300, seed=0)
+    # the 80 that test_small_set_analysis_and_figures analyses (make figure4 generates 300;
+    # seed 0's first 80 already hold all three outcomes: 69 overtakes, 9 collisions, 2 aborts)
+    return generate(80, seed=0)
 
 
-def test_300_seeded_instances_with_all_outcomes(instances):
-    assert len(instances) == 300
+def test_seeded_instances_with_all_outcomes(instances):
+    assert len(instances) == 80
     kinds = collections.Counter(i.kind for i in instances)
     assert set(kinds) == {"overtake", "abort", "collision"}, kinds
     assert all(i.actions.shape[1] == 2 and np.abs(i.actions).max() <= 1 for i in instances)
@@ -33,7 +35,7 @@ def test_300_seeded_instances_with_all_outcomes(instances):
 
 
 def test_small_set_analysis_and_figures(instances, tmp_path):
-    small = instances[:80]
+    small = instances
     a = analyse(small)
     assert a.ok, a.record["fallback"]
     assert any(v != 0 for v in a.tscf_strength.values()), "some TSCF must have a path to the outcome"

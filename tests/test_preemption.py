@@ -6,7 +6,7 @@ from __future__ import annotations
 import subprocess
 import sys
 
-from erci.train import CHECKPOINT
+from erci.run.layout import CHECKPOINT
 from tests.conftest import ROOT, read_episodes, run_cli
 from tests.test_train import FAST, RUN
 
@@ -17,7 +17,7 @@ ARGS = [*FAST, "torch_threads=1"]
 EARLY_SIGNAL = """
 import os, signal, sys
 from pathlib import Path
-from erci import preemption
+from erci.run import preemption
 from erci.train import Preempted, train
 from tests.conftest import smoke_cfg
 

@@ -12,8 +12,8 @@ from pathlib import Path
 import torch
 import yaml
 
-from erci import provenance
-from erci.numerics import resolve_threads
+from erci.run import provenance, signature
+from erci.run.numerics import resolve_threads
 from erci.train import train
 from tests.conftest import ROOT, smoke_cfg
 
@@ -52,12 +52,12 @@ def test_run_config_records_cpu_libraries_threads_and_fast_paths(tmp_path):
     assert "root" not in prov["code"]
     text = (run_dir / "config.yaml").read_text()
     assert str(tmp_path) not in text and str(ROOT) not in text
-    sig = provenance.build_signature(prov, saved["versions"])
+    sig = signature.build_signature(prov, saved["versions"])
     assert sig["threads.torch"] == 1 and sig["versions.numpy"] == saved["versions"]["numpy"]
 
 
 def test_mkl_reproducibility_mode_is_read_from_mkl():
-    code = "import json; from erci import provenance; print(json.dumps(provenance.mkl_state()))"
+    code = "import json; from erci.run import provenance; print(json.dumps(provenance.mkl_state()))"
     env = {k: v for k, v in os.environ.items() if k != "MKL_CBWR"}
     plain = json.loads(subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True,
                                       text=True, check=True).stdout)
@@ -88,8 +88,8 @@ def test_threads_come_from_the_config():
 def test_signature_diff():
     a = {"cpu.model_name": "A", "libraries.torch": "2.13.0", "mkl.cbwr": None}
     b = {"cpu.model_name": "B", "libraries.torch": "2.13.0", "mkl.cbwr": "OFF"}
-    assert provenance.signature_diff(a, b) == (["cpu.model_name: A != B"], ["mkl.cbwr"])
-    assert provenance.signature_diff(a, a) == ([], ["mkl.cbwr"])
+    assert signature.signature_diff(a, b) == (["cpu.model_name: A != B"], ["mkl.cbwr"])
+    assert signature.signature_diff(a, a) == ([], ["mkl.cbwr"])
 
 
 def test_code_version_names_the_commit_and_whether_the_code_differs(tmp_path, tmp_path_factory):

@@ -14,8 +14,8 @@ import pandas as pd
 import pytest
 
 from erci.causal.pipeline import Episode, analyse_episodes, presence_floor
-from erci.config import PERCI_MIXES, WEIGHT_SCOPES, CausalConfig, ConfigError, semantic_dict
-from erci.replay import make_sampler, samplers
+from erci.config import CausalConfig, ConfigError, semantic_dict
+from erci.replay import make_sampler
 from erci.replay.samplers import ERCISampler, PERCISampler, curriculum_mu
 from erci.train import train
 from tests.conftest import smoke_cfg
@@ -26,10 +26,6 @@ from tests.test_samplers import assert_matches, fill, frequencies
 def softmax(x: np.ndarray) -> np.ndarray:
     e = np.exp(x - x.max())
     return e / e.sum()
-
-
-def test_config_tuples_match_the_samplers():
-    assert WEIGHT_SCOPES == samplers.WEIGHT_SCOPES and PERCI_MIXES == samplers.PERCI_MIXES
 
 
 # --- buffer.weight_scope ----------------------------------------------------------------
@@ -148,7 +144,7 @@ def test_temp_start_survives_a_checkpoint():
 def test_analyse_warmup_false_starts_the_temporary_buffer_at_learning_starts(tmp_path):
     providers: list[StorageProvider] = []
 
-    def factory(cfg, storage, run_dir):  # noqa: ANN001, ANN202
+    def factory(cfg, storage, run_dir):
         providers.append(StorageProvider(storage))
         return providers[-1]
 
@@ -331,7 +327,7 @@ def test_text_presets_set_the_argued_readings():
 def test_perci_text_trains_in_the_real_loop(tmp_path):
     providers: list[StorageProvider] = []
 
-    def factory(cfg, storage, run_dir):  # noqa: ANN001, ANN202
+    def factory(cfg, storage, run_dir):
         providers.append(StorageProvider(storage))
         return providers[-1]
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from erci.reference import ReferenceError, add, main, update
+from erci.analysis.reference import ReferenceError, add, main, update
 
 
 def _run(root: Path, cell: str, finished: bool = True) -> Path:
@@ -115,7 +115,7 @@ def test_add_copies_each_cell_whole_or_not_at_all(tmp_path):
 
 
 def test_add_leaves_out_a_run_a_process_is_training_and_refuses_a_run_directory(tmp_path):
-    from erci.runlock import run_lock
+    from erci.run.lock import run_lock
 
     runs, ref = tmp_path / "raw" / "paper", tmp_path / "reference"
     busy = _run(runs, "reacher/td3-erci/seed_0")

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from erci.provenance import usable_cpus
+from erci.run.provenance import usable_cpus
 from erci.train import train
 from tests.conftest import ROOT, read_episodes, smoke_cfg, torch_threads
 

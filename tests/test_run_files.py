@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import torch
 
-import erci.results as results
-from erci import checkpoint as ckpt
-from erci.results import EpisodeLog, read_rows
+import erci.run.episodes as results
+from erci.run import checkpoint as ckpt
+from erci.run.episodes import EpisodeLog, read_rows
 
 
 def _write(path, n: int) -> None:
@@ -46,10 +46,10 @@ def test_a_kill_during_the_resume_rewrite_leaves_the_file_whole(tmp_path, monkey
             self._w = real_writer(f, *a, **kw)
             self._f = f
 
-        def writerow(self, row):  # noqa: ANN001, ANN201
+        def writerow(self, row):
             return self._w.writerow(row)
 
-        def writerows(self, rows):  # noqa: ANN001, ANN201
+        def writerows(self, rows):
             self._w.writerow(rows[0])
             self._f.flush()
             raise KeyboardInterrupt("killed")

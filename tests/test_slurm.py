@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from erci.sweep_progress import PROGRESS, read_state
+from erci.sweep.progress import PROGRESS, read_state
 from tests.conftest import ROOT, read_episodes, run_cli
 
 pytestmark = pytest.mark.slurm
@@ -76,7 +76,7 @@ def job_dirs(results: Path) -> list[Path]:
     return sorted(p for p in results.rglob(".submitit/*") if p.is_dir())
 
 
-def wait_for(what: str, predicate, timeout: float, proc: subprocess.Popen | None = None):  # noqa: ANN001, ANN201
+def wait_for(what: str, predicate, timeout: float, proc: subprocess.Popen | None = None):
     deadline = time.time() + timeout
     while time.time() < deadline:
         value = predicate()

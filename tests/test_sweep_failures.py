@@ -17,9 +17,9 @@ import pytest
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 
-from erci.runlock import run_lock
-from erci.sweep_filter import finished_run
-from erci.sweep_progress import PROGRESS, import_closure, read_state, tree_changes, tree_files
+from erci.run.lock import run_lock
+from erci.sweep.filter import finished_run
+from erci.sweep.progress import PROGRESS, import_closure, read_state, tree_changes, tree_files
 from erci.train import train
 from tests.conftest import CONF, ROOT, run_cli, smoke_cfg
 
@@ -157,9 +157,9 @@ def test_the_code_a_job_can_import():
     files = {p.relative_to(ROOT).as_posix() for p in import_closure(ROOT, ["erci.train"])}
     # imported inside functions (the causal module only for ERCI/PERCI) and through packages
     assert {"erci/causal/provider.py", "erci/causal/pipeline.py", "erci/replay/sum_tree.py",
-            "erci/replay/__init__.py", "erci/__init__.py", "erci/runlock.py"} <= files
+            "erci/replay/__init__.py", "erci/__init__.py", "erci/run/lock.py"} <= files
     # never imported by training: editing the analysis code does not stop a sweep
-    assert not {"erci/analysis/plots.py", "erci/explain/report.py", "erci/reference.py"} & files
+    assert not {"erci/analysis/plots.py", "erci/explain/report.py", "erci/analysis/reference.py"} & files
 
 
 def test_an_invalid_cell_is_not_finished_and_does_not_stop_the_slurm_filter(tmp_path: Path):

@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from erci.config import n_episodes
-from erci.sweep_progress import PROGRESS, SWEEP_ID_VAR, _job_sweep_id, main, read_state, sweep_ids
+from erci.sweep.progress import PROGRESS, SWEEP_ID_VAR, _job_sweep_id, main, read_state, sweep_ids
 from tests.conftest import CONF, ROOT, compose_cfg
 
 

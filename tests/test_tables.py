@@ -99,7 +99,8 @@ def _grid(root: Path, seeds=(0, 1), skip=frozenset(), incomplete=frozenset(), er
                         continue
                     level = 10.0 + (erci_gain if buffer in ("erci", "perci") else 0.0)
                     level += 10.0 if env == "humanoid" else 0.0  # the same mean, falling
-                    _fake_run(root, env, algo, buffer, seed, level, complete=(env, algo, buffer, seed) not in incomplete,
+                    _fake_run(root, env, algo, buffer, seed, level,
+                              complete=(env, algo, buffer, seed) not in incomplete,
                               slope=-20.0 if env == "humanoid" else 5.0)
 
 
@@ -388,7 +389,7 @@ def test_envs_option_builds_the_named_environments_only(tmp_path, capsys):
     """--envs leaves out an environment whose sweep is still running (the paper protocol's
     joint tables over the complete environments), in the tables and the figures alike."""
     from erci.analysis import plots
-    from erci.analysis.runs import find_runs
+    from erci.run.layout import find_runs
 
     _grid(tmp_path / "raw", skip={("humanoid", "td3", "erci", 1)})
     raw = tmp_path / "raw" / "quick"

@@ -1,4 +1,4 @@
-"""The vectorised TICC ADMM (erci/causal/ticc_admm.py) computes what fast-ticc computes."""
+"""The vectorised TICC ADMM (erci/causal/tscf/ticc_admm.py) computes what fast-ticc computes."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from fast_ticc.admm.front_end import admm_optimize_theta as library_solver
 
-from erci.causal import ticc_admm
-from erci.causal.segment import ticc_labels
+from erci.causal.tscf import ticc_admm
+from erci.causal.tscf.segment import ticc_labels
 
 
 def covariance(rng: np.random.Generator, size: int) -> np.ndarray:

@@ -12,9 +12,10 @@ from pathlib import Path
 
 import pytest
 
-from erci.checkpoint import CheckpointError
-from erci.runlock import RunLocked, run_lock
-from erci.train import CHECKPOINT, SUMMARY, train
+from erci.run.checkpoint import CheckpointError
+from erci.run.layout import CHECKPOINT, SUMMARY
+from erci.run.lock import RunLocked, run_lock
+from erci.train import train
 from tests.conftest import ROOT, read_episodes, run_cli, signal_after_rows, smoke_cfg
 
 # Short Pendulum episodes keep these end-to-end runs to a few seconds.

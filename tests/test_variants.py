@@ -20,7 +20,7 @@ STATS = {"uniform": set(), "per": {"beta", "mean_priority"},
 def test_variant_runs_a_smoke_episode(algo: str, buffer: str, tmp_path):
     providers: list[StorageProvider] = []
 
-    def factory(cfg, storage, run_dir):  # noqa: ANN001, ANN202
+    def factory(cfg, storage, run_dir):
         providers.append(StorageProvider(storage))
         return providers[-1]
 

@@ -195,7 +195,8 @@ def test_cli_verdicts_on_written_runs(tmp_path, capsys):
     assert sorted(p.name for p in out.glob("verdict_curves_*.png")) == ["verdict_curves_humanoid.png",
                                                                          "verdict_curves_reacher.png"]
     impr = pd.read_csv(out / "improvements.csv").set_index("claim")
-    want = np.mean([100 * (np.mean(erci_as) - m) / m for m in [np.mean([18 * (5 + s / 10) / 20 for s in range(5)])] * 2])
+    base = np.mean([18 * (5 + s / 10) / 20 for s in range(5)])
+    want = np.mean([100 * (np.mean(erci_as) - m) / m for m in [base] * 2])
     assert impr.loc["TD3-ERCI vs TD3", "AS"] == pytest.approx(want)
     assert impr.loc["TD3-ERCI vs TD3", "AS_lo"] <= want <= impr.loc["TD3-ERCI vs TD3", "AS_hi"]
 

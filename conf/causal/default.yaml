@@ -8,7 +8,7 @@ ticc_sparsity: 0.11
 ticc_switch_cost: 2.0
 ticc_max_iter: 100
 # vectorised: fast-ticc's graphical-lasso ADMM with its per-element Z step vectorised and
-# run in process (erci/causal/ticc_admm.py, same iterates); fast_ticc: the library's own.
+# run in process (erci/causal/tscf/ticc_admm.py, same iterates); fast_ticc: the library's own.
 ticc_admm: vectorised
 # Stage 2, DTW k-means (tslearn): K' TSCFs; centroids fitted on at most dtw_max_fit
 # segments (cost grows with segments), then every segment is assigned; optional band.
@@ -16,7 +16,7 @@ n_tscf: 6
 dtw_max_iter: 10
 dtw_max_fit: 200
 dtw_radius: null
-# numba: tslearn's DTW k-means algorithm on compiled, cached kernels (erci/causal/dtw.py);
+# numba: tslearn's DTW k-means algorithm on compiled, cached kernels (erci/causal/tscf/dtw.py);
 # tslearn: tslearn's TimeSeriesKMeans itself (~60x slower; the committed Figure 4).
 dtw_impl: numba
 # GFCI: Fisher-z test level and BIC penalty discount.

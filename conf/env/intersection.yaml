@@ -1,7 +1,7 @@
 # highway-env intersection-v2 (v0/v1 are marked out of date by highway-env 1.12) as
 # erci/intersection-v2: the same environment whose arrival means the exit lane of the
 # destination (highway-env counts any exit lane, and continuous steering reaches the
-# starting road's own exit lane within 1-3 steps; see erci/intersection_env.py and
+# starting road's own exit lane within 1-3 steps; see erci/envs/intersection.py and
 # docs/protocol.md). v2 defaults to discrete meta-actions and the discrete observation:
 # the observation and action below are those of highway-env's continuous variant
 # (ContinuousIntersectionEnv, intersection-v1), which observes the lane offsets

@@ -59,7 +59,7 @@ def linear_layers(net: nn.Sequential) -> list[nn.Linear]:
     return [m for m in mods if isinstance(m, nn.Linear)]
 
 
-def relu_chain(x: torch.Tensor, layers: list, apply, inputs: list[torch.Tensor] | None = None) -> torch.Tensor:  # noqa: ANN001
+def relu_chain(x: torch.Tensor, layers: list, apply, inputs: list[torch.Tensor] | None = None) -> torch.Tensor:
     """The one layer loop: ``apply(layer, x)`` for each layer with an in-place ReLU after
     every layer but the last; with ``inputs``, each layer's input is appended to it (what
     the hand-derived backward needs)."""

@@ -86,7 +86,8 @@ class TD3Agent:
         with torch.no_grad():
             next_action = self.actor_target(batch.next_obs)
             if c.target_noise > 0:
-                noise = (torch.randn_like(next_action) * c.target_noise).clamp(-c.target_noise_clip, c.target_noise_clip)
+                noise = (torch.randn_like(next_action) * c.target_noise).clamp(
+                    -c.target_noise_clip, c.target_noise_clip)
                 next_action = (next_action + noise).clamp(-1.0, 1.0)
             q_next = self.critics_target(batch.next_obs, next_action).min(dim=0).values
             target = batch.rewards + c.gamma * (1.0 - batch.terminated) * q_next

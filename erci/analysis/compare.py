@@ -12,7 +12,7 @@ Three answers (docs/reproducibility.md says what to expect where):
   bootstrap range over seeds, :func:`erci.analysis.tables.seed_spread`) and whether the new
   value falls inside it, beside the noise floor of :mod:`erci.analysis.noise`;
 - one line: whether this machine's build (CPU type, the code paths its libraries take,
-  library versions, thread count: :func:`erci.provenance.build_signature`) matches the one
+  library versions, thread count: :func:`erci.run.signature.build_signature`) matches the one
   recorded in the reference's ``config.yaml`` files. Bit-for-bit agreement is expected only
   where it does.
 """
@@ -30,11 +30,12 @@ import numpy as np
 import pandas as pd
 import yaml
 
+from erci.analysis.metrics import METRICS
 from erci.analysis.noise import noise_table
-from erci.analysis.runs import find_runs, no_runs_error, parse_run_dir, run_metrics
+from erci.analysis.runs import no_runs_error, run_metrics
 from erci.analysis.tables import PAIRS_T2, PAIRS_T3, relative_changes, seed_spread, table1_from_runs
-from erci.metrics import METRICS
-from erci.provenance import build_signature, signature_diff
+from erci.run.layout import find_runs, parse_run_dir
+from erci.run.signature import build_signature, signature_diff
 
 IGNORED_COLUMNS = ("wall_time",)
 CellKey = tuple[str, str, str, int]  # env, algo, buffer, seed

@@ -24,8 +24,8 @@ from collections.abc import Callable
 import numpy as np
 import pandas as pd
 
+from erci.analysis.metrics import METRICS
 from erci.analysis.tables import PAIRS_T2, PAIRS_T3, relative_changes, table1_from_runs
-from erci.metrics import METRICS
 
 NoiseFloor = Callable[[str, str], float | None]
 PAIRS = PAIRS_T2 + PAIRS_T3

@@ -44,13 +44,14 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-from matplotlib.lines import Line2D  # noqa: E402
-from matplotlib.patches import Patch  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
 
-from erci.analysis.runs import (  # noqa: E402
+from erci.analysis.metrics import METRICS, moving_average
+from erci.analysis.runs import (
     CONTROL_NAMES,
     ENVS,
     MODEL_NAMES,
@@ -63,7 +64,7 @@ from erci.analysis.runs import (  # noqa: E402
     parse_run_dir,
     warn_absent_envs,
 )
-from erci.analysis.tables import (  # noqa: E402
+from erci.analysis.tables import (
     MIN_SEEDS_CI,
     PAIRS_T2,
     PAIRS_T3,
@@ -72,8 +73,7 @@ from erci.analysis.tables import (  # noqa: E402
     load_paper_table1,
     relative_changes,
 )
-from erci.analysis.verdict import LEVEL, load_runs, normalise, stratified_iqm  # noqa: E402
-from erci.metrics import METRICS, moving_average  # noqa: E402
+from erci.analysis.verdict import LEVEL, load_runs, normalise, stratified_iqm
 
 ALGOS = {"ddpg": "DDPG", "td3": "TD3"}
 # The replay variants in drawing order: the paper's four, then the controls. One colour
@@ -104,12 +104,12 @@ ROUNDING = 0.5
 WHISKER_REACH = 2.0
 
 
-def _save(fig, out: Path, name: str) -> None:  # noqa: ANN001
+def _save(fig, out: Path, name: str) -> None:
     """PNG + PDF, byte-identical when nothing changed (no creation date in the PDF)."""
     save_figure(fig, out, name)
 
 
-def save_figure(fig, out: Path, name: str, dpi: int = 200) -> None:  # noqa: ANN001
+def save_figure(fig, out: Path, name: str, dpi: int = 200) -> None:
     """Write ``name``.png and .pdf deterministically: no timestamp, so rebuilding a figure
     from the same data leaves a tracked file unmodified."""
     out.mkdir(parents=True, exist_ok=True)
@@ -193,7 +193,7 @@ def _n_episodes(curves: dict, env: str, algo: str, window: int) -> int:
     return max(len(r) for m in _panel_models(curves, env, algo) for r in curves[(env, m)]) + window - 1
 
 
-def _draw_pair(whole, tail, curves: dict, env: str, algo: str, window: int,  # noqa: ANN001
+def _draw_pair(whole, tail, curves: dict, env: str, algo: str, window: int,
                rng: np.random.Generator) -> set[str]:
     """One algorithm in one environment: every model's curve over the whole run in
     ``whole`` and, in ``tail``, its moving averages whose window lies after plateau_from()
@@ -240,7 +240,7 @@ def _band_title(kinds: set[str]) -> str:
               "the y-axis fitted to the mean curves")
 
 
-def _title_over(fig, axes: np.ndarray, text: str) -> None:  # noqa: ANN001
+def _title_over(fig, axes: np.ndarray, text: str) -> None:
     """A line of text centred over the grid of ``axes`` (after tight_layout), not over the
     figure, which the legends right of it widen."""
     boxes = [ax.get_position() for ax in axes.ravel() if ax.get_visible()]
@@ -248,7 +248,7 @@ def _title_over(fig, axes: np.ndarray, text: str) -> None:  # noqa: ANN001
     fig.text(x, max(b.y1 for b in boxes) + 0.06, text, ha="center", va="bottom", fontsize=7)
 
 
-def _row_legend(ax, models: list[str], only: dict[str, list[str]], y: float = 0.5) -> None:  # noqa: ANN001
+def _row_legend(ax, models: list[str], only: dict[str, list[str]], y: float = 0.5) -> None:
     """A legend right of ``ax`` (the last panel of one algorithm's row), centred at height
     ``y`` in its axes coordinates; a model drawn in some environments only says in which."""
     handles = [Line2D([], [], color=COLORS[m], ls=STYLES[m], lw=1.3,

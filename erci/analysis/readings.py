@@ -25,14 +25,13 @@ R, the share that fell back, and the mean |z| of the weights' strengths.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from erci.analysis.runs import find_runs, model_name, parse_run_dir
+from erci.analysis.runs import model_name
 from erci.analysis.verdict import (
     DEFAULT_MIN_SEEDS,
     DEFAULT_REPS,
@@ -41,6 +40,7 @@ from erci.analysis.verdict import (
     improvements,
     load_runs,
 )
+from erci.run.layout import CAUSAL_RECORDS, EPISODES, find_runs, parse_run_dir, read_causal_records
 
 BASELINE = {"erci": "uniform", "perci": "per"}
 
@@ -67,21 +67,16 @@ def causal_diagnostics(root: Path) -> pd.DataFrame:
     rows = []
     for run in find_runs(root):
         ids = parse_run_dir(run)
-        eps = pd.read_csv(run / "episodes.csv")
+        eps = pd.read_csv(run / EPISODES)
         ess = float(eps["causal_ess"].min()) if "causal_ess" in eps else np.nan
         path, fallback, z = [], [], []
-        records = run / "causal_records.jsonl"
-        lines = records.read_text().splitlines() if records.exists() else []
-        for n, line in enumerate(lines, 1):
-            try:
-                r = json.loads(line)
-            except json.JSONDecodeError as exc:
-                raise ValueError(f"{records}:{n}: not a JSON record ({exc})") from exc
+        records = read_causal_records(run / CAUSAL_RECORDS)
+        for r in records:
             fallback.append(r.get("fallback") is not None)
             path.append(any(abs(v) > 0 for v in (r.get("tscf_strength") or {}).values()))
             z += [abs(float(v)) for v in (r.get("weight_strength") or {}).values()]
         rows.append({"env": ids["env"], "arm": f"{ids['algo']}-{ids['buffer']}", "seed": ids["seed"],
-                     "min_ess": ess, "analyses": len(lines),
+                     "min_ess": ess, "analyses": len(records),
                      "path_to_R": float(np.mean(path)) if path else np.nan,
                      "fallback": float(np.mean(fallback)) if fallback else np.nan,
                      "mean_abs_z": float(np.mean(z)) if z else np.nan})
@@ -180,7 +175,8 @@ def report(verdicts: pd.DataFrame, diagnostics: pd.DataFrame) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m erci.analysis.readings", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--paper", type=Path, required=True, help="the paper-protocol runs, e.g. results/reference/raw/paper")
+    ap.add_argument("--paper", type=Path, required=True,
+                    help="the paper-protocol runs, e.g. results/reference/raw/paper")
     ap.add_argument("--readings", type=Path, required=True,
                     help="a directory of readings, each <name>/raw/<profile>/..., e.g. results/reference/readings")
     ap.add_argument("--out", type=Path, required=True)

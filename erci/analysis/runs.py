@@ -10,7 +10,8 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
-from erci.metrics import RunMetrics, compute
+from erci.analysis.metrics import RunMetrics, compute
+from erci.run.layout import CONFIG, EPISODES, SUMMARY, find_runs, parse_run_dir
 
 MODEL_NAMES = {("ddpg", "uniform"): "DDPG", ("ddpg", "erci"): "DDPG-ERCI", ("td3", "uniform"): "TD3",
                ("td3", "erci"): "TD3-ERCI", ("ddpg", "per"): "DDPG-PER", ("ddpg", "perci"): "DDPG-PERCI",
@@ -34,16 +35,6 @@ def model_name(algo: str, buffer: str) -> str:
     except KeyError:
         raise ValueError(f"unknown model {algo}-{buffer}: not one of the paper's eight models "
                          "or their placebo / flat controls") from None
-
-
-def find_runs(root: Path, envs: Collection[str] | None = None) -> list[Path]:
-    """Run directories (those holding an episodes.csv) under ``root``, sorted; with ``envs``
-    only those of these environments (the <env> part of <profile>/<env>/<algo>-<buffer>/seed_<n>),
-    so an analysis can leave out an environment whose sweep is still running."""
-    runs = sorted(p.parent for p in Path(root).glob("**/episodes.csv"))
-    if envs is None:
-        return runs
-    return [r for r in runs if len(r.parts) >= 3 and r.parts[-3] in envs]
 
 
 def parse_envs(text: str | None) -> list[str] | None:
@@ -124,17 +115,8 @@ def no_runs_error(runs: Path, problem: str, option: str = "--runs", target: str 
     return hint
 
 
-def parse_run_dir(run_dir: Path) -> dict[str, object]:
-    """<profile>/<env>/<algo>-<buffer>/seed_<n> -> its parts."""
-    seed_part, model_part, env, profile = run_dir.parts[-1], run_dir.parts[-2], run_dir.parts[-3], run_dir.parts[-4]
-    algo, _, buffer = model_part.partition("-")
-    if not seed_part.startswith("seed_") or not buffer:
-        raise ValueError(f"{run_dir}: not a run directory (<profile>/<env>/<algo>-<buffer>/seed_<n>)")
-    return {"profile": profile, "env": env, "algo": algo, "buffer": buffer, "seed": int(seed_part[5:])}
-
-
 def load_episodes(run_dir: Path) -> pd.DataFrame:
-    path = run_dir / "episodes.csv"
+    path = run_dir / EPISODES
     try:
         df = pd.read_csv(path)
     except Exception as exc:
@@ -148,7 +130,7 @@ def load_episodes(run_dir: Path) -> pd.DataFrame:
 def recorded_config(run_dir: Path) -> dict:
     """The resolved config a run recorded in its config.yaml (``{}`` when it has none), so
     the analysis can tell what a run actually ran (e.g. highway-v0 or highway-fast-v0)."""
-    path = Path(run_dir) / "config.yaml"
+    path = Path(run_dir) / CONFIG
     if not path.exists():
         return {}
     try:
@@ -193,7 +175,7 @@ def run_metrics(root: Path, window: int = 10, envs: Collection[str] | None = Non
     for run_dir, ids, df, m in scored_runs(root, window, envs):
         rows.append({**ids, "model": model_name(str(ids["algo"]), str(ids["buffer"])),
                      "env_id": recorded_env_id(recorded_config(run_dir)),
-                     "complete": (run_dir / "summary.json").exists(), **m.to_dict(),
+                     "complete": (run_dir / SUMMARY).exists(), **m.to_dict(),
                      "env_steps": int(df["env_steps"].iloc[-1]), "wall_time": float(df["wall_time"].iloc[-1]),
                      "run_dir": str(run_dir)})
     return pd.DataFrame(rows)

@@ -33,6 +33,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from erci.analysis.metrics import HIGHER_IS_BETTER, METRICS
 from erci.analysis.runs import (
     ENVS,
     MODEL_NAMES,
@@ -44,7 +45,6 @@ from erci.analysis.runs import (
     run_metrics,
     warn_absent_envs,
 )
-from erci.metrics import HIGHER_IS_BETTER, METRICS
 
 PAIRS_T2 = [("DDPG", "DDPG-ERCI"), ("TD3", "TD3-ERCI")]
 PAIRS_T3 = [("DDPG-PER", "DDPG-PERCI"), ("TD3-PER", "TD3-PERCI")]

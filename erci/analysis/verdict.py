@@ -45,6 +45,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from erci.analysis.metrics import HIGHER_IS_BETTER, METRICS
 from erci.analysis.runs import (
     ENVS,
     add_envs_option,
@@ -54,7 +55,6 @@ from erci.analysis.runs import (
     scored_runs,
     warn_absent_envs,
 )
-from erci.metrics import HIGHER_IS_BETTER, METRICS
 
 LEVEL = 0.95
 DEFAULT_REPS = 10_000

@@ -16,12 +16,13 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from erci.analysis.plots import VARIANT_COLORS, VARIANT_STYLES, plateau_from  # noqa: E402
-from erci.analysis.runs import find_runs, load_episodes, model_name, parse_run_dir  # noqa: E402
-from erci.metrics import moving_average  # noqa: E402
+from erci.analysis.metrics import moving_average
+from erci.analysis.plots import VARIANT_COLORS, VARIANT_STYLES, plateau_from
+from erci.analysis.runs import load_episodes, model_name
+from erci.run.layout import find_runs, parse_run_dir
 
 BUFFERS = ("uniform", "per", "erci", "perci")
 

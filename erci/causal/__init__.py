@@ -8,7 +8,7 @@ replay for a training loop of your own (docs/library.md)::
     from erci.causal import CausalConfig, CausalReplay
 
 The names below are imported on first use, so that importing a stage of the module
-(``erci.causal.gfci``, ``python -m erci.causal``) does not import torch and the replay.
+(``erci.causal.discovery.gfci``, ``python -m erci.causal``) does not import torch and the replay.
 """
 
 from __future__ import annotations

@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from erci.causal.analysis import analyse_table, outcome_pag
-from erci.causal.pag import precedence_from_order
+from erci.causal.discovery.pag import precedence_from_order
+from erci.causal.table import analyse_table, outcome_pag
 
 
 def _load(path: str, order: str | None) -> tuple[pd.DataFrame, list[str]]:

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field, replace
 import networkx as nx
 import numpy as np
 
-from erci.causal.graph import DagEdge
+from erci.causal.discovery.graph import DagEdge
 
 log = logging.getLogger(__name__)
 

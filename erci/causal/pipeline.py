@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from erci.causal.analysis import TableAnalysis, analyse_table
-from erci.causal.segment import TSCFs, extract_tscfs
+from erci.causal.table import TableAnalysis, analyse_table
+from erci.causal.tscf.segment import TSCFs, extract_tscfs
 from erci.config import CausalConfig
 
 log = logging.getLogger(__name__)

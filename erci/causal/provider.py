@@ -38,9 +38,9 @@ from erci.config import (
 from erci.replay import Batch, ReplayBuffer, make_sampler
 from erci.replay.samplers import ERCISampler, PERCISampler
 from erci.replay.storage import TransitionStorage
+from erci.run.layout import CAUSAL_RECORDS
 
 log = logging.getLogger(__name__)
-RECORDS = "causal_records.jsonl"
 
 
 @contextlib.contextmanager
@@ -191,7 +191,7 @@ def _json_default(o: Any) -> Any:
 def make_provider(cfg: RunConfig, storage: TransitionStorage, run_dir: Path) -> CausalProvider:
     """The provider of a training run (erci/train.py): the run's causal and buffer keys,
     records in ``<run_dir>/causal_records.jsonl``."""
-    return CausalProvider(cfg.causal, storage, Path(run_dir) / RECORDS, cfg.seed,
+    return CausalProvider(cfg.causal, storage, Path(run_dir) / CAUSAL_RECORDS, cfg.seed,
                           strength_scale=cfg.buffer.strength_scale, strengths=cfg.buffer.strengths)
 
 

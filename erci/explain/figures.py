@@ -11,8 +11,8 @@ import math
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
 SHORT_RULES = {
     "o-> taken as ->": "o-> as ->",
@@ -49,12 +49,12 @@ def layout(names: list[str], outcome: str) -> dict[str, np.ndarray]:
     return pos
 
 
-def _node(ax, p: np.ndarray, name: str, color: str) -> None:  # noqa: ANN001
+def _node(ax, p: np.ndarray, name: str, color: str) -> None:
     ax.add_patch(plt.Circle(p, NODE_R, facecolor=color, edgecolor="black", lw=1.2, zorder=3, alpha=0.9))
     ax.text(p[0], p[1], name, ha="center", va="center", fontsize=11, fontweight="bold", zorder=4, color="white")
 
 
-def _mark(ax, tip: np.ndarray, u: np.ndarray, mark: str) -> None:  # noqa: ANN001
+def _mark(ax, tip: np.ndarray, u: np.ndarray, mark: str) -> None:
     """Draw an endpoint mark at ``tip``; ``u`` points from the edge into the node."""
     if mark == "arrow":
         ax.annotate("", xy=tip, xytext=tip - 0.07 * u,
@@ -65,7 +65,7 @@ def _mark(ax, tip: np.ndarray, u: np.ndarray, mark: str) -> None:  # noqa: ANN00
         ax.add_patch(plt.Circle(c, 0.02, facecolor="white", edgecolor="black", lw=1.3, zorder=2.5))
 
 
-def draw_pag(ax, pag: list[dict], names: list[str], outcome: str, title: str, colors: dict[str, str],  # noqa: ANN001
+def draw_pag(ax, pag: list[dict], names: list[str], outcome: str, title: str, colors: dict[str, str],
              notes: dict[str, str] | None = None, readings: dict[str, str] | None = None) -> None:
     """A PAG over ``names`` (the outcome below the factors) with its endpoint marks;
     ``notes`` are written under a node, ``readings`` (what a factor's actions do) beside
@@ -114,7 +114,7 @@ def label_spot(a: np.ndarray, b: np.ndarray, others: list[tuple[np.ndarray, np.n
     return best
 
 
-def draw_dag(ax, dag: list[dict], names: list[str], outcome: str, title: str, colors: dict[str, str],  # noqa: ANN001
+def draw_dag(ax, dag: list[dict], names: list[str], outcome: str, title: str, colors: dict[str, str],
              show_rules: bool = False, notes: dict[str, str] | None = None,
              readings: dict[str, str] | None = None) -> None:
     """A resolved DAG over ``names`` with each edge's strength (and, ``show_rules``, the
@@ -144,7 +144,7 @@ def draw_dag(ax, dag: list[dict], names: list[str], outcome: str, title: str, co
     _finish(ax, title, wide=bool(readings), reach=max(abs(float(p[0])) for p in pos.values()))
 
 
-def _readings(ax, pos: dict[str, np.ndarray], readings: dict[str, str] | None,  # noqa: ANN001
+def _readings(ax, pos: dict[str, np.ndarray], readings: dict[str, str] | None,
               colors: dict[str, str]) -> None:
     """Each factor's reading beside its node, on the side away from the arc's centre,
     where no edge runs (edges go inwards, to the outcome and the other factors)."""
@@ -158,11 +158,11 @@ def _readings(ax, pos: dict[str, np.ndarray], readings: dict[str, str] | None,  
         spot = pos[n] + (NODE_R + 0.03) * d
         ha = "right" if d[0] < -0.35 else "left" if d[0] > 0.35 else "center"
         va = "bottom" if d[1] > 0.35 else "top" if d[1] < -0.35 else "center"
-        ax.text(spot[0], spot[1], text.replace(", ", ",\n"), ha=ha, va=va, fontsize=size, color=colors.get(n, "#222222"),
-                fontweight="bold", linespacing=1.1, zorder=4)
+        ax.text(spot[0], spot[1], text.replace(", ", ",\n"), ha=ha, va=va, fontsize=size,
+                color=colors.get(n, "#222222"), fontweight="bold", linespacing=1.1, zorder=4)
 
 
-def _notes(ax, pos: dict[str, np.ndarray], notes: dict[str, str] | None) -> None:  # noqa: ANN001
+def _notes(ax, pos: dict[str, np.ndarray], notes: dict[str, str] | None) -> None:
     """A short text under a node (e.g. why a factor has no edge)."""
     for n, text in (notes or {}).items():
         if n in pos:
@@ -171,7 +171,7 @@ def _notes(ax, pos: dict[str, np.ndarray], notes: dict[str, str] | None) -> None
                     style="italic", zorder=4)
 
 
-def _finish(ax, title: str, wide: bool = False, reach: float = 1.0) -> None:  # noqa: ANN001
+def _finish(ax, title: str, wide: bool = False, reach: float = 1.0) -> None:
     """Limits (``wide``: room for the readings beside the nodes; ``reach``: the farthest
     node from the centre line), no axes, the title."""
     half = reach + (0.6 if wide else 0.25)
@@ -182,7 +182,7 @@ def _finish(ax, title: str, wide: bool = False, reach: float = 1.0) -> None:  # 
     ax.set_title(title, fontsize=11)
 
 
-def draw_trajectory(ax, positions: np.ndarray, labels: np.ndarray, names: list[str],  # noqa: ANN001
+def draw_trajectory(ax, positions: np.ndarray, labels: np.ndarray, names: list[str],
                     descriptions: dict[str, str]) -> None:
     """Ego trajectory (x vs y) coloured by TSCF; TSCFs labelled in temporal order."""
     xy = positions[1:]

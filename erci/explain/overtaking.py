@@ -9,7 +9,7 @@ paper's Eq. 8 in spirit: ``2 * progress + collision`` with progress the fraction
 to a destination 300 m ahead and collision = -1 on a crash (0 otherwise).
 
 The instances then go through the project's own causal module (TSCFs, GFCI PAG, resolved
-DAG, strengths): ``make figure4`` / ``scripts/overtaking.py`` draw the results.
+DAG, strengths): ``make figure4`` / ``python -m erci.explain.figure4`` draw the results.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ class Instance:
     params: dict[str, float]
 
 
-def _make_env():  # noqa: ANN202 (gymnasium env)
+def _make_env():
     import gymnasium as gym
     import highway_env  # noqa: F401
 
@@ -55,7 +55,7 @@ def _steer(y: float, heading: float, y_target: float, gain: float) -> float:
     return float(np.clip(angle / STEER_RANGE, -1.0, 1.0))
 
 
-def run_instance(env, rng: np.random.Generator, seed: int) -> Instance:  # noqa: ANN001
+def run_instance(env, rng: np.random.Generator, seed: int) -> Instance:
     from highway_env.vehicle.behavior import IDMVehicle
 
     env.reset(seed=seed)
@@ -148,10 +148,11 @@ def generate(n: int = 300, seed: int = 0) -> list[Instance]:
 # compiled kernels compute the same algorithm but seed it from another generator.
 ANALYSIS_PARAMS = {"ticc_window": 1, "ticc_clusters": 4, "ticc_sparsity": 0.11, "ticc_switch_cost": 8.0,
                    "ticc_max_iter": 100, "n_tscf": 4, "dtw_max_iter": 10, "dtw_max_fit": 300,
-                   "dtw_radius": None, "dtw_impl": "tslearn", "alpha": 0.05, "penalty_discount": 1.0, "min_episodes": 10}
+                   "dtw_radius": None, "dtw_impl": "tslearn", "alpha": 0.05, "penalty_discount": 1.0,
+                   "min_episodes": 10}
 
 
-def analyse(instances: list[Instance], params: dict | None = None, seed: int = 0):  # noqa: ANN201
+def analyse(instances: list[Instance], params: dict | None = None, seed: int = 0):
     """The project's causal module on the instances (TSCFs, PAG, DAG, strengths)."""
     from erci.causal.pipeline import Episode, analyse_episodes
 

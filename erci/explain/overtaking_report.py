@@ -48,7 +48,8 @@ def explanation(record: dict, desc: dict[str, str], phases: dict[str, str], kind
         lines.append(f"- No directed path to the outcome: {', '.join(none)} (their transitions keep the mean weight; "
                      "a factor present in every instance carries no information, as the paper's F1).")
     for lat in record.get("latent", []):
-        lines.append(f"- `{lat}`: a hidden common cause of its two ends (no directed path between them); it carries no strength.")
+        lines.append(f"- `{lat}`: a hidden common cause of its two ends (no directed path between them); "
+                     "it carries no strength.")
     for n in record.get("notes", []):
         lines.append(f"- Temporal order: {n}.")
     return "\n".join(lines) + "\n"
@@ -144,7 +145,7 @@ def draw_graphs(rec: dict, out: Path, readings: dict[str, str] | None = None) ->
     _save(fig, out, "figure3_resolution")
 
 
-def _save(fig, out: Path, name: str) -> None:  # noqa: ANN001
+def _save(fig, out: Path, name: str) -> None:
     from erci.analysis.plots import save_figure
 
     save_figure(fig, out, name, dpi=130)

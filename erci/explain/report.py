@@ -21,17 +21,16 @@ reference (results/reference/...) results/explain/<its path under results/refere
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from erci.analysis.runs import model_name, parse_run_dir, recorded_config, recorded_env_id
+from erci.analysis.runs import model_name, recorded_config, recorded_env_id
 from erci.explain.tracks import track_tscfs
+from erci.run.layout import CAUSAL_RECORDS, EPISODES, numbered_causal_records, parse_run_dir
 
-RECORDS = "causal_records.jsonl"
 # The committed reference (changed only by `make update-reference`) and the git-ignored
 # place its runs' reports go to instead, both in this checkout.
 ROOT = Path(__file__).resolve().parents[2]
@@ -64,25 +63,22 @@ def load_records(run_dir: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """The run's causal records (one per refresh, in order) and its recorded config;
     ExplainError names what is missing or corrupt."""
     run_dir = Path(run_dir)
-    if not run_dir.is_dir() or not (run_dir / "episodes.csv").exists():
+    if not run_dir.is_dir() or not (run_dir / EPISODES).exists():
         raise ExplainError(f"{run_dir} is not a run directory (no episodes.csv)")
     config: dict[str, Any] = recorded_config(run_dir)
-    path = run_dir / RECORDS
+    path = run_dir / CAUSAL_RECORDS
     if not path.exists():
         buffer = config.get("buffer", {}).get("name", "?")
-        raise ExplainError(f"{run_dir} has no causal records ({RECORDS}): it uses buffer={buffer}; "
+        raise ExplainError(f"{run_dir} has no causal records ({CAUSAL_RECORDS}): it uses buffer={buffer}; "
                            "only ERCI and PERCI runs run the causal module")
     records = []
-    for n, line in enumerate(path.read_text().splitlines(), start=1):
-        if not line.strip():
-            continue
-        try:
-            rec = json.loads(line)
-        except json.JSONDecodeError as exc:
-            raise ExplainError(f"{path}:{n}: corrupt record ({exc.msg})") from exc
-        if not isinstance(rec, dict) or "refresh" not in rec or "fallback" not in rec:
-            raise ExplainError(f"{path}:{n}: corrupt record (missing 'refresh' or 'fallback')")
-        records.append(rec)
+    try:
+        for n, rec in numbered_causal_records(path):
+            if "refresh" not in rec or "fallback" not in rec:
+                raise ExplainError(f"{path}:{n}: not a causal record (missing 'refresh' or 'fallback')")
+            records.append(rec)
+    except ValueError as exc:  # names the file:line that is not a JSON object
+        raise ExplainError(str(exc)) from exc
     if not records:
         raise ExplainError(f"{path} is empty: the temporary buffer never filled in this run")
     return records, config

@@ -20,6 +20,7 @@ from typing import Protocol
 
 import numpy as np
 
+from erci.config import PERCI_MIXES, WEIGHT_SCOPES
 from erci.replay.sum_tree import SumTree
 
 StrengthProvider = Callable[[np.ndarray], "np.ndarray | None"]
@@ -177,8 +178,6 @@ class TemporaryIndexBuffer:
         return out
 
 
-WEIGHT_SCOPES = ("slots", "refresh")
-PERCI_MIXES = ("share", "dilute")
 
 
 class CausalWeights:

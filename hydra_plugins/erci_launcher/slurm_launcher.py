@@ -7,7 +7,7 @@
 * In the job, the stop signals are blocked from the first instruction (srun starts the job
   behind ``preemption.BLOCKING_EXEC``) and handled once this launcher's code runs; the run
   checkpoints at the end of its episode and hands over to submitit, which requeues the
-  job through this launcher's ``checkpoint()`` (see ``erci/preemption.py``).
+  job through this launcher's ``checkpoint()`` (see ``erci/run/preemption.py``).
 """
 
 from __future__ import annotations
@@ -32,14 +32,15 @@ class ErciSlurmLauncher(submitit_launcher.SlurmLauncher):
 
     def __call__(self, *args: Any, **kwargs: Any) -> JobReturn:
         # First code of ours in the job: from here on a stop signal is recorded, not fatal.
-        from erci import preemption
+        from erci.run import preemption
 
         preemption.install()
         print(f"erci: stop-signal handlers installed in pid {os.getpid()}", file=sys.stderr, flush=True)
         return super().__call__(*args, **kwargs)
 
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:
-        from erci import preemption, sweep_progress
+        from erci.run import preemption
+        from erci.sweep import progress as sweep_progress
 
         assert self.config is not None and self.hydra_context is not None
         done: dict[int, JobReturn] = {}
@@ -72,7 +73,7 @@ class ErciSlurmLauncher(submitit_launcher.SlurmLauncher):
 
     def _finished(self, overrides: Sequence[str], cwd: Path) -> Path | None:
         """The cell's run directory if its run is finished, composing the cell as its job would."""
-        from erci.sweep_filter import finished_run
+        from erci.sweep.filter import finished_run
 
         assert self.config is not None and self.hydra_context is not None
         sweep_config = self.hydra_context.config_loader.load_sweep_config(self.config, list(overrides))

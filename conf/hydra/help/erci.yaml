@@ -69,7 +69,7 @@ template: |
     hydra/launcher=joblib hydra.launcher.n_jobs=2     two cells at a time on this machine
     hydra/launcher=slurm hydra.launcher.partition=P   one SLURM job per unfinished cell
   A locked, refused or failing cell does not stop the others: the sweep names it at its end and
-  exits 1. Progress at any time: python -m erci.sweep_progress <results_dir>
+  exits 1. Progress at any time: python -m erci.sweep.progress <results_dir>
 
   == Read more (docs/ in the source tree) ==
   docs/design.md    the config groups and the modules they configure

@@ -11,10 +11,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from erci.causal.discovery.gfci import GfciResult, gfci
+from erci.causal.discovery.graph import DagEdge, PagEdge
+from erci.causal.discovery.pag import Precedence, resolve_pag
 from erci.causal.effects import Effects, estimate_effects
-from erci.causal.gfci import GfciResult, gfci
-from erci.causal.graph import DagEdge, PagEdge
-from erci.causal.pag import Precedence, resolve_pag
 
 
 @dataclass

@@ -20,7 +20,7 @@ import itertools
 from collections import deque
 from collections.abc import Callable
 
-from erci.causal.endpoints import ARROW, CIRCLE, TAIL, Knowledge, MixedGraph
+from erci.causal.discovery.endpoints import ARROW, CIRCLE, TAIL, Knowledge, MixedGraph
 
 SepsetFinder = Callable[[int, int], "frozenset[int] | None"]
 

@@ -45,7 +45,7 @@ class DestinationIntersectionEnv(ConnectedLaneIntersectionEnv):
 def register_env() -> None:
     """Register ``erci/intersection-v2`` once per process (spawned workers call it again)."""
     if ENV_ID not in registry:
-        register(id=ENV_ID, entry_point="erci.intersection_env:DestinationIntersectionEnv")
+        register(id=ENV_ID, entry_point="erci.envs.intersection:DestinationIntersectionEnv")
 
 
 register_env()

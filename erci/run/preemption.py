@@ -29,7 +29,7 @@ from collections.abc import Callable, Iterator
 from types import FrameType
 from typing import Any, NoReturn
 
-log = logging.getLogger("erci.preemption")
+log = logging.getLogger("erci.run.preemption")
 
 SIGNALS = (signal.SIGTERM, signal.SIGUSR1, signal.SIGINT)
 # The signal SLURM is asked to send before the time limit (hydra/launcher=slurm), and the one

@@ -44,7 +44,7 @@ repeat work whose result is already known, and :class:`FastRoad` does each once:
    (:func:`_predict_sharing_road`), and pairs whose predictions never come within the
    test's spherical pre-check distance are not tested (:func:`_far_pairs`).
 
-Closest-lane searches are sped up too (erci/highway_network.py). The library's code stays
+Closest-lane searches are sped up too (erci/envs/highway/network.py). The library's code stays
 selectable (``make_env(..., exact_speedups=False)``); ``tests/test_highway_speedups.py``
 steps environments built both ways and compares every vehicle's trajectory, observations,
 rewards, endings and infos bit for bit.
@@ -69,7 +69,7 @@ from highway_env.vehicle.dynamics import BicycleVehicle
 from highway_env.vehicle.kinematics import Vehicle
 from highway_env.vehicle.objects import Landmark, RoadObject
 
-from erci import highway_network
+from erci.envs.highway import network as highway_network
 
 # ``act`` methods that move no vehicle (they set actions, targets, timers, routes): a pass
 # whose vehicles all use one of them sees fixed positions
@@ -111,7 +111,7 @@ def _could_be_on_lanes(lanes: list[Any], pos: np.ndarray) -> dict[int, list[int]
     accepts is within ``width / 2 + 1`` of a point of the centre line, or of the centre line
     continued by up to ``VEHICLE_LENGTH`` (the continuation's chord is no longer than its
     arc), so within ``width / 2 + 1 + VEHICLE_LENGTH`` of the centre line's box
-    (erci/highway_network.py). A NaN or infinite position is left out, as on_lane rejects it."""
+    (erci/envs/highway/network.py). A NaN or infinite position is left out, as on_lane rejects it."""
     out: dict[int, list[int] | None] = {}
     straight, circle = [], []
     for lane in lanes:

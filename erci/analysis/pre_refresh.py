@@ -12,37 +12,38 @@ chance plus that stratification, never the causal weights. The placebo's window 
 ERCI's, bit for bit, and so is the flat control's (buffer=erci_flat: every strength 0, so
 its weights never become non-uniform; its window is the ERCI run's of the same seed).
 
-This script sets each ERCI / placebo / flat run beside the same seed's uniform run over
+This module sets each ERCI / placebo / flat run beside the same seed's uniform run over
 the episodes before the weights and over the episodes from then on. PERCI has no such
 window (before its weights it still mixes uniform draws into PER) and is left out.
 
-    .venv/bin/python scripts/pre_refresh_control.py results/reference/raw/paper/humanoid
-    .venv/bin/python scripts/pre_refresh_control.py results/reference/raw/paper/highway \
+    python -m erci.analysis.pre_refresh results/reference/raw/paper/humanoid
+    python -m erci.analysis.pre_refresh results/reference/raw/paper/highway \
         results/reference/controls/raw/paper/highway     # with the flat control's runs
 """
 
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from erci.analysis.runs import (  # noqa: E402
+from erci.analysis.runs import (
     find_runs,
     load_episodes,
     model_name,
     parse_run_dir,
     recorded_config,
 )
-from erci.analysis.verdict import stratified_poi, stratified_relative_change  # noqa: E402
+from erci.analysis.verdict import stratified_poi, stratified_relative_change
+from erci.run.layout import CAUSAL_RECORDS, CONFIG, SUMMARY, numbered_causal_records
 
 VARIANTS = ("erci", "erci_placebo", "erci_flat")
+
+
+class PreRefreshError(ValueError):
+    """The runs cannot be set beside their uniform runs; the message names the file or run."""
 
 
 def first_weighted_episode(records_path: Path, env_steps: pd.Series, temp_capacity: int,
@@ -51,16 +52,13 @@ def first_weighted_episode(records_path: Path, env_steps: pd.Series, temp_capaci
 
     Analysis k runs when the temporary buffer fills for the (k+1)-th time, at env step
     temp_start + (k+1) * temp_capacity (temp_start: the warm-up's steps when the run kept
-    them out of the temporary buffer, buffer.analyse_warmup=false; else 0). Its episode is the one holding that step (the record's last
-    episode id). If that step ends the episode, the episode trained before the weights
-    (but for its last update), so the next one is the first with them."""
+    them out of the temporary buffer, buffer.analyse_warmup=false; else 0). Its episode is
+    the one holding that step (the record's last episode id). If that step ends the episode,
+    the episode trained before the weights (but for its last update), so the next one is
+    the first with them."""
     if not records_path.exists():
         return None
-    for n, line in enumerate(records_path.read_text().splitlines(), 1):
-        try:
-            record = json.loads(line)
-        except json.JSONDecodeError as exc:
-            raise SystemExit(f"error: {records_path}:{n}: not a JSON record ({exc})") from exc
+    for n, record in numbered_causal_records(records_path):
         z = record.get("weight_strength")
         values = z.values() if isinstance(z, dict) else (z or [])
         if not any(abs(float(v)) > 0 for v in values):
@@ -69,7 +67,7 @@ def first_weighted_episode(records_path: Path, env_steps: pd.Series, temp_capaci
         episode = int(record["episode_ids"][1])
         ends = env_steps.get(episode)
         if ends is None or not env_steps.get(episode - 1, 0) < step <= ends:
-            raise SystemExit(f"error: {records_path}:{n}: analysis {record['refresh']} at env step {step} "
+            raise PreRefreshError(f"{records_path}:{n}: analysis {record['refresh']} at env step {step} "
                              f"is not in episode {episode}, its last episode id (temp_capacity {temp_capacity})")
         return episode + 1 if step == ends else episode
     return None
@@ -80,11 +78,11 @@ def _start(run: Path, episodes: pd.DataFrame) -> int | None:
     (indexed by episode)."""
     temp_capacity = recorded_config(run).get("buffer", {}).get("temp_capacity")
     if not isinstance(temp_capacity, int):
-        raise SystemExit(f"error: {run / 'config.yaml'}: no buffer.temp_capacity recorded")
+        raise PreRefreshError(f"{run / CONFIG}: no buffer.temp_capacity recorded")
     config = recorded_config(run)
     warmup_kept_out = config.get("buffer", {}).get("analyse_warmup") is False
     temp_start = int(config.get("env", {}).get("learning_starts") or 0) if warmup_kept_out else 0
-    return first_weighted_episode(run / "causal_records.jsonl", episodes["env_steps"], temp_capacity, temp_start)
+    return first_weighted_episode(run / CAUSAL_RECORDS, episodes["env_steps"], temp_capacity, temp_start)
 
 
 def windows(*roots: Path) -> pd.DataFrame:
@@ -97,12 +95,12 @@ def windows(*roots: Path) -> pd.DataFrame:
             ids = parse_run_dir(run)
             key = (ids["profile"], ids["env"], ids["algo"], ids["buffer"], ids["seed"])
             if key in runs:
-                raise SystemExit(f"error: {run} and {runs[key]}: the same run in two trees")
+                raise PreRefreshError(f"{run} and {runs[key]}: the same run in two trees")
             runs[key] = run
     rows = []
     for (profile, env, algo, buffer, seed), run in sorted(runs.items()):
         base = runs.get((profile, env, algo, "uniform", seed))
-        if buffer not in VARIANTS or base is None or not all((r / "summary.json").exists() for r in (run, base)):
+        if buffer not in VARIANTS or base is None or not all((r / SUMMARY).exists() for r in (run, base)):
             continue
         episodes = load_episodes(run).set_index("episode")
         # the flat control is the ERCI run of its seed until that run's weights: its window
@@ -121,7 +119,7 @@ def windows(*roots: Path) -> pd.DataFrame:
                      "post": ours.loc[start:].mean(), "post_base": theirs.loc[start:].mean(),
                      "n_post": len(ours.loc[start:]), "AS": ours.mean(), "AS_base": theirs.mean()})
     if not rows:
-        raise SystemExit("error: no finished ERCI / placebo / flat run with a finished uniform run of its seed "
+        raise PreRefreshError("no finished ERCI / placebo / flat run with a finished uniform run of its seed "
                          f"under {', '.join(map(str, roots))}")
     return pd.DataFrame(rows)
 
@@ -184,7 +182,10 @@ def main() -> None:
                          "results/reference/controls/raw/paper/highway")
     ap.add_argument("--per-seed", action="store_true", help="also print every run's windows")
     args = ap.parse_args()
-    df = windows(*args.runs)
+    try:
+        df = windows(*args.runs)
+    except ValueError as exc:  # a damaged record or a run without its uniform peer
+        raise SystemExit(f"error: {exc}") from exc
     if args.per_seed:
         print(df.round(1).to_string(index=False), end="\n\n")
     print(summary(df).to_string(index=False))

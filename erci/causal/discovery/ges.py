@@ -33,7 +33,7 @@ from collections import deque
 
 import numpy as np
 
-from erci.causal.endpoints import TAIL, Knowledge, MixedGraph
+from erci.causal.discovery.endpoints import TAIL, Knowledge, MixedGraph
 
 EFFECT, COVER, ALL = "effect edges", "cover non-colliders", "all pairs"
 

@@ -6,8 +6,8 @@ from pathlib import Path
 
 from omegaconf import DictConfig
 
-from erci.checkpoint import recorded_config_diff
 from erci.config import ConfigError, load_config, semantic_dict
+from erci.run.layout import recorded_config_diff
 
 
 def finished_run(raw: DictConfig, cwd: Path) -> Path | None:
@@ -16,7 +16,7 @@ def finished_run(raw: DictConfig, cwd: Path) -> Path | None:
     job is submitted and refuses it with the keys that differ, as a local run would; with
     ``overwrite=true`` every cell is retrained. An invalid cell is not finished either: its
     job refuses it, and the sweep's other cells are still submitted."""
-    from erci.train import SUMMARY, run_directory
+    from erci.run.layout import SUMMARY, run_directory
 
     try:
         cfg = load_config(raw)

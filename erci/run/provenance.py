@@ -4,7 +4,7 @@ the code paths its libraries pick on it, thread counts and the project's fast pa
 Two runs of one config are bit-identical only when everything here matches (same CPU
 type, same library build, same thread counts; docs/reproducibility.md). ``collect`` is
 what ``erci.train`` writes into each run's ``config.yaml`` under ``provenance``;
-``build_signature`` picks the entries whose difference explains a float-level divergence,
+``erci.run.signature.build_signature`` picks the entries whose difference explains a float-level divergence,
 for :mod:`erci.analysis.compare`.
 """
 
@@ -36,12 +36,6 @@ MKL_CBWR_BRANCHES = {1: "OFF", 2: "AUTO", 3: "COMPATIBLE", 4: "SSE2", 6: "SSSE3"
                      8: "SSE4_2", 9: "AVX", 10: "AVX2", 11: "AVX512_MIC", 12: "AVX512",
                      13: "AVX512_MIC_E1", 14: "AVX512_E1"}
 MKL_CBWR_STRICT = 0x10000
-# The entries of ``collect``'s output that decide float results (dotted paths), compared by
-# ``build_signature``; the rest (env vars, thread pools of other libraries) is context.
-SIGNATURE_KEYS = ("cpu.model_name", "cpu.torch_capability", "cpu.mkl_auto_branch", "cpu.numba_target",
-                  "libraries.torch", "libraries.torch_git", "libraries.mkl", "libraries.mkldnn",
-                  "libraries.numpy", "libraries.numpy_blas", "libraries.numba", "mkl.cbwr",
-                  "threads.torch", "device.type")
 
 
 def _cpuinfo(path: Path = Path("/proc/cpuinfo")) -> dict[str, str]:
@@ -248,33 +242,3 @@ def _device(dev: torch.device) -> dict[str, Any]:
                     "cuda_matmul_tf32": torch.backends.cuda.matmul.allow_tf32,
                     "cudnn_tf32": torch.backends.cudnn.allow_tf32})
     return out
-
-
-def _get(d: dict[str, Any], dotted: str) -> Any:
-    for part in dotted.split("."):
-        if not isinstance(d, dict) or part not in d:
-            return None
-        d = d[part]
-    return d
-
-
-def build_signature(prov: dict[str, Any] | None, versions: dict[str, Any] | None = None) -> dict[str, Any]:
-    """The entries of a run's recorded provenance (and ``versions``) that decide float
-    results, flat by dotted key; missing entries are None (old runs record no provenance)."""
-    sig = {k: _get(prov or {}, k) for k in SIGNATURE_KEYS}
-    for k, v in (versions or {}).items():
-        if k != "env_id":
-            sig[f"versions.{k}"] = v
-    return sig
-
-
-def signature_diff(a: dict[str, Any], b: dict[str, Any]) -> tuple[list[str], list[str]]:
-    """(keys recorded on both sides that differ as 'key: a != b', keys a side lacks)."""
-    differ, unknown = [], []
-    for k in sorted(set(a) | set(b)):
-        va, vb = a.get(k), b.get(k)
-        if va is None or vb is None:
-            unknown.append(k)
-        elif va != vb:
-            differ.append(f"{k}: {va} != {vb}")
-    return differ, unknown

@@ -16,9 +16,9 @@ Two modes:
 Copied per run: the files the reference keeps (episodes.csv, config.yaml, summary.json,
 causal_records.jsonl); never checkpoints, models, logs, locks or Hydra's files.
 
-    python -m erci.reference --runs results/raw/quick --tables results/tables/quick \\
+    python -m erci.analysis.reference --runs results/raw/quick --tables results/tables/quick \\
         --figures results/figures/quick --reference results/reference --profile quick
-    python -m erci.reference --add --runs results/raw/paper --profile paper
+    python -m erci.analysis.reference --add --runs results/raw/paper --profile paper
 """
 
 from __future__ import annotations
@@ -31,26 +31,19 @@ import shutil
 import sys
 from pathlib import Path
 
-from erci.runlock import LOCK, RunLocked, run_lock
-
-RUN_FILES = ("episodes.csv", "config.yaml", "summary.json", "causal_records.jsonl")
-SUMMARY = "summary.json"
+from erci.run.layout import REFERENCE_FILES, SUMMARY, find_runs
+from erci.run.lock import LOCK, RunLocked, run_lock
 
 
 class ReferenceError(RuntimeError):
     """The runs cannot become the reference; the message says which and why."""
 
 
-def run_dirs(runs: Path) -> list[Path]:
-    """Run directories under a profile's run root (those holding an episodes.csv)."""
-    return sorted(p.parent for p in runs.rglob("episodes.csv") if ".hydra" not in p.relative_to(runs).parts)
-
-
 def update(runs: Path, reference: Path, profile: str, tables: Path | None = None,
            figures: Path | None = None) -> dict[str, int]:
     """Replace ``reference/{raw,tables,figures}/<profile>`` with the given runs, tables and
     figures; return how many runs and files were copied."""
-    cells = run_dirs(runs)
+    cells = find_runs(runs)
     if not cells:
         raise ReferenceError(f"no runs under {runs} (no episodes.csv found)")
     unfinished = [str(c.relative_to(runs)) for c in cells if not (c / SUMMARY).exists()]
@@ -70,9 +63,9 @@ def update(runs: Path, reference: Path, profile: str, tables: Path | None = None
 
 
 def _copy_run_files(cell: Path, dst: Path) -> int:
-    """Copy the reference files a run has (RUN_FILES) into the existing folder ``dst``;
+    """Copy the reference files a run has (REFERENCE_FILES) into the existing folder ``dst``;
     return how many."""
-    names = [n for n in RUN_FILES if (cell / n).exists()]
+    names = [n for n in REFERENCE_FILES if (cell / n).exists()]
     for name in names:
         shutil.copyfile(cell / name, dst / name)
     return len(names)
@@ -114,7 +107,7 @@ def add(runs: Path, reference: Path, profile: str, tables: Path | None = None,
     retrains it meanwhile cannot mix two runs' files. ``tables`` / ``figures``, when given
     (built from the reference's runs after adding), replace the profile's committed ones."""
     _check_outputs(tables, figures)
-    cells = run_dirs(runs)
+    cells = find_runs(runs)
     if not cells:
         raise ReferenceError(f"no runs under {runs} (no episodes.csv found)")
     if runs.resolve() in {c.resolve() for c in cells}:
@@ -129,10 +122,10 @@ def add(runs: Path, reference: Path, profile: str, tables: Path | None = None,
             out["unfinished"].append(str(rel))
             continue
         dst = raw / rel
-        names = [n for n in RUN_FILES if (cell / n).exists()]
+        names = [n for n in REFERENCE_FILES if (cell / n).exists()]
         if not dst.exists():
             todo.append((cell, dst))
-        elif dst.is_dir() and [n for n in RUN_FILES if (dst / n).exists()] == names and all(
+        elif dst.is_dir() and [n for n in REFERENCE_FILES if (dst / n).exists()] == names and all(
                 filecmp.cmp(cell / n, dst / n, shallow=False) for n in names):
             out["same"].append(str(rel))
         else:
@@ -172,7 +165,7 @@ def add(runs: Path, reference: Path, profile: str, tables: Path | None = None,
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m erci.reference", description=__doc__,
+    ap = argparse.ArgumentParser(prog="python -m erci.analysis.reference", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs", type=Path, required=True, help="a profile's run root, e.g. results/raw/quick")
     ap.add_argument("--reference", type=Path, default=Path("results/reference"))
@@ -180,8 +173,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tables", type=Path, help="the runs' tables (make tables), e.g. results/tables/quick")
     ap.add_argument("--figures", type=Path, help="the runs' figures (make plots), e.g. results/figures/quick")
     ap.add_argument("--add", action="store_true",
-                    help="add the finished runs to the committed ones instead of replacing them (with --tables/--figures "
-                         "those replace the profile's committed tables/figures)")
+                    help="add the finished runs to the committed ones instead of replacing them "
+                         "(with --tables/--figures those replace the profile's committed tables/figures)")
     args = ap.parse_args(argv)
     try:
         if args.add:

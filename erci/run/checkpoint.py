@@ -76,35 +76,3 @@ def load(path: Path) -> dict[str, Any]:
     if not isinstance(state, dict) or state.get("format_version") != FORMAT_VERSION:
         raise CheckpointError(f"checkpoint {path} has an unknown format (expected version {FORMAT_VERSION})")
     return state
-
-
-def config_diff(saved: dict, current: dict, prefix: str = "") -> list[str]:
-    """Dotted keys of the current semantic config whose values differ from the saved one.
-
-    Keys only the saved config has are ignored: they were recorded by an older version
-    that counted them as semantic (e.g. the causal settings of a uniform run), and the
-    current config says they do not decide this run's results. A key the saved config
-    lacks counts as a difference, so a run made before an option existed is never
-    silently continued under it."""
-    diffs: list[str] = []
-    for key in sorted(current):
-        a, b = saved.get(key, "<missing>"), current.get(key, "<missing>")
-        name = f"{prefix}{key}"
-        if isinstance(a, dict) and isinstance(b, dict):
-            diffs += config_diff(a, b, name + ".")
-        elif a != b:
-            diffs.append(f"{name}: saved {a!r}, now {b!r}")
-    return diffs
-
-
-def recorded_config_diff(run_dir: Path, current: dict) -> list[str] | None:
-    """:func:`config_diff` of the config recorded in ``run_dir/config.yaml`` against
-    ``current``; None where the run directory records no config."""
-    from omegaconf import OmegaConf
-
-    path = Path(run_dir) / "config.yaml"
-    if not path.exists():
-        return None
-    recorded = OmegaConf.to_container(OmegaConf.load(path))
-    saved = recorded.get("config", {}) if isinstance(recorded, dict) else {}
-    return config_diff(saved if isinstance(saved, dict) else {}, current)

@@ -5,7 +5,7 @@ A Hydra callback (registered in conf/config.yaml) appends one JSON line per job 
 end to ``<sweep dir>/sweep_progress.jsonl`` (``<results_dir>/.hydra/``) and, at each job's
 end, logs the sweep's state read back from that file; it works the same for every
 launcher, since the file is the only state the jobs share (joblib workers, submitit or
-SLURM jobs on other nodes of a shared filesystem). ``python -m erci.sweep_progress
+SLURM jobs on other nodes of a shared filesystem). ``python -m erci.sweep.progress
 RESULTS_DIR`` prints the state of a sweep at any time, e.g. while SLURM jobs run.
 
 Several sweeps may share one results_dir (e.g. one per environment, started side by side).
@@ -488,7 +488,7 @@ def _run_state(config: DictConfig) -> tuple[bool, bool]:
     nothing about the time a whole cell takes."""
     try:
         from erci.config import load_config
-        from erci.train import CHECKPOINT, SUMMARY, run_directory
+        from erci.run.layout import CHECKPOINT, SUMMARY, run_directory
 
         run_dir = run_directory(load_config(config))
         return (run_dir / SUMMARY).exists(), (run_dir / CHECKPOINT).exists()

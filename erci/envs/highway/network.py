@@ -116,7 +116,7 @@ class FastNetwork(RoadNetwork):
     closest (module docstring), returning the library's index."""
 
     _bounds: _Bounds | None = None
-    # set by erci.highway_road.FastRoad while its vehicles step: nothing changes the
+    # set by erci.envs.highway.road.FastRoad while its vehicles step: nothing changes the
     # network then, so its lanes need not be listed again at every search
     _trusted: bool = False
 

@@ -1,6 +1,6 @@
 """The overtaking study (paper RQ1, Figures 3 and 4), rebuilt in highway-env.
 
-    .venv/bin/python scripts/overtaking.py [--n 300] [--seed 0] [--out results/figures/overtaking]
+    python -m erci.explain.figure4 [--n 300] [--seed 0] [--out results/figures/overtaking]
 
 Generates the instances, runs the project's causal module on them and writes:
 figure4a_trajectory.png (a representative trajectory coloured by TSCF), figure4b_pag_dag.png
@@ -18,10 +18,8 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from erci.explain.overtaking import generate  # noqa: E402
-from erci.explain.overtaking_report import draw_graphs, write_study  # noqa: E402
+from erci.explain.overtaking import generate
+from erci.explain.overtaking_report import draw_graphs, write_study
 
 
 def main() -> int:

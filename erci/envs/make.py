@@ -39,10 +39,10 @@ def make_env(cfg: EnvConfig, exact_speedups: bool = True) -> gym.Env:
     ``action`` dict). Deprecation warnings from highway-env are turned into errors
     so an out-of-date version id cannot slip into a study unnoticed. Exact speed-ups are
     installed in them, the same numbers bit for bit (tests/test_highway_speedups.py): the
-    kinematics and occupancy-grid observations without pandas (erci/highway_obs.py); the
+    kinematics and occupancy-grid observations without pandas (erci/envs/highway/obs.py); the
     road's decision pass, neighbour searches, collision pairs and right-of-way predictions
-    computed once (erci/highway_road.py); closest-lane searches that skip lanes which
-    cannot be the closest (erci/highway_network.py). ``exact_speedups=False`` keeps the
+    computed once (erci/envs/highway/road.py); closest-lane searches that skip lanes which
+    cannot be the closest (erci/envs/highway/network.py). ``exact_speedups=False`` keeps the
     library's own code, for comparisons.
     """
     env_id = cfg.fast_id if cfg.fast and cfg.fast_id else cfg.id
@@ -52,7 +52,7 @@ def make_env(cfg: EnvConfig, exact_speedups: bool = True) -> gym.Env:
     if cfg.family == "highway":
         import highway_env  # noqa: F401  (registers the ids)
 
-        import erci.intersection_env  # noqa: F401  (registers erci/intersection-v2)
+        import erci.envs.intersection  # noqa: F401  (registers erci/intersection-v2)
 
         kwargs["config"] = copy.deepcopy(dict(cfg.highway_config))
     if env_id not in gym.registry:
@@ -64,13 +64,14 @@ def make_env(cfg: EnvConfig, exact_speedups: bool = True) -> gym.Env:
         if "out of date" in str(w.message):
             raise ConfigError(f"invalid config key 'env.id': {env_id} is deprecated by its library: {w.message}")
     if cfg.family == "highway" and exact_speedups:
-        from erci import highway_obs, highway_road
+        from erci.envs.highway import obs as highway_obs
+        from erci.envs.highway import road as highway_road
 
         highway_obs.install(env)
         highway_road.install(env)
     if not isinstance(env.action_space, gym.spaces.Box):
-        raise ConfigError(f"invalid config key 'env.id': {env_id} has a {type(env.action_space).__name__} action space; "
-                         "DDPG/TD3 need continuous (Box) actions")
+        raise ConfigError(f"invalid config key 'env.id': {env_id} has a {type(env.action_space).__name__} "
+                          "action space; DDPG/TD3 need continuous (Box) actions")
     if len(env.observation_space.shape or ()) != 1:
         env = FlattenObservation(env)
     low, high = env.action_space.low, env.action_space.high
@@ -109,7 +110,7 @@ class SubprocessEnv:
 
     def __init__(self, cfg: EnvConfig) -> None:
         # AsyncVectorEnv also calls the worker's factory once in this process, to read the
-        # spaces: keep the learner's own stop handlers (erci.preemption) in place
+        # spaces: keep the learner's own stop handlers (erci.run.preemption) in place
         handlers = {s: signal.getsignal(s) for s in _STOP_SIGNALS}
         try:
             # spawn, not fork: the learner process holds torch's thread pools

@@ -17,9 +17,9 @@ from typing import Any
 
 import torch
 
-from erci.provenance import openmp_runtimes, usable_cpus
+from erci.run.provenance import openmp_runtimes, usable_cpus
 
-log = logging.getLogger("erci.numerics")
+log = logging.getLogger("erci.run.numerics")
 
 
 def resolve_threads(cfg: Any) -> int:

@@ -1,19 +1,14 @@
-"""scripts/pre_refresh_control.py: the window before ERCI's first non-uniform weights."""
+"""erci.analysis.pre_refresh: the window before ERCI's first non-uniform weights."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 
 import pandas as pd
 import pytest
 import yaml
 
-from tests.conftest import ROOT
-
-spec = importlib.util.spec_from_file_location("pre_refresh_control", ROOT / "scripts" / "pre_refresh_control.py")
-prc = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(prc)
+from erci.analysis import pre_refresh as prc
 
 STEPS = [2, 4, 6, 8, 10, 12]  # every episode 2 env steps long
 
@@ -51,7 +46,7 @@ def test_windows_start_at_the_first_non_zero_strengths(tmp_path):
     # another profile's runs of the same env, model and seed stay apart from these
     _run(tmp_path, "td3-uniform", 0, [9, 9, 9, 9, 9, 9], profile="quick")
     _run(tmp_path, "td3-erci", 0, [3, 3, 3, 3, 3, 3], RECORDS, profile="quick")
-    with pytest.raises(SystemExit, match="the same run in two trees"):
+    with pytest.raises(prc.PreRefreshError, match="the same run in two trees"):
         prc.windows(tmp_path, tmp_path / "paper")
     df = prc.windows(tmp_path / "paper", tmp_path / "quick", tmp_path / "controls")
     assert df[["profile", "model", "seed", "start", "pre", "pre_base", "post", "post_base"]].values.tolist() == \
@@ -82,12 +77,13 @@ def test_weights_from_an_episodes_last_step_start_with_the_next_episode(tmp_path
     # buffer.analyse_warmup=false: the temporary buffer started after 2 warm-up steps
     assert prc.first_weighted_episode(path, steps, 2, temp_start=2) == 2
     # a record whose step is not in the episode it names: refused, naming the file and line
-    with pytest.raises(SystemExit, match=r"causal_records.jsonl:1: analysis 0 at env step 6 is not in episode 1"):
+    with pytest.raises(prc.PreRefreshError,
+                       match=r"causal_records.jsonl:1: analysis 0 at env step 6 is not in episode 1"):
         prc.first_weighted_episode(path, steps, 6)
 
 
 def test_a_run_that_never_weights_is_left_out(tmp_path):
     _run(tmp_path, "ddpg-uniform", 0, [1, 1])
     _run(tmp_path, "ddpg-erci", 0, [2, 2], [{"refresh": 0, "episode_ids": [0, 1], "weight_strength": [0.0]}])
-    with pytest.raises(SystemExit, match="no finished ERCI / placebo / flat run"):
+    with pytest.raises(prc.PreRefreshError, match="no finished ERCI / placebo / flat run"):
         prc.windows(tmp_path)

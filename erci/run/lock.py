@@ -22,7 +22,7 @@ LOCK = ".lock"
 class RunLocked(RuntimeError):
     """Another process is training this run directory; the message names it."""
 
-    sweep_outcome = "locked"  # how a sweep's summary names a cell that raised it (erci.sweep_progress)
+    sweep_outcome = "locked"  # how a sweep's summary names a cell that raised it (erci.sweep.progress)
 
 
 @contextlib.contextmanager

@@ -3,7 +3,7 @@
 Stage 1 (TICC, Hallac et al. 2017, via fast-ticc) clusters every action of every episode
 into K clusters with one shared vocabulary; segments are maximal runs of one label inside
 an episode. Stage 2 (DTW k-means: tslearn's algorithm, on the compiled kernels of
-:mod:`erci.causal.dtw` by default) clusters the variable-length segments into K'
+:mod:`erci.causal.tscf.dtw` by default) clusters the variable-length segments into K'
 time-series causal factors (TSCFs). A transition's TSCF is its segment's TSCF. TSCFs are
 numbered F1..FK' in the order they tend to occur within episodes.
 """
@@ -132,13 +132,13 @@ def ticc_labels(series: list[np.ndarray], window: int, clusters: int, sparsity: 
                 max_iter: int, seed: int = 0, admm: str = "vectorised") -> list[np.ndarray]:
     """Stage 1: joint TICC labels (one shared vocabulary) for every step of every series.
 
-    ``admm="vectorised"`` runs fast-ticc with the solver of :mod:`erci.causal.ticc_admm`
+    ``admm="vectorised"`` runs fast-ticc with the solver of :mod:`erci.causal.tscf.ticc_admm`
     (same iterates, no per-element Python loop, no process pool); ``"fast_ticc"`` runs
     the library untouched.
     """
     import fast_ticc
 
-    from erci.causal.ticc_admm import fast_admm
+    from erci.causal.tscf.ticc_admm import fast_admm
 
     quiet_libraries()
     cache_fast_ticc_kernels()
@@ -160,14 +160,14 @@ def dtw_kmeans(segs: list[np.ndarray], k: int, max_iter: int, max_fit: int, radi
     Centroids are fitted on at most ``max_fit`` randomly chosen segments, then every
     segment is assigned to its nearest centroid. ``radius`` bands the DTW (Sakoe-Chiba)
     when set. ``impl="numba"`` runs tslearn's algorithm on compiled kernels
-    (:mod:`erci.causal.dtw`); ``impl="tslearn"`` runs tslearn's estimator.
+    (:mod:`erci.causal.tscf.dtw`); ``impl="tslearn"`` runs tslearn's estimator.
     """
     k = min(k, len(segs))
     fit_idx = np.arange(len(segs))
     if len(segs) > max_fit:
         fit_idx = np.sort(rng.choice(len(segs), size=max_fit, replace=False))
     if impl == "numba":
-        from erci.causal import dtw
+        from erci.causal.tscf import dtw
 
         centres = dtw.fit([segs[i] for i in fit_idx], k, max_iter, radius, rng)
         return np.asarray(dtw.predict(segs, centres, radius), dtype=np.int64), list(centres)

@@ -16,7 +16,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from erci.causal.graph import DagEdge, PagEdge
+from erci.causal.discovery.graph import DagEdge, PagEdge
 
 RULE_DIRECTED = "directed in the PAG"
 RULE_CIRCLE_ARROW = "o-> taken as ->"

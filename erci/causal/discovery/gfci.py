@@ -35,10 +35,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from erci.causal.endpoints import ARROW, CIRCLE, TAIL, Knowledge, MixedGraph
-from erci.causal.fci_rules import FinalOrientation, arrowhead_allowed, orient_knowledge
-from erci.causal.ges import BicScore, ges
-from erci.causal.graph import PagEdge
+from erci.causal.discovery.endpoints import ARROW, CIRCLE, TAIL, Knowledge, MixedGraph
+from erci.causal.discovery.fci_rules import FinalOrientation, arrowhead_allowed, orient_knowledge
+from erci.causal.discovery.ges import BicScore, ges
+from erci.causal.discovery.graph import PagEdge
 
 log = logging.getLogger(__name__)
 
