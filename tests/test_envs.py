@@ -146,6 +146,41 @@ def test_intersection_observes_lane_offsets():
     env.close()
 
 
+def _trajectory(overrides: list[str], steps: int = 40) -> list[bytes]:
+    """Observations and rewards of a seeded random-action episode, as bytes."""
+    env = make_env(compose_cfg(["profile=smoke", *overrides]).env)
+    obs, _ = env.reset(seed=5)
+    rng = np.random.default_rng(0)
+    out = [obs.tobytes()]
+    for _ in range(steps):
+        obs, reward, term, trunc, _ = env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
+        out += [obs.tobytes(), np.float64(reward).tobytes()]
+        if term or trunc:
+            break
+    env.close()
+    return out
+
+
+def test_intersection_leaves_the_other_environments_traffic_alone():
+    """highway-env's Intersection sets jam distance and comfort accelerations on the class
+    of the other vehicles; a Highway or Racetrack env built later in the same process (a
+    sweep worker running one cell after another) must still drive the library's traffic."""
+    from highway_env.vehicle.behavior import IDMVehicle
+
+    before = {e: _trajectory([f"env={e}"]) for e in ("highway", "racetrack")}
+    attrs = (IDMVehicle.DISTANCE_WANTED, IDMVehicle.COMFORT_ACC_MAX, IDMVehicle.COMFORT_ACC_MIN)
+    env = make_env(compose_cfg(["profile=smoke", "env=intersection"]).env)
+    env.reset(seed=0)
+    traffic = [v for v in env.unwrapped.road.vehicles if v is not env.unwrapped.vehicle]
+    # Intersection's own traffic has the library's settings, on a class of its own
+    assert traffic and all(isinstance(v, IDMVehicle) and type(v) is not IDMVehicle for v in traffic)
+    settings = {(type(v).DISTANCE_WANTED, type(v).COMFORT_ACC_MAX, type(v).COMFORT_ACC_MIN) for v in traffic}
+    assert settings == {(7, 6, -3)}
+    env.close()
+    assert attrs == (IDMVehicle.DISTANCE_WANTED, IDMVehicle.COMFORT_ACC_MAX, IDMVehicle.COMFORT_ACC_MIN)
+    assert {e: _trajectory([f"env={e}"]) for e in ("highway", "racetrack")} == before
+
+
 def test_intersection_needs_a_fixed_destination():
     cfg = compose_cfg(["profile=smoke", "env=intersection", "env.highway_config.destination=null"])
     with pytest.raises(ValueError, match="destination"):

@@ -11,15 +11,44 @@ follows its planned route and cannot do this; with continuous actions it has no 
 configured destination, so reaching it means driving through the intersection.
 
 Registered as ``erci/intersection-v2`` so a run's config names what it ran.
+
+**No state leaks into the process.** highway-env's ``IntersectionEnv._make_vehicles`` sets
+``DISTANCE_WANTED``, ``COMFORT_ACC_MAX`` and ``COMFORT_ACC_MIN`` on the class named by
+``config["other_vehicles_type"]`` (``IDMVehicle``), i.e. on the class every other
+environment's traffic uses too: once a process has built an Intersection, the traffic of
+every Highway or Racetrack env it builds later drives differently (tests/test_envs.py
+measured it: a later highway-fast-v0 episode's observations differ from a fresh process's).
+A joblib or SLURM worker that runs an Intersection cell and then a Racetrack cell would
+train the second on another environment. Here each Intersection uses a private subclass
+of that class, which the library then sets instead; Intersection's own traffic is the same
+(the same class attributes, set at the same moment), and nothing else changes.
 """
 
 from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
+from highway_env import utils
 from highway_env.envs.intersection_env import ConnectedLaneIntersectionEnv
 from highway_env.vehicle.kinematics import Vehicle
 
 ENV_ID = "erci/intersection-v2"
+_PRIVATE: dict[str, str] = {}  # the library's vehicle class path -> this module's subclass
+
+
+def private_vehicle_type(path: str) -> str:
+    """The import path of a subclass of the vehicle class at ``path`` that belongs to this
+    module (made once per process), so that what the library sets on "the other vehicles'
+    class" stays on Intersection's own traffic."""
+    if path.startswith(f"{__name__}._Intersection"):
+        return path
+    if path not in _PRIVATE:
+        base = utils.class_from_path(path)
+        name = f"_Intersection{base.__name__}"
+        cls = type(name, (base,), {"__module__": __name__, "__qualname__": name,
+                                   "__doc__": f"{base.__name__} for erci/intersection-v2's traffic alone."})
+        globals()[name] = cls
+        _PRIVATE[path] = f"{__name__}.{name}"
+    return _PRIVATE[path]
 
 
 class DestinationIntersectionEnv(ConnectedLaneIntersectionEnv):
@@ -35,6 +64,12 @@ class DestinationIntersectionEnv(ConnectedLaneIntersectionEnv):
             raise ValueError(f"invalid config key 'env.highway_config.destination': {dest!r}; "
                              "erci/intersection-v2 needs one of 'o1' (left turn), 'o2' (straight), "
                              "'o3' (right turn)")
+
+    def configure(self, config: dict) -> None:
+        # highway-env configures before its first reset (which makes the traffic and sets
+        # the class attributes) and on reset(options={"config": ...})
+        super().configure(config)
+        self.config["other_vehicles_type"] = private_vehicle_type(self.config["other_vehicles_type"])
 
     def has_arrived(self, vehicle: Vehicle, exit_distance: float = 25) -> bool:
         start, end, _ = vehicle.lane_index
