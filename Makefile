@@ -23,7 +23,7 @@ OVERRIDES ?=
 # PDFs carry no build date (matplotlib honours SOURCE_DATE_EPOCH): rebuilt figures are byte-equal.
 export SOURCE_DATE_EPOCH ?= 0
 
-.PHONY: help install test test-slow test-slurm lint demo bench reproduce-table1 paper-protocol paper-tables paper-reference compare update-reference add-reference verdict tables plots figure4 clean-venv
+.PHONY: help install test test-slow test-slurm lint demo bench reproduce-table1 paper-protocol paper-tables paper-reference compare cross-cpu update-reference add-reference verdict tables plots figure4 clean-venv
 
 $(STAMP): pyproject.toml requirements.lock
 	python3.11 -m venv .venv || python3 -m venv .venv
@@ -115,6 +115,23 @@ paper-reference: paper-tables ## make those the committed ones
 		--tables $(RESULTS)/tables/paper --figures $(RESULTS)/figures/paper
 
 ## Which cells of $(RESULTS) equal the committed reference, which differ and by how much.
+## The committed paper cells rerun on another CPU type (results/reference/cross_cpu, issue 27)
+## set in place of their committed originals, per environment: which cells differ and how far
+## Tables 2-3 move against the reference's seed spread; into $(RESULTS)/tables/cross_cpu.
+CROSS_CPU := $(REFERENCE)/cross_cpu/raw/paper
+cross-cpu: $(STAMP) ## the reference with its cells rerun on another CPU in place, compared
+	rm -rf $(RESULTS)/tables/cross_cpu $(RESULTS)/cross_cpu_overlay && mkdir -p $(RESULTS)/tables/cross_cpu
+	for env in $$(ls $(CROSS_CPU)); do \
+		mkdir -p $(RESULTS)/cross_cpu_overlay/raw/paper && cp -r $(REFERENCE)/raw/paper/$$env $(RESULTS)/cross_cpu_overlay/raw/paper/; \
+		for cell in $$(cd $(CROSS_CPU) && ls -d $$env/*/seed_*); do \
+			rm -rf $(RESULTS)/cross_cpu_overlay/raw/paper/$$cell && cp -r $(CROSS_CPU)/$$cell $(RESULTS)/cross_cpu_overlay/raw/paper/$$cell; \
+		done; \
+		$(PY) -m erci.analysis.compare --runs $(RESULTS)/cross_cpu_overlay/raw/paper/$$env \
+			--reference $(REFERENCE)/raw/paper/$$env > $(RESULTS)/tables/cross_cpu/$$env.txt || exit $$?; \
+		echo "$(RESULTS)/tables/cross_cpu/$$env.txt"; \
+	done
+	rm -rf $(RESULTS)/cross_cpu_overlay
+
 compare: $(STAMP) ## how RESULTS' runs compare with the committed reference
 	@if [ ! -d $(REFERENCE)/raw/$(PROFILE) ]; then \
 		echo "compare: no committed reference for PROFILE=$(PROFILE) ($(REFERENCE)/raw/$(PROFILE)); nothing to compare with"; \

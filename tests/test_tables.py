@@ -542,3 +542,22 @@ def test_whiskers_far_beyond_the_bars_are_cut_at_the_axis():
     assert lo == -42.0 and hi == pytest.approx(45.0 + 2 * 70.0)  # 145 shown, 1208 cut
     # whiskers within reach are all shown, and zero always is
     assert robust_limits(np.array([5.0, 10.0]), np.array([2.0, 14.0])) == (0.0, 14.0)
+
+
+def test_table1_says_which_cpu_each_environments_runs_ran_on():
+    from erci.analysis.runs import recorded_cpu
+    from erci.analysis.tables import cpus_note
+
+    intel = {"provenance": {"cpu": {"vendor": "GenuineIntel", "family": "6", "model": "167"}}}
+    amd = {"provenance": {"cpu": {"vendor": "AuthenticAMD", "family": "23", "model": "49"}}}
+    assert recorded_cpu(intel) == "Intel family 6 model 167" and recorded_cpu(amd) == "AMD family 23 model 49"
+    assert recorded_cpu({"config": {}}) is None  # a run made before provenance was recorded
+    per_run = pd.DataFrame({"env": ["reacher", "reacher", "intersection", "intersection", "intersection"],
+                            "model": ["TD3", "TD3-ERCI", "TD3", "TD3-ERCI", "TD3-ERCI-placebo"],
+                            "complete": [True, True, True, True, True],
+                            "cpu": [recorded_cpu(intel), None, recorded_cpu(intel), recorded_cpu(amd),
+                                    recorded_cpu(amd)]})
+    note = cpus_note(per_run)
+    # the placebo is no Table 1 model: Intersection counts two runs
+    assert "Intersection on 2 CPU models: AMD family 23 model 49 (1 run), Intel family 6 model 167 (1 run)" in note
+    assert "Reacher: Intel family 6 model 167 (1 run), not recorded (1 run)" in note

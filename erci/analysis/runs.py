@@ -127,9 +127,9 @@ def load_episodes(run_dir: Path) -> pd.DataFrame:
     return df
 
 
-def recorded_config(run_dir: Path) -> dict:
-    """The resolved config a run recorded in its config.yaml (``{}`` when it has none), so
-    the analysis can tell what a run actually ran (e.g. highway-v0 or highway-fast-v0)."""
+def recorded(run_dir: Path) -> dict:
+    """Everything a run recorded in its config.yaml (``{}`` when it has none or it is
+    unreadable, with a warning): its config, versions and provenance."""
     path = Path(run_dir) / CONFIG
     if not path.exists():
         return {}
@@ -138,8 +138,26 @@ def recorded_config(run_dir: Path) -> dict:
     except (OSError, yaml.YAMLError) as exc:
         print(f"warning: {path}: unreadable ({exc}); its recorded config is ignored", file=sys.stderr)
         return {}
-    cfg = saved.get("config", saved) if isinstance(saved, dict) else None
+    return saved if isinstance(saved, dict) else {}
+
+
+def recorded_config(run_dir: Path, saved: dict | None = None) -> dict:
+    """The resolved config a run recorded in its config.yaml (``{}`` when it has none), so
+    the analysis can tell what a run actually ran (e.g. highway-v0 or highway-fast-v0)."""
+    saved = recorded(run_dir) if saved is None else saved
+    cfg = saved.get("config", saved)
     return cfg if isinstance(cfg, dict) else {}
+
+
+def recorded_cpu(saved: dict) -> str | None:
+    """The CPU type a run's provenance records, as "<vendor> family <f> model <m>" (e.g.
+    "Intel family 6 model 167"): bit-identity holds only within one CPU type, so tables say
+    which type each environment's runs ran on. None where the run recorded no provenance."""
+    cpu = (saved.get("provenance") or {}).get("cpu") if isinstance(saved.get("provenance"), dict) else None
+    if not isinstance(cpu, dict) or not cpu.get("model"):
+        return None
+    vendor = {"GenuineIntel": "Intel", "AuthenticAMD": "AMD"}.get(str(cpu.get("vendor")), str(cpu.get("vendor")))
+    return f"{vendor} family {cpu.get('family')} model {cpu.get('model')}"
 
 
 def recorded_env_id(cfg: dict) -> str | None:
@@ -173,8 +191,9 @@ def run_metrics(root: Path, window: int = 10, envs: Collection[str] | None = Non
     AS/BS/SAS/SAS_steps/ACS."""
     rows = []
     for run_dir, ids, df, m in scored_runs(root, window, envs):
+        saved = recorded(run_dir)
         rows.append({**ids, "model": model_name(str(ids["algo"]), str(ids["buffer"])),
-                     "env_id": recorded_env_id(recorded_config(run_dir)),
+                     "env_id": recorded_env_id(recorded_config(run_dir, saved)), "cpu": recorded_cpu(saved),
                      "complete": (run_dir / SUMMARY).exists(), **m.to_dict(),
                      "env_steps": int(df["env_steps"].iloc[-1]), "wall_time": float(df["wall_time"].iloc[-1]),
                      "run_dir": str(run_dir)})

@@ -335,6 +335,26 @@ def env_ids_note(per_run: pd.DataFrame) -> str:
     return ("Environments as run (from each run's config.yaml): " + "; ".join(parts) + ".") if parts else ""
 
 
+def cpus_note(per_run: pd.DataFrame) -> str:
+    """Which CPU type each environment column's finished runs ran on, from their recorded
+    provenance: runs are bit for bit reproducible only on one CPU type, so a column whose
+    runs span two types is named as such (its runs are still draws of the same process:
+    docs/reproducibility.md)."""
+    if "cpu" not in per_run or per_run["cpu"].isna().all():
+        return ""  # runs made before provenance was recorded (the quick reference)
+    runs = per_run[per_run["complete"] & per_run["model"].isin(MODELS)]
+    parts = []
+    for env in ENVS:
+        col = runs.loc[runs["env"] == env, "cpu"]
+        if col.empty:
+            continue
+        counts = col.fillna("not recorded").value_counts()
+        listed = ", ".join(f"{c} ({n} run{'s' if n != 1 else ''})" for c, n in sorted(counts.items()))
+        types = col.dropna().nunique()
+        parts.append(f"{ENV_TITLES[env]}{f' on {types} CPU models' if types > 1 else ''}: {listed}")
+    return ("CPUs as run (from each run's provenance): " + "; ".join(parts) + ".") if parts else ""
+
+
 def write_table1(out: Path, t1: pd.DataFrame, label: str, window: int, env_note: str = "") -> None:
     """table1.csv (long statistics), table1.md (one table per metric), table1.tex (booktabs);
     ``env_note`` (see :func:`env_ids_note`) is appended to the note under the tables."""
@@ -557,7 +577,8 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     per_run.to_csv(args.out / "runs.csv", index=False)
     t1[["model", "algo", "buffer", "env", "metric", "value"]].to_csv(args.out / "table1_long.csv", index=False)
-    write_table1(args.out, t1, "ours", args.window, env_ids_note(per_run))
+    write_table1(args.out, t1, "ours", args.window,
+                 " ".join(n for n in (env_ids_note(per_run), cpus_note(per_run)) if n))
     build_from_table1(t1, args.out, per_run, rng, noise_floor=_noise_floor(per_run))
     print(f"tables written to {args.out}")
     return 0
