@@ -86,3 +86,17 @@ def test_edge_labels_stay_off_crossings():
     # a second label avoids the first
     other = label_spot(b0, b1, [(a0, a1)], nodes=[], placed=[spot])
     assert np.linalg.norm(other - spot) > 0.2
+
+
+def test_the_study_runs_the_settings_of_the_committed_figure_4():
+    """The study states only where it differs from the causal defaults; if a default moves,
+    this names the setting that would change the committed Figure 4."""
+    from erci.explain.overtaking import study_config
+
+    pinned = {"ticc_window": 1, "ticc_clusters": 4, "ticc_sparsity": 0.11, "ticc_switch_cost": 8.0,
+              "ticc_max_iter": 100, "n_tscf": 4, "dtw_max_iter": 10, "dtw_max_fit": 300, "dtw_radius": None,
+              "dtw_impl": "tslearn", "alpha": 0.05, "penalty_discount": 1.0, "min_episodes": 10,
+              "min_presence": 0.0}
+    cfg = study_config()
+    assert {k: getattr(cfg, k) for k in pinned} == pinned
+    assert study_config({"n_tscf": 3}).n_tscf == 3

@@ -14,10 +14,13 @@ DAG, strengths): ``make figure4`` / ``python -m erci.explain.figure4`` draw the 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from erci.config import CausalConfig
 
 EGO_LANE_Y, LEFT_LANE_Y = 4.0, 0.0
 DT = 0.2  # policy frequency 5 Hz
@@ -144,12 +147,17 @@ def generate(n: int = 300, seed: int = 0) -> list[Instance]:
         env.close()
 
 
-# dtw_impl "tslearn": the committed Figure 4 files were made with tslearn's estimator; the
-# compiled kernels compute the same algorithm but seed it from another generator.
-ANALYSIS_PARAMS = {"ticc_window": 1, "ticc_clusters": 4, "ticc_sparsity": 0.11, "ticc_switch_cost": 8.0,
-                   "ticc_max_iter": 100, "n_tscf": 4, "dtw_max_iter": 10, "dtw_max_fit": 300,
-                   "dtw_radius": None, "dtw_impl": "tslearn", "alpha": 0.05, "penalty_discount": 1.0,
-                   "min_episodes": 10}
+# The study's settings where they differ from the causal module's defaults (erci.config.
+# CausalConfig, the one source of the rest): a higher TICC switching cost and 4 TSCFs for
+# 4-phase manoeuvres, a larger DTW fit sample, and dtw_impl "tslearn": the committed Figure 4
+# files were made with tslearn's estimator (the compiled kernels compute the same algorithm
+# but seed it from another generator).
+STUDY_OVERRIDES = {"ticc_switch_cost": 8.0, "n_tscf": 4, "dtw_max_fit": 300, "dtw_impl": "tslearn"}
+
+
+def study_config(params: dict | None = None) -> CausalConfig:
+    """The causal module's config for the overtaking study (``params`` override it)."""
+    return dataclasses.replace(CausalConfig(), **{**STUDY_OVERRIDES, **(params or {})})
 
 
 def analyse(instances: list[Instance], params: dict | None = None, seed: int = 0):
@@ -160,4 +168,4 @@ def analyse(instances: list[Instance], params: dict | None = None, seed: int = 0
     for inst in instances:
         episodes.append(Episode(inst.actions, inst.outcome, np.arange(slot, slot + len(inst.actions))))
         slot += len(inst.actions)
-    return analyse_episodes(episodes, {**ANALYSIS_PARAMS, **(params or {})}, np.random.default_rng(seed))
+    return analyse_episodes(episodes, study_config(params), np.random.default_rng(seed))
