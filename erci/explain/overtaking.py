@@ -44,12 +44,20 @@ def _make_env():
     import gymnasium as gym
     import highway_env  # noqa: F401
 
-    return gym.make("highway-v0", config={
+    from erci.envs.highway import obs as highway_obs
+    from erci.envs.highway import road as highway_road
+
+    env = gym.make("highway-v0", config={
         "lanes_count": 2, "vehicles_count": 0, "duration": DURATION_S, "policy_frequency": int(1 / DT),
         "simulation_frequency": 10, "initial_lane_id": 1, "ego_spacing": 1, "offroad_terminal": False,
         "action": {"type": "ContinuousAction", "longitudinal": True, "lateral": True,
                    "acceleration_range": [-ACC_RANGE, ACC_RANGE], "steering_range": [-STEER_RANGE, STEER_RANGE]},
     })
+    # the exact speed-ups of the training environments (the library's numbers bit for bit):
+    # the library's pandas observation was 90 % of an instance's time, and nothing here reads it
+    highway_obs.install(env)
+    highway_road.install(env)
+    return env
 
 
 def _steer(y: float, heading: float, y_target: float, gain: float) -> float:
