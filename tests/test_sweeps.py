@@ -31,7 +31,8 @@ def test_grid_is_the_papers():
 @pytest.mark.parametrize("profile", ["quick", "paper"])
 def test_every_cell_composes_and_validates(profile: str):
     g = grid()
-    seeds = g["seed"] if profile == "quick" else ["0", "4"]
+    # the seed selects no config (profile_env is chosen by profile and env): one per profile
+    seeds = g["seed"][-1:] if profile == "quick" else ["4"]
     for env, algo, buffer, seed in itertools.product(g["env"], g["algo"], g["buffer"], seeds):
         cfg = compose_cfg(["+experiment=table1", f"profile={profile}", f"env={env}", f"algo={algo}",
                            f"buffer={buffer}", f"seed={seed}"])
