@@ -14,8 +14,10 @@ from erci.train import train
 from tests.conftest import ERCI_RUN_ARGS, ERCI_RUN_REL, REACHER, read_episodes, run_cli, signal_after_rows, smoke_cfg
 
 
+# DDPG reaches the causal module through the same provider interface as TD3 (DDPG is TD3
+# with three flags): its two cases are behind `slow`, the TD3 ones run by default.
 @pytest.mark.parametrize("buffer", ["erci", "perci"])
-@pytest.mark.parametrize("algo", ["ddpg", "td3"])
+@pytest.mark.parametrize("algo", [pytest.param("ddpg", marks=pytest.mark.slow), "td3"])
 def test_real_module_refreshes_and_records(algo: str, buffer: str, tmp_path, request):
     if (algo, buffer) == ("td3", "erci"):  # the session's shared run is this variant
         run_dir = request.getfixturevalue("erci_run")

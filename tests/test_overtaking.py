@@ -10,7 +10,7 @@ import pytest
 from PIL import Image
 
 from erci.explain.figures import label_spot, segment_distance
-from erci.explain.overtaking import analyse, generate
+from erci.explain.overtaking import generate
 from erci.explain.overtaking_report import draw_graphs, graph_nodes, write_study
 
 
@@ -36,10 +36,9 @@ def test_seeded_instances_with_all_outcomes(instances):
 
 def test_small_set_analysis_and_figures(instances, tmp_path):
     small = instances
-    a = analyse(small)
-    assert a.ok, a.record["fallback"]
-    assert any(v != 0 for v in a.tscf_strength.values()), "some TSCF must have a path to the outcome"
-    rec = write_study(small, tmp_path)
+    rec = write_study(small, tmp_path)  # one analysis (raises if it fell back), as make figure4 runs it
+    assert rec["fallback"] is None
+    assert any(v != 0 for v in rec["tscf_strength"].values()), "some TSCF must have a path to the outcome"
     assert rec["n_episodes"] == 80
     for name, min_w in (("figure4a_trajectory", 1000), ("figure4b_pag_dag", 1200), ("figure3_resolution", 1200)):
         path = tmp_path / f"{name}.png"
