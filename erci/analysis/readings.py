@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from erci.analysis.runs import model_name
+from erci.analysis.runs import model_name, recorded, recorded_cpu
 from erci.analysis.verdict import (
     DEFAULT_MIN_SEEDS,
     DEFAULT_REPS,
@@ -76,7 +76,7 @@ def causal_diagnostics(root: Path) -> pd.DataFrame:
             path.append(any(abs(v) > 0 for v in (r.get("tscf_strength") or {}).values()))
             z += [abs(float(v)) for v in (r.get("weight_strength") or {}).values()]
         rows.append({"env": ids["env"], "arm": f"{ids['algo']}-{ids['buffer']}", "seed": ids["seed"],
-                     "min_ess": ess, "analyses": len(records),
+                     "cpu": recorded_cpu(recorded(run)) or "not recorded", "min_ess": ess, "analyses": len(records),
                      "path_to_R": float(np.mean(path)) if path else np.nan,
                      "fallback": float(np.mean(fallback)) if fallback else np.nan,
                      "mean_abs_z": float(np.mean(z)) if z else np.nan})
@@ -131,7 +131,8 @@ def analyse(paper: Path, readings: Path, reps: int = DEFAULT_REPS,
         d = (d.drop_duplicates(["reading", "env", "arm", "seed"])
              .groupby(["reading", "env", "arm"], as_index=False)
              .agg(runs=("seed", "size"), median_min_ess=("min_ess", "median"), path_to_R=("path_to_R", "mean"),
-                  fallback=("fallback", "mean"), mean_abs_z=("mean_abs_z", "mean")))
+                  fallback=("fallback", "mean"), mean_abs_z=("mean_abs_z", "mean"),
+                  cpu=("cpu", lambda c: ", ".join(f"{k} ({n})" for k, n in sorted(c.value_counts().items())))))
     return v, d
 
 
@@ -164,11 +165,14 @@ def report(verdicts: pd.DataFrame, diagnostics: pd.DataFrame) -> str:
     lines += ["", "AS change: over the environments of the claim (its 'all' row).", "",
               "## What the reading did to the causal module", "",
               "| reading | env | model | runs | median of per-run min ESS / pool | analyses with a path to R | "
-              "fell back | mean abs(z) |",
-              "|---|---|---|---|---|---|---|---|"]
+              "fell back | mean abs(z) | CPU (runs) |",
+              "|---|---|---|---|---|---|---|---|---|"]
     for _, r in diagnostics.iterrows():
         lines.append(f"| {r['reading']} | {r['env']} | {r['arm']} | {r['runs']} | {r['median_min_ess']:.2f} | "
-                     f"{r['path_to_R']:.0%} | {r['fallback']:.0%} | {r['mean_abs_z']:.2f} |")
+                     f"{r['path_to_R']:.0%} | {r['fallback']:.0%} | {r['mean_abs_z']:.2f} | {r['cpu']} |")
+    lines += ["", "CPU: the CPU type each group's runs recorded. Runs of two CPU types are draws of the same "
+              "process, never bit-comparable (docs/reproducibility.md); a reading whose runs ran on another "
+              "CPU type than the committed baselines compares across CPU types."]
     return "\n".join(lines) + "\n"
 
 
