@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import torch
 import yaml
 
@@ -118,3 +119,15 @@ def test_code_version_names_the_commit_and_whether_the_code_differs(tmp_path, tm
     assert provenance.code_version(inner)["commit"] is None
     snapshot = tmp_path_factory.mktemp("snapshot")  # an exported tree: no git repository above it
     assert provenance.code_version(snapshot) == {"commit": None, "dirty": None}
+
+
+def test_code_version_finds_the_checkout_the_package_was_imported_from():
+    """Without a root: the checkout holding the imported erci package (its commit), so
+    every run records its commit wherever provenance.py sits inside the package."""
+    import erci
+
+    checkout = Path(erci.__file__).resolve().parents[1]
+    head = subprocess.run(["git", "-C", str(checkout), "rev-parse", "HEAD"], capture_output=True, text=True)
+    if head.returncode != 0:
+        pytest.skip(f"erci is not imported from a git checkout ({checkout})")
+    assert provenance.code_version()["commit"] == head.stdout.strip()

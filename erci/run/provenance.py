@@ -22,6 +22,8 @@ from typing import Any
 import numpy as np
 import torch
 
+import erci
+
 # /proc/cpuinfo flags that select different kernels in MKL, oneDNN, ATen or LLVM (numba).
 ISA_FLAGS = ("sse4_2", "avx", "avx2", "fma", "f16c", "avx512f", "avx512dq", "avx512bw", "avx512vl",
              "avx512_vnni", "avx512_bf16", "avx512_fp16", "avx_vnni", "amx_tile", "amx_bf16", "amx_int8")
@@ -173,7 +175,9 @@ def code_version(root: Path | None = None) -> dict[str, Any]:
     checkout (an exported snapshot, a wheel, a copy inside another repository) or without
     git. A resumed run records the commit of its last start. The tree's path is not
     recorded: a committed run must not name the machine directory it ran in."""
-    root = (root or Path(__file__).resolve().parents[1]).resolve()
+    # the checkout holding the erci package (erci/__init__.py's grandparent), wherever this
+    # module sits inside the package
+    root = (root or Path(erci.__file__).resolve().parents[1]).resolve()
     out: dict[str, Any] = {"commit": None, "dirty": None}
 
     def git(*args: str) -> str:
