@@ -146,19 +146,42 @@ def test_intersection_observes_lane_offsets():
     env.close()
 
 
-def _trajectory(overrides: list[str], steps: int = 40) -> list[bytes]:
-    """Observations and rewards of a seeded random-action episode, as bytes."""
+def _trajectory(overrides: list[str], steps: int = 40, episodes: int = 1) -> list[bytes]:
+    """Observations and rewards of seeded random-action episodes, as bytes."""
     env = make_env(compose_cfg(["profile=smoke", *overrides]).env)
-    obs, _ = env.reset(seed=5)
     rng = np.random.default_rng(0)
-    out = [obs.tobytes()]
-    for _ in range(steps):
-        obs, reward, term, trunc, _ = env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
-        out += [obs.tobytes(), np.float64(reward).tobytes()]
-        if term or trunc:
-            break
+    out = []
+    for episode in range(episodes):
+        obs, _ = env.reset(seed=5 + episode)
+        out.append(obs.tobytes())
+        for _ in range(steps):
+            obs, reward, term, trunc, _ = env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
+            out += [obs.tobytes(), np.float64(reward).tobytes()]
+            if term or trunc:
+                break
     env.close()
     return out
+
+
+def test_intersection_traffic_is_the_librarys(monkeypatch):
+    """The private vehicle class changes nothing in Intersection itself: the same episodes
+    with the library's own class (which the library then sets, restored afterwards) are
+    the same bytes."""
+    from highway_env.vehicle.behavior import IDMVehicle
+
+    import erci.envs.intersection as intersection
+
+    ours = _trajectory(["env=intersection"], steps=13, episodes=4)
+    names = ("DISTANCE_WANTED", "COMFORT_ACC_MAX", "COMFORT_ACC_MIN")
+    saved = {n: getattr(IDMVehicle, n) for n in names}
+    monkeypatch.setattr(intersection, "private_vehicle_type", lambda path: path)
+    try:
+        library = _trajectory(["env=intersection"], steps=13, episodes=4)
+        assert tuple(getattr(IDMVehicle, n) for n in names) == (7, 6, -3)  # the library set its own class
+    finally:
+        for n, v in saved.items():
+            setattr(IDMVehicle, n, v)
+    assert len(ours) > 20 and library == ours
 
 
 def test_intersection_leaves_the_other_environments_traffic_alone():

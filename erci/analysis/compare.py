@@ -34,7 +34,7 @@ from erci.analysis.metrics import METRICS
 from erci.analysis.noise import noise_table
 from erci.analysis.runs import no_runs_error, run_metrics
 from erci.analysis.tables import PAIRS_T2, PAIRS_T3, relative_changes, seed_spread, table1_from_runs
-from erci.run.layout import find_runs, parse_run_dir
+from erci.run.layout import CONFIG, EPISODES, find_runs, is_finished, parse_run_dir
 from erci.run.signature import build_signature, signature_diff
 
 IGNORED_COLUMNS = ("wall_time",)
@@ -118,8 +118,8 @@ def compare_cells(new_root: Path, ref_root: Path) -> list[CellResult]:
         if key not in new:
             results.append(CellResult(env, model, seed, "missing"))
             continue
-        d = compare_episodes(new[key] / "episodes.csv", ref[key] / "episodes.csv")
-        finished = (new[key] / "summary.json").exists()
+        d = compare_episodes(new[key] / EPISODES, ref[key] / EPISODES)
+        finished = is_finished(new[key])
         if d["column"] is not None:
             status = "float-different"
         elif d["equal"] and finished:
@@ -171,7 +171,7 @@ def compare_tables(new_per_run: pd.DataFrame, ref_per_run: pd.DataFrame,
 def _signatures(root: Path) -> list[dict[str, Any]]:
     sigs: list[dict[str, Any]] = []
     for run_dir in find_runs(root):
-        path = run_dir / "config.yaml"
+        path = run_dir / CONFIG
         if not path.exists():
             continue
         saved = yaml.safe_load(path.read_text()) or {}

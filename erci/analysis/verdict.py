@@ -55,6 +55,7 @@ from erci.analysis.runs import (
     scored_runs,
     warn_absent_envs,
 )
+from erci.run.layout import is_finished
 
 LEVEL = 0.95
 DEFAULT_REPS = 10_000
@@ -166,7 +167,7 @@ def load_runs(root: Path, window: int = 10, envs: list[str] | None = None) -> tu
     rows, warm = [], []
     profiles: set[str] = set()
     for run_dir, ids, df, m in scored_runs(root, window, envs):
-        if not (run_dir / "summary.json").exists():
+        if not is_finished(run_dir):
             print(f"warning: {run_dir}: unfinished (no summary.json), left out", file=sys.stderr)
             continue
         profiles.add(str(ids["profile"]))

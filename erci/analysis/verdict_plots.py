@@ -22,7 +22,7 @@ import numpy as np
 from erci.analysis.metrics import moving_average
 from erci.analysis.plots import VARIANT_COLORS, VARIANT_STYLES, plateau_from
 from erci.analysis.runs import load_episodes, model_name
-from erci.run.layout import find_runs, parse_run_dir
+from erci.run.layout import find_runs, is_finished, parse_run_dir
 
 BUFFERS = ("uniform", "per", "erci", "perci")
 
@@ -67,7 +67,7 @@ def load(root: Path, window: int, envs: Collection[str] | None = None) -> dict[t
     default all)."""
     out: dict[tuple[str, str, str], list[np.ndarray]] = {}
     for run_dir in find_runs(root, envs):
-        if not (run_dir / "summary.json").exists():
+        if not is_finished(run_dir):
             continue
         ids = parse_run_dir(run_dir)
         df = load_episodes(run_dir)

@@ -32,23 +32,49 @@ from highway_env.envs.intersection_env import ConnectedLaneIntersectionEnv
 from highway_env.vehicle.kinematics import Vehicle
 
 ENV_ID = "erci/intersection-v2"
-_PRIVATE: dict[str, str] = {}  # the library's vehicle class path -> this module's subclass
+_PREFIX = "_Intersection_"
+
+
+def _private_name(path: str) -> str:
+    """This module's attribute name for the subclass of the class at ``path`` (the full
+    path, so that two libraries' classes of one name get two subclasses)."""
+    return _PREFIX + path.replace(".", "_")
+
+
+def _make_private(path: str) -> type:
+    base = utils.class_from_path(path)
+    name = _private_name(path)
+    cls = type(name, (base,), {"__module__": __name__, "__qualname__": name, "_library_path": path,
+                               "__doc__": f"{path} for erci/intersection-v2's traffic alone."})
+    globals()[name] = cls
+    return cls
+
+
+def __getattr__(name: str) -> type:
+    """A private subclass asked for by path (``utils.class_from_path``, unpickling) in a
+    process that has not made it yet: make it (PEP 562)."""
+    if name.startswith(_PREFIX):
+        library = {_private_name(p): p for p in _KNOWN}.get(name)
+        if library is not None:
+            return _make_private(library)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+_KNOWN = ["highway_env.vehicle.behavior.IDMVehicle"]  # highway-env's default other_vehicles_type
 
 
 def private_vehicle_type(path: str) -> str:
     """The import path of a subclass of the vehicle class at ``path`` that belongs to this
-    module (made once per process), so that what the library sets on "the other vehicles'
-    class" stays on Intersection's own traffic."""
-    if path.startswith(f"{__name__}._Intersection"):
+    module, so that what the library sets on "the other vehicles' class" stays on
+    Intersection's own traffic. Made once per process; importable by path in any process."""
+    if path.startswith(f"{__name__}.{_PREFIX}"):
         return path
-    if path not in _PRIVATE:
-        base = utils.class_from_path(path)
-        name = f"_Intersection{base.__name__}"
-        cls = type(name, (base,), {"__module__": __name__, "__qualname__": name,
-                                   "__doc__": f"{base.__name__} for erci/intersection-v2's traffic alone."})
-        globals()[name] = cls
-        _PRIVATE[path] = f"{__name__}.{name}"
-    return _PRIVATE[path]
+    name = _private_name(path)
+    if name not in globals():
+        if path not in _KNOWN:
+            _KNOWN.append(path)
+        _make_private(path)
+    return f"{__name__}.{name}"
 
 
 class DestinationIntersectionEnv(ConnectedLaneIntersectionEnv):

@@ -16,7 +16,7 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
-LOCK = ".lock"
+from erci.run.layout import LOCK
 
 
 class RunLocked(RuntimeError):
