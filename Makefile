@@ -23,7 +23,7 @@ OVERRIDES ?=
 # PDFs carry no build date (matplotlib honours SOURCE_DATE_EPOCH): rebuilt figures are byte-equal.
 export SOURCE_DATE_EPOCH ?= 0
 
-.PHONY: help install test test-slow test-slurm lint demo bench reproduce-table1 paper-protocol paper-tables paper-reference compare cross-cpu update-reference add-reference verdict tables plots figure4 clean-venv
+.PHONY: help install test test-slow test-slurm lint demo bench reproduce-table1 paper-protocol paper-tables paper-reference compare cross-cpu readings-part1 update-reference add-reference verdict tables plots figure4 clean-venv
 
 $(STAMP): pyproject.toml requirements.lock
 	python3.11 -m venv .venv || python3 -m venv .venv
@@ -151,6 +151,23 @@ add-reference: $(STAMP) ## add RESULTS' finished runs of PROFILE to the referenc
 
 ## A verdict per claim (X-ERCI vs X, X-PERCI vs X-PER, ERCI vs its placebo) from PROFILE's runs
 ## into $(RESULTS)/tables/PROFILE/verdict; RUNS=results/reference/raw/paper PROFILE=paper (or
+## The readings study, part 1 (issue 26, docs/causal.md "Readings"): each reading switch alone
+## on TD3-ERCI Reacher at the paper's protocol, seed-major, one cell at a time, each reading
+## into $(RESULTS)/readings/<name>/raw; resumable, finished cells skipped; SEEDS_READINGS runs
+## part of it. Commit a reading's finished cells with python -m erci.analysis.reference --add
+## --runs $(RESULTS)/readings/<name>/raw/paper --reference results/reference/readings/<name> --profile paper.
+SEEDS_READINGS ?= 0 1 2 3 4
+READINGS_PART1 := weight_scope_refresh:buffer.weight_scope=refresh analyse_warmup_false:buffer.analyse_warmup=false \
+	min_presence_0.1:causal.min_presence=0.1 signed_strength_true:buffer.signed_strength=true \
+	stratified_false:buffer.stratified=false perci_dilute:buffer=perci,buffer.perci_mix=dilute
+readings-part1: $(STAMP) ## the readings study part 1 (6 switches x 5 seeds, TD3 Reacher, paper protocol)
+	for s in $(SEEDS_READINGS); do for r in $(READINGS_PART1); do \
+		name=$${r%%:*}; over=$$(echo $${r#*:} | tr , ' '); \
+		case "$$over" in buffer=perci*) ;; *) over="buffer=erci $$over";; esac; \
+		$(PY) -m erci.train profile=paper env=reacher algo=td3 $$over seed=$$s torch_threads=1 \
+			logging.progress_bar=false results_dir=$(RESULTS)/readings/$$name/raw || exit $$?; \
+	done; done
+
 ## VERDICT_RUNS=...) reads the committed paper cells instead (the output still goes to your
 ## results, never the reference).
 VERDICT_RUNS ?= $(RUNS)
