@@ -53,6 +53,7 @@ from erci.run.layout import (
     SUMMARY,
     TRAIN_LOG,
     config_diff,
+    is_finished,
     recorded_config_diff,
     run_directory,
 )
@@ -134,7 +135,7 @@ def train(cfg: RunConfig, run_dir: Path | None = None,
             _clear_run(run_dir)
         else:
             _check_same_config(run_dir, semantic)
-        if (run_dir / SUMMARY).exists():
+        if is_finished(run_dir):
             log.info("run %s is already complete; nothing to do", run_dir)
             return run_dir
         with _run_log(run_dir):
@@ -369,7 +370,7 @@ def _check_same_config(run_dir: Path, semantic: dict) -> None:
     results alike) differs from this one's, naming the keys."""
     diffs = recorded_config_diff(run_dir, semantic)
     if diffs is None:
-        if (run_dir / SUMMARY).exists():
+        if is_finished(run_dir):
             raise ckpt.CheckpointError(f"{run_dir} holds finished results but no config.yaml to check them "
                                        "against. " + RETRAIN_HINT)
         return

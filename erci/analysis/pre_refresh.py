@@ -37,7 +37,7 @@ from erci.analysis.runs import (
     recorded_config,
 )
 from erci.analysis.verdict import stratified_poi, stratified_relative_change
-from erci.run.layout import CAUSAL_RECORDS, CONFIG, SUMMARY, numbered_causal_records
+from erci.run.layout import CAUSAL_RECORDS, CONFIG, is_finished, numbered_causal_records
 
 VARIANTS = ("erci", "erci_placebo", "erci_flat")
 
@@ -100,7 +100,7 @@ def windows(*roots: Path) -> pd.DataFrame:
     rows = []
     for (profile, env, algo, buffer, seed), run in sorted(runs.items()):
         base = runs.get((profile, env, algo, "uniform", seed))
-        if buffer not in VARIANTS or base is None or not all((r / SUMMARY).exists() for r in (run, base)):
+        if buffer not in VARIANTS or base is None or not all(is_finished(r) for r in (run, base)):
             continue
         episodes = load_episodes(run).set_index("episode")
         # the flat control is the ERCI run of its seed until that run's weights: its window

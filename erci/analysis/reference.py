@@ -31,7 +31,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from erci.run.layout import REFERENCE_FILES, SUMMARY, find_runs
+from erci.run.layout import REFERENCE_FILES, SUMMARY, find_runs, is_finished
 from erci.run.lock import LOCK, RunLocked, run_lock
 
 
@@ -46,7 +46,7 @@ def update(runs: Path, reference: Path, profile: str, tables: Path | None = None
     cells = find_runs(runs)
     if not cells:
         raise ReferenceError(f"no runs under {runs} (no episodes.csv found)")
-    unfinished = [str(c.relative_to(runs)) for c in cells if not (c / SUMMARY).exists()]
+    unfinished = [str(c.relative_to(runs)) for c in cells if not is_finished(c)]
     if unfinished:
         raise ReferenceError(f"{len(unfinished)} run(s) under {runs} are not finished (no {SUMMARY}): "
                              + ", ".join(unfinished[:5]) + (" ..." if len(unfinished) > 5 else ""))
@@ -118,7 +118,7 @@ def add(runs: Path, reference: Path, profile: str, tables: Path | None = None,
     conflicts: list[str] = []
     for cell in cells:
         rel = cell.relative_to(runs)
-        if not (cell / SUMMARY).exists():
+        if not is_finished(cell):
             out["unfinished"].append(str(rel))
             continue
         dst = raw / rel
@@ -142,7 +142,7 @@ def add(runs: Path, reference: Path, profile: str, tables: Path | None = None,
             # or a reference itself) is left as it is rather than given a lock file
             guard = run_lock(cell) if (cell / LOCK).exists() else contextlib.nullcontext()
             with guard:
-                if not (cell / SUMMARY).exists():  # retrained (overwrite=true) since the check
+                if not is_finished(cell):  # retrained (overwrite=true) since the check
                     out["unfinished"].append(rel)
                     continue
                 shutil.rmtree(partial, ignore_errors=True)

@@ -11,7 +11,7 @@ import pandas as pd
 import yaml
 
 from erci.analysis.metrics import RunMetrics, compute
-from erci.run.layout import CONFIG, EPISODES, SUMMARY, find_runs, parse_run_dir
+from erci.run.layout import CONFIG, EPISODES, find_runs, is_finished, parse_run_dir
 
 MODEL_NAMES = {("ddpg", "uniform"): "DDPG", ("ddpg", "erci"): "DDPG-ERCI", ("td3", "uniform"): "TD3",
                ("td3", "erci"): "TD3-ERCI", ("ddpg", "per"): "DDPG-PER", ("ddpg", "perci"): "DDPG-PERCI",
@@ -153,7 +153,8 @@ def recorded_cpu(saved: dict) -> str | None:
     """The CPU type a run's provenance records, as "<vendor> family <f> model <m>" (e.g.
     "Intel family 6 model 167"): bit-identity holds only within one CPU type, so tables say
     which type each environment's runs ran on. None where the run recorded no provenance."""
-    cpu = (saved.get("provenance") or {}).get("cpu") if isinstance(saved.get("provenance"), dict) else None
+    provenance = saved.get("provenance")
+    cpu = provenance.get("cpu") if isinstance(provenance, dict) else None
     if not isinstance(cpu, dict) or not cpu.get("model"):
         return None
     vendor = {"GenuineIntel": "Intel", "AuthenticAMD": "AMD"}.get(str(cpu.get("vendor")), str(cpu.get("vendor")))
@@ -194,7 +195,7 @@ def run_metrics(root: Path, window: int = 10, envs: Collection[str] | None = Non
         saved = recorded(run_dir)
         rows.append({**ids, "model": model_name(str(ids["algo"]), str(ids["buffer"])),
                      "env_id": recorded_env_id(recorded_config(run_dir, saved)), "cpu": recorded_cpu(saved),
-                     "complete": (run_dir / SUMMARY).exists(), **m.to_dict(),
+                     "complete": is_finished(run_dir), **m.to_dict(),
                      "env_steps": int(df["env_steps"].iloc[-1]), "wall_time": float(df["wall_time"].iloc[-1]),
                      "run_dir": str(run_dir)})
     return pd.DataFrame(rows)

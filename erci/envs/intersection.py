@@ -44,7 +44,7 @@ def _private_name(path: str) -> str:
 def _make_private(path: str) -> type:
     base = utils.class_from_path(path)
     name = _private_name(path)
-    cls = type(name, (base,), {"__module__": __name__, "__qualname__": name, "_library_path": path,
+    cls = type(name, (base,), {"__module__": __name__, "__qualname__": name,
                                "__doc__": f"{path} for erci/intersection-v2's traffic alone."})
     globals()[name] = cls
     return cls

@@ -100,19 +100,13 @@ def numbered_causal_records(path: Path) -> Iterator[tuple[int, dict]]:
             yield n, rec
 
 
-def iter_causal_records(path: Path) -> Iterator[dict]:
-    """The causal records of a run's ``causal_records.jsonl``, one dict per refresh."""
-    for _, rec in numbered_causal_records(path):
-        yield rec
-
-
 def read_causal_records(path: Path, timings: bool = True) -> list[dict]:
     """All causal records of a file ([] when it does not exist); ``timings=False`` drops
     the fields that measure the machine (RECORD_TIMING_FIELDS), for comparing two runs."""
     path = Path(path)
     if not path.exists():
         return []
-    records = list(iter_causal_records(path))
+    records = [rec for _, rec in numbered_causal_records(path)]
     if not timings:
         for rec in records:
             for key in RECORD_TIMING_FIELDS:

@@ -16,7 +16,7 @@ def finished_run(raw: DictConfig, cwd: Path) -> Path | None:
     job is submitted and refuses it with the keys that differ, as a local run would; with
     ``overwrite=true`` every cell is retrained. An invalid cell is not finished either: its
     job refuses it, and the sweep's other cells are still submitted."""
-    from erci.run.layout import SUMMARY, run_directory
+    from erci.run.layout import is_finished, run_directory
 
     try:
         cfg = load_config(raw)
@@ -27,6 +27,6 @@ def finished_run(raw: DictConfig, cwd: Path) -> Path | None:
     run_dir = run_directory(cfg)
     if not run_dir.is_absolute():
         run_dir = cwd / run_dir
-    if not (run_dir / SUMMARY).exists() or recorded_config_diff(run_dir, semantic_dict(cfg)) != []:
+    if not is_finished(run_dir) or recorded_config_diff(run_dir, semantic_dict(cfg)) != []:
         return None
     return run_dir

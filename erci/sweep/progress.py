@@ -488,10 +488,10 @@ def _run_state(config: DictConfig) -> tuple[bool, bool]:
     nothing about the time a whole cell takes."""
     try:
         from erci.config import load_config
-        from erci.run.layout import CHECKPOINT, SUMMARY, run_directory
+        from erci.run.layout import CHECKPOINT, is_finished, run_directory
 
         run_dir = run_directory(load_config(config))
-        return (run_dir / SUMMARY).exists(), (run_dir / CHECKPOINT).exists()
+        return is_finished(run_dir), (run_dir / CHECKPOINT).exists()
     except Exception:  # a config the job itself will refuse, with its own message
         return False, False
 
