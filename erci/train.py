@@ -541,17 +541,82 @@ class HydraFilesBefore(Callback):
     def on_job_start(self, config: DictConfig, **kwargs: Any) -> None:
         _release_job_dir()
         out = Path(str(config.hydra.runtime.output_dir)).absolute()
+        fd = _share_job_dir(out)
+        if fd is not None:
+            _JOB["fd"] = fd
+            # Hydra opened this job's log and wrote its files before this callback: a refused
+            # job of the same directory that cleared it meanwhile removed them.
+            _reopen_removed_logs(out)
+            _rewrite_removed_hydra_files(config, out)
         _JOB.update(out=out, logs=_job_logs(out))
-        fd = os.open(out, os.O_RDONLY | os.O_DIRECTORY)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_SH)  # waits while a refused job clears the directory
-        except OSError:  # a filesystem without flock on directories: a refused job then keeps its files
-            os.close(fd)
-            return
-        _JOB["fd"] = fd
 
     def on_job_end(self, config: DictConfig, job_return: Any, **kwargs: Any) -> None:
         _release_job_dir()
+
+
+def _share_job_dir(out: Path) -> int | None:
+    """A shared flock on the job's output directory, held until the job ends; it waits while a
+    refused job of the same directory clears it, and retakes the directory if that job removed
+    it. None on a filesystem without flock on directories (a refused job then keeps its files)."""
+    while True:
+        out.mkdir(parents=True, exist_ok=True)
+        try:
+            fd = os.open(out, os.O_RDONLY | os.O_DIRECTORY)
+        except FileNotFoundError:  # removed between mkdir and open
+            continue
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH)
+        except OSError:
+            os.close(fd)
+            return None
+        try:
+            same = os.path.samestat(os.fstat(fd), os.stat(out))
+        except FileNotFoundError:
+            same = False
+        if same:
+            return fd
+        os.close(fd)  # the refused job removed the directory while this one waited
+
+
+def _reopen_removed_logs(out: Path) -> None:
+    """Close this job's log handlers under ``out`` whose file was removed or replaced since
+    Hydra opened it; a closed FileHandler opens its file again at its next record."""
+    for h in logging.getLogger().handlers:
+        if not isinstance(h, logging.FileHandler) or not Path(h.baseFilename).is_relative_to(out):
+            continue
+        if h.stream is None:
+            continue
+        try:
+            kept = os.path.samestat(os.fstat(h.stream.fileno()), os.stat(h.baseFilename))
+        except FileNotFoundError:
+            kept = False
+        if not kept:
+            h.close()
+
+
+def _rewrite_removed_hydra_files(config: DictConfig, out: Path) -> None:
+    """Write again those of Hydra's files for this job (``output_subdir``) that are gone, as
+    Hydra's run_job writes them: the task config, the Hydra config, the task's overrides."""
+    import copy
+
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.core.utils import _save_config
+    from omegaconf import open_dict, read_write
+
+    sub = config.hydra.output_subdir
+    if sub is None:
+        return
+    first = out / str(sub)
+    missing = [name for name in HYDRA_FILES if not (first / name).is_file()]
+    if not missing:
+        return
+    task_cfg = copy.deepcopy(config)
+    with read_write(task_cfg), open_dict(task_cfg):
+        del task_cfg["hydra"]
+    contents = {"config.yaml": task_cfg, "hydra.yaml": copy.deepcopy(HydraConfig.instance().cfg),
+                "overrides.yaml": config.hydra.overrides.task}
+    for name in missing:
+        _save_config(contents[name], name, first)
 
 
 def _release_job_dir() -> None:

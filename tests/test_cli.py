@@ -207,6 +207,30 @@ def test_a_refused_cell_leaves_the_hydra_files_of_a_cell_running_in_them(tmp_pat
     assert log.exists() and f"finished {out / RUNS / 'seed_0'}" in log.read_text()
 
 
+
+def test_a_cell_whose_files_a_refused_cell_cleared_before_it_started_writes_them_again(tmp_path: Path):
+    """The same two cells, with the race decided against the trained one: it waits (a test
+    callback ahead of HydraFilesBefore) until the refused cell has removed the log and Hydra
+    files of their shared directory. It must log to a train.log there and hold its own Hydra
+    files when it ends."""
+    out = tmp_path / "res"
+    callbacks = ["~hydra.callbacks.hydra_files_before", "~hydra.callbacks.sweep_progress",
+                 "+hydra.callbacks.wait._target_=tests.callbacks.WaitForSiblingsClear",
+                 "+hydra.callbacks.wait.wait_device=cpu",
+                 "+hydra.callbacks.hydra_files_before._target_=erci.train.HydraFilesBefore",
+                 "+hydra.callbacks.sweep_progress._target_=erci.sweep.progress.SweepProgress"]
+    proc = run_cli(["-m", *CELL, "profile.episodes=4", f"device=cpu,{NO_DEVICE}", f"results_dir={out}",
+                    "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", *callbacks], timeout=400)
+    assert proc.returncode == 1, proc.stderr[-3000:]
+    assert (out / RUNS / "seed_0" / "summary.json").exists()
+    job = out / ".hydra" / RUNS / "seed_0"
+    assert f"finished {out / RUNS / 'seed_0'}" in (job / "train.log").read_text()
+    overrides = OmegaConf.load(job / "overrides.yaml")
+    assert "device=cpu" in overrides and f"device={NO_DEVICE}" not in overrides
+    assert OmegaConf.load(job / "config.yaml").device == "cpu"
+    assert OmegaConf.load(job / "hydra.yaml").hydra.job.name == "train"
+
+
 # --- packaging ----------------------------------------------------------------------------------
 
 
