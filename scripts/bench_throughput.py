@@ -15,6 +15,8 @@ the compute limit.
     .venv/bin/python scripts/bench_throughput.py --loop-only [--reps 5]        # the loop breakdown
     .venv/bin/python scripts/bench_throughput.py --breakdown-only [--threads 2]   # profile of one update
     .venv/bin/python scripts/bench_throughput.py --backward-ab [--reps 9]      # autograd vs hand-derived backward
+    .venv/bin/python scripts/bench_throughput.py --op-table [--reps 5]         # our update vs SB3's, op by op
+    .venv/bin/python scripts/bench_throughput.py --gemm [--reps 7]             # stacked vs per-critic GEMMs
 """
 
 from __future__ import annotations
@@ -298,7 +300,17 @@ def main() -> None:
     ap.add_argument("--loop-only", action="store_true", help="only where our training loop spends a step")
     ap.add_argument("--backward-ab", action="store_true",
                     help="only one update with autograd's backward against the hand-derived one")
+    ap.add_argument("--op-table", action="store_true",
+                    help="only our update against SB3's gradient step, aten op by aten op")
+    ap.add_argument("--gemm", action="store_true",
+                    help="only the critic's GEMMs, stacked (ours) against per critic (SB3's)")
     args = ap.parse_args()
+    if args.gemm:
+        print_gemm_table(args.threads, max(args.reps, 3))
+        return
+    if args.op_table:
+        print_op_table(args.threads, args.reps)
+        return
     if args.backward_ab:
         print_backward_ab(args.threads, args.reps)
         return
@@ -333,6 +345,124 @@ def main() -> None:
           f"ours reaches {limit / (1000 / m_ours):.2f} of it")
     print_loop_breakdown(args.steps, args.threads, args.reps)
     print_breakdown(args.threads)
+
+
+def _sb3_trainer(seed: int) -> Callable[[], None]:
+    """One SB3 TD3 gradient step (``model.train``) with the settings of :func:`sb3`, its replay
+    buffer filled with LEARNING_STARTS random Reacher-v5 transitions."""
+    import gymnasium as gym
+    from stable_baselines3 import TD3
+
+    env = gym.make("Reacher-v5")
+    model = TD3("MlpPolicy", env, learning_rate=3e-4, buffer_size=10_000, learning_starts=LEARNING_STARTS,
+                batch_size=256, tau=0.005, gamma=0.99, policy_delay=2, target_policy_noise=0.2,
+                target_noise_clip=0.5, policy_kwargs={"net_arch": [256, 256]}, seed=seed, device="cpu", verbose=0)
+    model.learn(total_timesteps=LEARNING_STARTS)  # fills the buffer; learning starts after it
+    return lambda: model.train(gradient_steps=1, batch_size=256)
+
+
+def _our_trainer() -> Callable[[], None]:
+    """One update of our default TD3 on a Reacher-sized random batch of 256."""
+    from erci.agents.td3 import TD3Agent
+    from erci.config import AlgoConfig
+    from erci.replay.storage import Batch
+
+    torch.manual_seed(0)
+    b = 256
+    agent = TD3Agent(10, 2, AlgoConfig(), torch.device("cpu"))
+    batch = Batch(torch.randn(b, 10), torch.rand(b, 2) * 2 - 1, torch.randn(b), torch.randn(b, 10),
+                  torch.zeros(b), torch.ones(b), np.arange(b))
+    return lambda: agent.update(batch)
+
+
+def op_table(threads: int, n: int = 200, reps: int = 5,
+             profiled: int = 40) -> tuple[dict[str, float], dict[str, dict[str, float]]]:
+    """Our update against SB3's gradient step, op by op: (wall ms per update, {aten op: {who:
+    self ms per update}}), medians over ``reps`` blocks of ``n`` updates (``profiled`` under the
+    profiler, whose bookkeeping is slow), the two alternating.
+    Shows which kernels a CPU makes relatively slower (e.g. batched vs plain GEMMs)."""
+    from torch.profiler import ProfilerActivity, profile
+
+    torch.set_num_threads(threads)
+    steps = {"ours": _our_trainer(), "sb3": _sb3_trainer(0)}
+    for fn in steps.values():
+        for _ in range(50):
+            fn()
+    wall: dict[str, list[float]] = {k: [] for k in steps}
+    ops: dict[str, dict[str, list[float]]] = {}
+    for rep in range(reps):
+        for who in (list(steps) if rep % 2 == 0 else list(steps)[::-1]):
+            fn = steps[who]
+            t = time.perf_counter()
+            for _ in range(n):
+                fn()
+            wall[who].append((time.perf_counter() - t) / n * 1e3)
+            with profile(activities=[ProfilerActivity.CPU]) as prof:
+                for _ in range(profiled):
+                    fn()
+            for e in prof.key_averages():
+                if e.key.startswith("aten::") and e.self_cpu_time_total > 0:
+                    ops.setdefault(e.key, {}).setdefault(who, []).append(e.self_cpu_time_total / profiled / 1e3)
+    med_ops = {op: {who: statistics.median(v) if len(v) == reps else statistics.median(v + [0.0] * (reps - len(v)))
+                    for who, v in by.items()} for op, by in ops.items()}
+    return {k: statistics.median(v) for k, v in wall.items()}, med_ops
+
+
+def print_op_table(threads: int, reps: int) -> None:
+    wall, ops = op_table(threads, reps=reps)
+    print(f"one gradient step, {threads} thread(s), medians of {reps} blocks of 200 (order alternated): "
+          f"ours {wall['ours']:.3f} ms, sb3 {wall['sb3']:.3f} ms (sb3 / ours {wall['sb3'] / wall['ours']:.2f})")
+    print(f"  {'aten op (self time, ms per step)':40s} {'ours':>7s} {'sb3':>7s}")
+    rows = sorted(ops.items(), key=lambda kv: -sum(kv[1].values()))
+    for op, by in rows[:25]:
+        print(f"  {op:40s} {by.get('ours', 0.0):7.3f} {by.get('sb3', 0.0):7.3f}")
+    rest = {w: sum(by.get(w, 0.0) for _, by in rows[25:]) for w in ("ours", "sb3")}
+    print(f"  {'(all other aten ops)':40s} {rest['ours']:7.3f} {rest['sb3']:7.3f}")
+
+
+def gemm_table(threads: int, reps: int = 7, n: int = 400) -> list[tuple[str, float, float]]:
+    """The critic's GEMMs two ways, ms per call (medians of ``reps`` blocks of ``n``): stacked
+    (our EnsembleCritics: one baddbmm / bmm over both critics) against per critic (two addmm /
+    mm, as SB3's separate critics run them), for a 256-unit layer on a batch of 256. Says
+    whether a CPU's batched GEMM is slower than its plain one."""
+    torch.set_num_threads(threads)
+    g = torch.Generator().manual_seed(0)
+    b, k, m = 256, 256, 256
+    x, w, bias = torch.randn(2, b, k, generator=g), torch.randn(2, k, m, generator=g), torch.randn(2, 1, m, generator=g)
+    gout = torch.randn(2, b, m, generator=g)
+    xs, bs = [x[i].clone() for i in range(2)], [bias[i, 0].clone() for i in range(2)]
+    ws = [w[i].t().contiguous() for i in range(2)]  # nn.Linear's (out, in) weight
+    gs = [gout[i].clone() for i in range(2)]
+    cases: list[tuple[str, Callable[[], object], Callable[[], object]]] = [
+        ("forward (baddbmm vs 2 addmm)", lambda: torch.baddbmm(bias, x, w),
+         lambda: [torch.addmm(bs[i], xs[i], ws[i].t()) for i in range(2)]),
+        ("weight grad (bmm x^T g vs 2 mm)", lambda: torch.bmm(x.transpose(1, 2), gout),
+         lambda: [torch.mm(gs[i].t(), xs[i]) for i in range(2)]),
+        ("input grad (bmm g W^T vs 2 mm)", lambda: torch.bmm(gout, w.transpose(1, 2)),
+         lambda: [torch.mm(gs[i], ws[i]) for i in range(2)]),
+    ]
+    out = []
+    for label, stacked, split in cases:
+        times: dict[str, list[float]] = {"stacked": [], "split": []}
+        for fn in (stacked, split):
+            for _ in range(50):
+                fn()
+        for rep in range(reps):
+            for who, fn in ((("stacked", stacked), ("split", split)) if rep % 2 == 0 else
+                            (("split", split), ("stacked", stacked))):
+                t = time.perf_counter()
+                for _ in range(n):
+                    fn()
+                times[who].append((time.perf_counter() - t) / n * 1e3)
+        out.append((label, statistics.median(times["stacked"]), statistics.median(times["split"])))
+    return out
+
+
+def print_gemm_table(threads: int, reps: int) -> None:
+    print(f"the critic's GEMMs, 256x256 layer, batch 256, both critics, {threads} thread(s), medians of {reps}:")
+    for label, stacked, split in gemm_table(threads, reps):
+        print(f"  {label:34s} stacked {stacked:.4f} ms, per critic {split:.4f} ms: "
+              f"stacked / split {stacked / split:.2f}")
 
 
 def print_breakdown(threads: int) -> None:
