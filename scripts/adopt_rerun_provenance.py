@@ -21,7 +21,7 @@ from pathlib import Path
 
 import yaml
 
-from erci.run.layout import read_causal_records
+from erci.run.layout import CAUSAL_RECORDS, CONFIG, EPISODES, SUMMARY, is_finished, read_causal_records
 
 
 def _rows(path: Path) -> list[dict[str, str]]:
@@ -39,13 +39,13 @@ def _summary(path: Path) -> dict:
 
 def compare(ref: Path, new: Path) -> str | None:
     """None when the rerun equals the committed cell, else where they part."""
-    a, b = _rows(ref / "episodes.csv"), _rows(new / "episodes.csv")
+    a, b = _rows(ref / EPISODES), _rows(new / EPISODES)
     if a != b:
         first = next((i for i, (x, y) in enumerate(zip(a, b, strict=False)) if x != y), min(len(a), len(b)))
         return f"episodes differ from episode {first} on ({len(a)} vs {len(b)} rows)"
-    if _summary(ref / "summary.json") != _summary(new / "summary.json"):
+    if _summary(ref / SUMMARY) != _summary(new / SUMMARY):
         return "summary.json differs"
-    if _records(ref / "causal_records.jsonl") != _records(new / "causal_records.jsonl"):
+    if _records(ref / CAUSAL_RECORDS) != _records(new / CAUSAL_RECORDS):
         return "causal records differ"
     return None
 
@@ -59,22 +59,22 @@ def main() -> None:
     args = ap.parse_args()
     for new in sorted(args.reruns.glob("*/seed_*")):
         ref = args.reference / new.parent.name / new.name
-        if not (new / "summary.json").exists() or not ref.is_dir():
+        if not is_finished(new) or not ref.is_dir():
             continue
-        text = (ref / "config.yaml").read_text()
+        text = (ref / CONFIG).read_text()
         if "provenance" in (yaml.safe_load(text) or {}):
             print(f"{ref}: has provenance, skipped")
             continue
         diff = compare(ref, new)
         print(f"{ref}: {'identical' if diff is None else diff}")
         if diff is None and args.write:
-            prov = yaml.safe_load((new / "config.yaml").read_text())["provenance"]
+            prov = yaml.safe_load((new / CONFIG).read_text())["provenance"]
             commit = (prov['code']['commit'] or '?')[:7]
             note = (f"a rerun at commit {commit} on {args.date} ({prov['cpu']['model_name']}, "
                     f"model {prov['cpu']['model']}) whose episodes.csv, summary.json and causal records equal this "
                     "cell's in every field but wall times; this cell's own run recorded no provenance")
             extra = yaml.safe_dump({"provenance_source": note, "provenance": prov}, sort_keys=False)
-            (ref / "config.yaml").write_text(text.rstrip("\n") + "\n" + extra)
+            (ref / CONFIG).write_text(text.rstrip("\n") + "\n" + extra)
 
 
 if __name__ == "__main__":

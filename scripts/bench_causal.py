@@ -34,6 +34,7 @@ import numpy as np
 
 from erci.causal.pipeline import Episode, analyse_episodes
 from erci.config import CausalConfig
+from erci.run.layout import CAUSAL_RECORDS
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -138,7 +139,7 @@ def run_wall(buffer: str, seed: int, python: str, root: Path, threads: int | Non
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
         cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
         analysed = sum(json.loads(line)["timings"].get("total_s", 0.0)
-                       for f in Path(tmp).rglob("causal_records.jsonl") for line in f.read_text().splitlines())
+                       for f in Path(tmp).rglob(CAUSAL_RECORDS) for line in f.read_text().splitlines())
         return wall, cpu, analysed
 
 

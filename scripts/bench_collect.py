@@ -36,7 +36,9 @@ def steps_of(tmp: str) -> tuple[int, float]:
     """Env steps of all runs, and their summed in-loop steps/s (episodes.csv wall_time)."""
     import pandas as pd
 
-    last = [pd.read_csv(f).iloc[-1] for f in Path(tmp).rglob("episodes.csv")]
+    from erci.run.layout import EPISODES
+
+    last = [pd.read_csv(f).iloc[-1] for f in Path(tmp).rglob(EPISODES)]
     return int(sum(r["env_steps"] for r in last)), float(sum(r["env_steps"] / r["wall_time"] for r in last))
 
 

@@ -33,6 +33,8 @@ import numpy as np
 import pandas as pd
 import torch
 
+from erci.run.layout import EPISODES
+
 LEARNING_STARTS = 1000
 
 
@@ -53,7 +55,7 @@ f"env.learning_starts={LEARNING_STARTS}",
             f"torch_threads={threads}", f"seed={seed}", "logging.progress_bar=false",
             "profile.checkpoint_every=100000", f"results_dir={tmp}", "device=cpu", *extra]))
         run_dir = train(cfg)
-        df = pd.read_csv(run_dir / "episodes.csv")
+        df = pd.read_csv(run_dir / EPISODES)
     start = df[df["env_steps"] == LEARNING_STARTS].iloc[0]
     end = df.iloc[-1]
     return float((end["env_steps"] - start["env_steps"]) / (end["wall_time"] - start["wall_time"]))

@@ -12,13 +12,13 @@ from pathlib import Path
 
 import pandas as pd
 
-from erci.run.layout import find_runs, parse_run_dir
+from erci.run.layout import SUMMARY, find_runs, is_finished, parse_run_dir
 
 
 def run_times(root: Path) -> pd.DataFrame:
     """One row per finished run: env, algo, buffer, seed, wall_time (s, training loop)."""
-    rows = [{**parse_run_dir(d), "wall_time": float(json.loads((d / "summary.json").read_text())["wall_time"])}
-            for d in find_runs(root) if (d / "summary.json").exists()]
+    rows = [{**parse_run_dir(d), "wall_time": float(json.loads((d / SUMMARY).read_text())["wall_time"])}
+            for d in find_runs(root) if is_finished(d)]
     if not rows:
         raise SystemExit(f"error: no finished run (summary.json) under {root}")
     return pd.DataFrame(rows)

@@ -26,7 +26,7 @@ from __future__ import annotations
 import argparse
 import re
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -305,6 +305,20 @@ def latex_table(header: list[str], blocks: list[tuple[str | None, list[list[str]
     return "\n".join(lines)
 
 
+def _n_runs(n: int) -> str:
+    return f"{n} run" if n == 1 else f"{n} runs"
+
+
+def _table1_column_by_env(per_run: pd.DataFrame, column: str) -> Iterator[tuple[str, pd.Series]]:
+    """``column`` of Table 1's finished runs, environment by environment (ENVS order; an
+    environment without such runs is left out): what the tables' notes say the runs ran on."""
+    runs = per_run[per_run["complete"] & per_run["model"].isin(MODELS)]
+    for env in ENVS:
+        col = runs.loc[runs["env"] == env, column]
+        if not col.empty:
+            yield env, col
+
+
 def env_ids_note(per_run: pd.DataFrame) -> str:
     """Which Gymnasium id each environment column's finished runs trained on, from their
     recorded configs (e.g. Highway on highway-fast-v0 rather than the paper's highway-v0).
@@ -312,20 +326,12 @@ def env_ids_note(per_run: pd.DataFrame) -> str:
     mean would average two tasks."""
     if "env_id" not in per_run:
         return ""
-    runs = per_run[per_run["complete"] & per_run["model"].isin(MODELS)]  # Table 1's runs
-
-    def n_runs(n: int) -> str:
-        return f"{n} run" if n == 1 else f"{n} runs"
-
     parts = []
-    for env in ENVS:
-        col = runs.loc[runs["env"] == env, "env_id"]
-        if col.empty:
-            continue
+    for env, col in _table1_column_by_env(per_run, "env_id"):
         ids = col.dropna().value_counts()
-        listed = [f"{i} ({n_runs(int(n))})" for i, n in ids.items()]
+        listed = [f"{i} ({_n_runs(int(n))})" for i, n in ids.items()]
         if col.isna().any():
-            listed.append(f"not recorded ({n_runs(int(col.isna().sum()))})")
+            listed.append(f"not recorded ({_n_runs(int(col.isna().sum()))})")
         if len(ids) > 1:
             print(f"warning: the {env} runs trained on different environments: {', '.join(listed)}",
                   file=sys.stderr)
@@ -342,14 +348,10 @@ def cpus_note(per_run: pd.DataFrame) -> str:
     docs/reproducibility.md)."""
     if "cpu" not in per_run or per_run["cpu"].isna().all():
         return ""  # runs made before provenance was recorded (the quick reference)
-    runs = per_run[per_run["complete"] & per_run["model"].isin(MODELS)]
     parts = []
-    for env in ENVS:
-        col = runs.loc[runs["env"] == env, "cpu"]
-        if col.empty:
-            continue
+    for env, col in _table1_column_by_env(per_run, "cpu"):
         counts = col.fillna("not recorded").value_counts()
-        listed = ", ".join(f"{c} ({n} run{'s' if n != 1 else ''})" for c, n in sorted(counts.items()))
+        listed = ", ".join(f"{c} ({_n_runs(int(n))})" for c, n in sorted(counts.items()))
         types = col.dropna().nunique()
         parts.append(f"{ENV_TITLES[env]}{f' on {types} CPU models' if types > 1 else ''}: {listed}")
     return ("CPUs as run (from each run's provenance): " + "; ".join(parts) + ".") if parts else ""
