@@ -38,9 +38,12 @@ help: ## this list
 install: $(STAMP) ## build .venv from pyproject.toml + requirements.lock
 
 ## The tests (default suite; slow tests are behind the `slow` marker).
-test: $(STAMP) ## ruff + the default test suite
+# pytest-xdist workers for the default suite: one per core by default (TEST_JOBS=0: one process);
+# a test file stays on one worker, so its module fixtures are built once.
+TEST_JOBS ?= auto
+test: $(STAMP) ## ruff + the default test suite (over every core: TEST_JOBS=auto)
 	$(PY) -m ruff check erci tests scripts hydra_plugins
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(TEST_JOBS) --dist loadfile
 
 test-slow: $(STAMP) ## the tests behind the slow marker
 	$(PY) -m pytest -q -m slow

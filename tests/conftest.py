@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import fcntl
 import os
 import subprocess
 import sys
@@ -93,8 +94,22 @@ ERCI_RUN_REL = Path("smoke/reacher/td3-erci/seed_0")
 @pytest.fixture(scope="session")
 def erci_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The run directory of the shared TD3-ERCI Reacher run (two analyses). Read it, never
-    write into it: copy it first (shutil.copytree) to damage or extend it."""
-    root = tmp_path_factory.mktemp("shared_erci")
-    res = run_cli([*ERCI_RUN_ARGS, f"results_dir={root / 'raw'}", f"hydra.run.dir={root / 'hydra'}"], timeout=600)
-    assert res.returncode == 0, res.stderr[-2000:]
-    return root / "raw" / ERCI_RUN_REL
+    write into it: copy it first (shutil.copytree) to damage or extend it.
+
+    One run for the whole test session, also when pytest-xdist splits it over workers: they
+    share pytest's base temporary directory, and the first worker to take the lock trains
+    while the others wait for it."""
+    base = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        base = base.parent  # the workers' common parent (pytest-of-<user>/pytest-<n>/)
+    root = base / "shared_erci"
+    run = root / "raw" / ERCI_RUN_REL
+    root.mkdir(exist_ok=True)
+    with open(root / "fixture.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not (root / "trained").exists():
+            res = run_cli([*ERCI_RUN_ARGS, f"results_dir={root / 'raw'}", f"hydra.run.dir={root / 'hydra'}"],
+                          timeout=600)
+            assert res.returncode == 0, res.stderr[-2000:]
+            (root / "trained").touch()
+    return run
