@@ -23,7 +23,7 @@ OVERRIDES ?=
 # PDFs carry no build date (matplotlib honours SOURCE_DATE_EPOCH): rebuilt figures are byte-equal.
 export SOURCE_DATE_EPOCH ?= 0
 
-.PHONY: help install test test-slow test-slurm lint demo bench reproduce-table1 paper-protocol paper-tables paper-reference compare cross-cpu readings-part1 update-reference add-reference verdict tables plots figure4 clean-venv
+.PHONY: help install test test-slow test-slurm lint demo bench reproduce-table1 paper-protocol paper-tables paper-reference compare cross-cpu readings-part1 readings-part2 update-reference add-reference verdict tables plots figure4 clean-venv
 
 $(STAMP): pyproject.toml requirements.lock
 	python3.11 -m venv .venv || python3 -m venv .venv
@@ -154,6 +154,12 @@ add-reference: $(STAMP) ## add RESULTS' finished runs of PROFILE to the referenc
 
 ## A verdict per claim (X-ERCI vs X, X-PERCI vs X-PER, ERCI vs its placebo) from PROFILE's runs
 ## into $(RESULTS)/tables/PROFILE/verdict; RUNS=results/reference/raw/paper PROFILE=paper (or
+## VERDICT_RUNS=...) reads the committed paper cells instead (the output still goes to your
+## results, never the reference).
+VERDICT_RUNS ?= $(RUNS)
+verdict: $(STAMP) ## a verdict per claim from RUNS
+	$(PY) -m erci.analysis.verdict --runs $(VERDICT_RUNS) --out $(RESULTS)/tables/$(PROFILE)/verdict
+
 ## The readings study, part 1 (issue 26, docs/causal.md "Readings"): each reading switch alone
 ## on TD3-ERCI Reacher at the paper's protocol, seed-major, one cell at a time, each reading
 ## into $(RESULTS)/readings/<name>/raw; resumable, finished cells skipped; SEEDS_READINGS runs
@@ -171,11 +177,18 @@ readings-part1: $(STAMP) ## the readings study part 1 (6 switches x 5 seeds, TD3
 			logging.progress_bar=false results_dir=$(RESULTS)/readings/$$name/raw || exit $$?; \
 	done; done
 
-## VERDICT_RUNS=...) reads the committed paper cells instead (the output still goes to your
-## results, never the reference).
-VERDICT_RUNS ?= $(RUNS)
-verdict: $(STAMP) ## a verdict per claim from RUNS
-	$(PY) -m erci.analysis.verdict --runs $(VERDICT_RUNS) --out $(RESULTS)/tables/$(PROFILE)/verdict
+## Part 2: the presets of the reading closest to the paper's text (buffer=erci_text,
+## buffer=perci_text), DDPG and TD3, on Reacher, Highway (highway-fast-v0, as the committed
+## Highway cells) and Humanoid, seed-major; each preset's runs into $(RESULTS)/readings/<preset>/raw
+## (their run directories are <algo>-erci / <algo>-perci, as ERCI's and PERCI's).
+READINGS_PART2_ENVS ?= reacher highway humanoid
+readings-part2: $(STAMP) ## the readings study part 2 (2 presets x 2 algos x 3 envs x 5 seeds, paper protocol)
+	for s in $(SEEDS_READINGS); do for env in $(READINGS_PART2_ENVS); do for algo in ddpg td3; do \
+		for preset in erci_text perci_text; do \
+		fast=$$([ $$env = highway ] && echo env.fast=true); \
+		$(PY) -m erci.train profile=paper env=$$env algo=$$algo buffer=$$preset $$fast seed=$$s torch_threads=1 \
+			logging.progress_bar=false results_dir=$(RESULTS)/readings/$$preset/raw || exit $$?; \
+	done; done; done; done
 
 ## Rebuild tables / figures from the runs on disk only (RUNS, default $(RESULTS)/raw/$(PROFILE)).
 tables: $(STAMP) ## Tables 1-3 from RUNS (e.g. RUNS=results/reference/raw/quick)
