@@ -225,9 +225,12 @@ def test_a_cell_whose_files_a_refused_cell_cleared_before_it_started_writes_them
     assert (out / RUNS / "seed_0" / "summary.json").exists()
     job = out / ".hydra" / RUNS / "seed_0"
     assert f"finished {out / RUNS / 'seed_0'}" in (job / "train.log").read_text()
+    # whoever wrote last, the overrides end as the trained cell's: the refused cell removes them
+    # only when they are its own, and then the trained one writes its own again
     overrides = OmegaConf.load(job / "overrides.yaml")
     assert "device=cpu" in overrides and f"device={NO_DEVICE}" not in overrides
-    assert OmegaConf.load(job / "config.yaml").device == "cpu"
+    # config.yaml may be either cell's (Hydra lets the later writer win, docs/runs.md)
+    assert OmegaConf.load(job / "config.yaml").device in ("cpu", NO_DEVICE)
     assert OmegaConf.load(job / "hydra.yaml").hydra.job.name == "train"
 
 
