@@ -83,6 +83,20 @@ def test_one_episode_in_the_training_loop(name: str, tmp_path):
 # ---------------------------------------------------------------- Intersection's arrival
 
 
+@pytest.fixture(autouse=True)
+def _library_traffic_restored():
+    """Some tests here build highway-env's own Intersection, which sets attributes on the
+    class of every environment's traffic: put them back after each test, so that later tests
+    in this process (a pytest-xdist worker runs several files) drive the library's traffic."""
+    from highway_env.vehicle.behavior import IDMVehicle
+
+    names = ("DISTANCE_WANTED", "COMFORT_ACC_MAX", "COMFORT_ACC_MIN")
+    saved = {n: getattr(IDMVehicle, n) for n in names}
+    yield
+    for n, v in saved.items():
+        setattr(IDMVehicle, n, v)
+
+
 def _intersection(env_id: str = "erci/intersection-v2"):
     return make_env(compose_cfg(["profile=smoke", "env=intersection", f"env.id={env_id}"]).env)
 

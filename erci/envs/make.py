@@ -57,6 +57,15 @@ def make_env(cfg: EnvConfig, exact_speedups: bool = True) -> gym.Env:
         kwargs["config"] = copy.deepcopy(dict(cfg.highway_config))
     if env_id not in gym.registry:
         raise ConfigError(f"invalid config key 'env.id': unknown environment id {env_id!r} (env={cfg.name})")
+    # Refused before it is built: building some out-of-date ids changes the process (the
+    # library's Intersection sets attributes on the class of every environment's traffic).
+    from gymnasium.envs.registration import find_highest_version, parse_env_id
+
+    ns, name, version = parse_env_id(env_id)
+    latest = find_highest_version(ns, name)
+    if version is not None and latest is not None and latest > version:
+        raise ConfigError(f"invalid config key 'env.id': {env_id} is deprecated by its library: the environment "
+                          f"{env_id} is out of date; its latest version is v{latest}")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         env = gym.make(env_id, **kwargs)
