@@ -581,9 +581,7 @@ def _share_job_dir(out: Path) -> int | None:
 def _reopen_removed_logs(out: Path) -> None:
     """Close this job's log handlers under ``out`` whose file was removed or replaced since
     Hydra opened it; a closed FileHandler opens its file again at its next record."""
-    for h in logging.getLogger().handlers:
-        if not isinstance(h, logging.FileHandler) or not Path(h.baseFilename).is_relative_to(out):
-            continue
+    for h in _job_log_handlers(out):
         if h.stream is None:
             continue
         try:
@@ -629,11 +627,16 @@ def _release_job_dir() -> None:
 def _job_logs(out: Path) -> dict[Path, int]:
     """The log files Hydra opened for this job under its output directory, and their sizes."""
     logs = {}
-    for h in logging.getLogger().handlers:
-        if isinstance(h, logging.FileHandler) and Path(h.baseFilename).is_relative_to(out):
-            path = Path(h.baseFilename)
-            logs[path] = path.stat().st_size if path.exists() else 0
+    for h in _job_log_handlers(out):
+        path = Path(h.baseFilename)
+        logs[path] = path.stat().st_size if path.exists() else 0
     return logs
+
+
+def _job_log_handlers(out: Path) -> list[logging.FileHandler]:
+    """The root logger's file handlers that write under ``out`` (Hydra's job log)."""
+    return [h for h in logging.getLogger().handlers
+            if isinstance(h, logging.FileHandler) and Path(h.baseFilename).is_relative_to(out)]
 
 
 def _close_job_logs(logs: dict[Path, int]) -> None:
