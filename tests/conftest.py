@@ -18,6 +18,7 @@ from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 
 from erci.config import RunConfig, load_config
+from erci.run.layout import is_finished
 
 ROOT = Path(__file__).resolve().parents[1]
 CONF = ROOT / "conf"
@@ -107,9 +108,8 @@ def erci_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     root.mkdir(exist_ok=True)
     with open(root / "fixture.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
-        if not (root / "trained").exists():
+        if not is_finished(run):
             res = run_cli([*ERCI_RUN_ARGS, f"results_dir={root / 'raw'}", f"hydra.run.dir={root / 'hydra'}"],
                           timeout=600)
             assert res.returncode == 0, res.stderr[-2000:]
-            (root / "trained").touch()
     return run
