@@ -220,16 +220,8 @@ def update_breakdown(threads: int, n: int = 100, reps: int = 5) -> dict[str, flo
     time bounds the reachable fraction of the compute limit with every other cost removed."""
     from torch.profiler import ProfilerActivity, profile
 
-    from erci.agents.td3 import TD3Agent
-    from erci.config import AlgoConfig
-    from erci.replay.storage import Batch
-
     torch.set_num_threads(threads)
-    torch.manual_seed(0)
-    b = 256
-    agent = TD3Agent(10, 2, AlgoConfig(), torch.device("cpu"))
-    batch = Batch(torch.randn(b, 10), torch.rand(b, 2) * 2 - 1, torch.randn(b), torch.randn(b, 10),
-                  torch.zeros(b), torch.ones(b), np.arange(b))
+    agent, batch = _reacher_agent_and_batch()
     for _ in range(50):
         agent.update(batch)
     out: dict[str, list[float]] = {"wall": [], "matmul": [], "other": [], "rest": []}
@@ -363,8 +355,8 @@ def _sb3_trainer(seed: int) -> Callable[[], None]:
     return lambda: model.train(gradient_steps=1, batch_size=256)
 
 
-def _our_trainer() -> Callable[[], None]:
-    """One update of our default TD3 on a Reacher-sized random batch of 256."""
+def _reacher_agent_and_batch():  # type: ignore[no-untyped-def]
+    """Our default TD3 agent (seed 0) and a Reacher-sized random batch of 256."""
     from erci.agents.td3 import TD3Agent
     from erci.config import AlgoConfig
     from erci.replay.storage import Batch
@@ -374,6 +366,12 @@ def _our_trainer() -> Callable[[], None]:
     agent = TD3Agent(10, 2, AlgoConfig(), torch.device("cpu"))
     batch = Batch(torch.randn(b, 10), torch.rand(b, 2) * 2 - 1, torch.randn(b), torch.randn(b, 10),
                   torch.zeros(b), torch.ones(b), np.arange(b))
+    return agent, batch
+
+
+def _our_trainer() -> Callable[[], None]:
+    """One update of our default TD3 on a Reacher-sized random batch of 256."""
+    agent, batch = _reacher_agent_and_batch()
     return lambda: agent.update(batch)
 
 
