@@ -23,7 +23,7 @@ OVERRIDES ?=
 # PDFs carry no build date (matplotlib honours SOURCE_DATE_EPOCH): rebuilt figures are byte-equal.
 export SOURCE_DATE_EPOCH ?= 0
 
-.PHONY: help install test test-slow test-slurm lint demo bench reproduce-table1 paper-protocol paper-tables paper-reference compare cross-cpu readings-part1 readings-part2 update-reference add-reference verdict tables plots figure4 clean-venv
+.PHONY: help install test test-slow test-slurm lint demo bench reproduce-table1 paper-protocol paper-tables paper-reference compare cross-cpu readings-part1 readings-part2 readings-part3 update-reference add-reference verdict tables plots figure4 clean-venv
 
 $(STAMP): pyproject.toml requirements.lock
 	python3.11 -m venv .venv || python3 -m venv .venv
@@ -189,6 +189,23 @@ readings-part2: $(STAMP) ## the readings study part 2 (2 presets x 2 algos x 3 e
 		$(PY) -m erci.train profile=paper env=$$env algo=$$algo buffer=$$preset $$fast seed=$$s torch_threads=1 \
 			logging.progress_bar=false results_dir=$(RESULTS)/readings/$$preset/raw || exit $$?; \
 	done; done; done; done
+
+## Part 3: i.i.d. vs stratified draws on Highway TD3 (highway-fast-v0) with 10 seeds: the flat
+## control with buffer.stratified=false for seeds 0-9 into $(RESULTS)/readings/flat_stratified_false/raw,
+## and TD3 and the flat control for seeds 5-9 (the committed ones hold 0-4) into
+## $(RESULTS)/extra_seeds/raw; seed-major, resumable. Analyse with python -m erci.analysis.readings
+## --baselines results/reference/controls/raw/paper results/reference/extra_seeds/raw/paper.
+SEEDS_PART3 ?= 0 1 2 3 4 5 6 7 8 9
+readings-part3: $(STAMP) ## the readings study part 3 (20 cells, TD3 Highway, paper protocol)
+	for s in $(SEEDS_PART3); do \
+		if [ $$s -ge 5 ]; then for b in uniform erci_flat; do \
+			$(PY) -m erci.train profile=paper env=highway env.fast=true algo=td3 buffer=$$b seed=$$s torch_threads=1 \
+				logging.progress_bar=false results_dir=$(RESULTS)/extra_seeds/raw || exit $$?; \
+		done; fi; \
+		$(PY) -m erci.train profile=paper env=highway env.fast=true algo=td3 buffer=erci_flat buffer.stratified=false \
+			seed=$$s torch_threads=1 logging.progress_bar=false results_dir=$(RESULTS)/readings/flat_stratified_false/raw \
+			|| exit $$?; \
+	done
 
 ## Rebuild tables / figures from the runs on disk only (RUNS, default $(RESULTS)/raw/$(PROFILE)).
 tables: $(STAMP) ## Tables 1-3 from RUNS (e.g. RUNS=results/reference/raw/quick)

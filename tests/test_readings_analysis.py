@@ -1,4 +1,5 @@
-"""erci.analysis.readings sets a reading's runs against the committed paper runs.
+"""erci.analysis.readings sets a reading's runs against the committed paper runs (and the
+runs of any extra baseline root: controls, extra seeds).
 
 Checked on the committed Reacher TD3-ERCI cells, where the truth is known: a copy of them
 as a "reading" equals the committed reading exactly, and the same copy with every return
@@ -63,5 +64,36 @@ def test_cli_writes_the_report_and_refuses_bad_input(tmp_path, capsys):
     with pytest.raises(SystemExit, match="--readings .*: no such directory"):
         R.main(["--paper", str(PAPER), "--readings", str(tmp_path / "nope"), "--out", str(out)])
     bad = reading(tmp_path / "bad", "uniform_reading", arm="td3-uniform")
-    with pytest.raises(SystemExit, match="must be ERCI or PERCI runs"):
+    with pytest.raises(SystemExit, match="must be ERCI, PERCI or flat-control runs"):
         R.main(["--paper", str(PAPER), "--readings", str(bad), "--out", str(out), "--reps", "200"])
+
+
+CONTROLS = ROOT / "results" / "reference" / "controls" / "raw" / "paper"
+
+
+def test_a_flat_control_reading_is_set_against_the_flat_runs_of_a_baselines_root(tmp_path):
+    root = tmp_path / "readings"
+    arm = Path("highway") / "td3-erci_flat"
+    shutil.copytree(CONTROLS / arm, root / "flat_copy" / "raw" / "paper" / arm)
+    # extra seeds of a baseline join the paper's: a second root holding TD3 seed 5
+    extra = tmp_path / "extra" / "paper"
+    shutil.copytree(PAPER / "highway" / "td3-uniform" / "seed_0", extra / "highway" / "td3-uniform" / "seed_5")
+    v, _ = R.analyse(PAPER, root, reps=500, baselines=[CONTROLS, extra])
+    rows = v[v["scope"] == "all"].set_index("claim")
+    same = rows.loc["TD3-ERCI-flat [flat_copy] vs TD3-ERCI-flat"]
+    assert same["poi"] == 0.5 and same["AS"] == pytest.approx(0.0, abs=1e-12)
+    vs_td3 = rows.loc["TD3-ERCI-flat [flat_copy] vs TD3"]
+    assert (vs_td3["seeds_A"], vs_td3["seeds_B"]) == (5, 6)
+    # without the extra seed: the flat control's committed AS change against TD3 (docs/results-paper.md)
+    v5, _ = R.analyse(PAPER, root, reps=500, baselines=[CONTROLS])
+    five = v5[v5["scope"] == "all"].set_index("claim").loc["TD3-ERCI-flat [flat_copy] vs TD3"]
+    assert five["AS"] == pytest.approx(-12.7, abs=0.05)
+
+
+def test_a_run_in_two_baseline_roots_is_refused_naming_both(tmp_path):
+    root = reading(tmp_path, "copy")
+    extra = tmp_path / "extra" / "paper"
+    shutil.copytree(PAPER / "reacher" / "td3-uniform" / "seed_3", extra / "reacher" / "td3-uniform" / "seed_3")
+    with pytest.raises(ValueError, match=r"reacher td3-uniform seed 3 is in two baseline roots: "
+                                         r"\S+/raw/paper/reacher/td3-uniform/seed_3 and \S+/extra/paper/"):
+        R.analyse(PAPER, root, reps=200, baselines=[extra])

@@ -4,19 +4,25 @@
         --readings results/reference/readings --out results/tables/readings
 
 Each reading's runs live in a tree of their own, ``<readings>/<name>/raw/paper/<env>/
-<algo>-<buffer>/seed_<n>`` (run directories named as ERCI's and PERCI's), made with that
-reading's switches. The baselines are the committed paper-protocol runs under
-``--paper``: nothing is rerun. For every reading arm (e.g. ``td3-erci``) two claims are
-set up, on every environment where both arms have runs:
+<algo>-<buffer>/seed_<n>`` (run directories named as ERCI's, PERCI's or the flat
+control's), made with that reading's switches. The baselines are the committed
+paper-protocol runs under ``--paper``, joined by the runs of every ``--baselines`` root
+(e.g. the flat control's runs, or a baseline's extra seeds): nothing is rerun. For every
+reading arm (e.g. ``td3-erci``) two claims are set up, on every environment where both
+arms have runs:
 
-- the reading against the paper's baseline (X-ERCI vs X, X-PERCI vs X-PER): does the
-  verdict change under this reading?
+- the reading against the paper's baseline (X-ERCI vs X, X-PERCI vs X-PER, X-ERCI-flat
+  vs X): does the verdict change under this reading?
 - the reading against the committed reading of the same model: does the reading itself
   change anything?
 
+    python -m erci.analysis.readings --paper results/reference/raw/paper \
+        --baselines results/reference/controls/raw/paper results/reference/extra_seeds/raw/paper \
+        --readings results/reference/readings --out results/tables/readings
+
 Both with the verdict's own rule and statistics (erci.analysis.verdict: P(A > B) with
 95 % stratified-bootstrap CIs over seeds, IQM of normalised AS, relative AS change),
-normalised with the baselines' environments (their random warm-up floor and best run).
+normalised with the paper runs' environments (their random warm-up floor and best run).
 Beside them, what the reading did to the causal module: the median over runs of each
 run's smallest causal ESS / pool, the share of analyses that found a TSCF with a path to
 R, the share that fell back, and the mean |z| of the weights' strengths.
@@ -26,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -42,18 +49,18 @@ from erci.analysis.verdict import (
 )
 from erci.run.layout import CAUSAL_RECORDS, EPISODES, find_runs, parse_run_dir, read_causal_records
 
-BASELINE = {"erci": "uniform", "perci": "per"}
+BASELINE = {"erci": "uniform", "perci": "per", "erci_flat": "uniform"}
 
 
 def reading_claims(name: str, arms: list[str]) -> list[Claim]:
-    """For each reading arm ``<algo>-<erci|perci>``: the reading vs the paper's baseline
-    and vs the committed reading of the same model."""
+    """For each reading arm ``<algo>-<erci|perci|erci_flat>``: the reading vs the paper's
+    baseline and vs the committed reading of the same model."""
     out = []
     for arm in sorted(arms):
         algo, buffer = arm.split("-", 1)
         if buffer not in BASELINE:
-            raise ValueError(f"{name}: {arm}: a reading's runs must be ERCI or PERCI runs "
-                             f"(<algo>-erci or <algo>-perci), got {arm}")
+            raise ValueError(f"{name}: {arm}: a reading's runs must be ERCI, PERCI or flat-control runs "
+                             f"(<algo>-erci, <algo>-perci or <algo>-erci_flat), got {arm}")
         label = f"{model_name(algo, buffer)} [{name}]"
         base = f"{algo}-{BASELINE[buffer]}"
         out += [Claim(f"{label} vs {model_name(algo, BASELINE[buffer])}", f"{arm}@{name}", base),
@@ -95,13 +102,35 @@ def readings_of(root: Path) -> list[tuple[str, Path]]:
     return out
 
 
+def load_baselines(paper: Path, baselines: Sequence[Path] = ()) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The baseline runs: the paper runs joined by every extra root's, and the
+    normalisation of the paper runs alone (so extra seeds or controls never move the
+    scale a reading is judged on). A run (env, arm, seed) found in two roots is an error
+    naming both, never one silently chosen."""
+    runs, norms = load_runs(paper)
+    if runs.empty:
+        raise ValueError(f"{paper}: no finished paper-protocol runs")
+    for root in baselines:
+        extra, _ = load_runs(root)
+        if extra.empty:
+            raise ValueError(f"{root}: no finished runs (a --baselines root)")
+        both = pd.concat([runs, extra], ignore_index=True)
+        dup = both[both.duplicated(["env", "arm", "seed"], keep=False)]
+        if not dup.empty:
+            r = dup.iloc[0]
+            same = (dup["env"] == r["env"]) & (dup["arm"] == r["arm"]) & (dup["seed"] == r["seed"])
+            where = list(dup[same]["run_dir"])
+            raise ValueError(f"{r['env']} {r['arm']} seed {r['seed']} is in two baseline roots: {' and '.join(where)}")
+        runs = both
+    return runs, norms
+
+
 def analyse(paper: Path, readings: Path, reps: int = DEFAULT_REPS,
-            min_seeds: int = DEFAULT_MIN_SEEDS) -> tuple[pd.DataFrame, pd.DataFrame]:
+            min_seeds: int = DEFAULT_MIN_SEEDS,
+            baselines: Sequence[Path] = ()) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The verdict rows (one per reading claim and scope) and the causal diagnostics (one
     per reading and model, the committed reading's included for comparison)."""
-    base_runs, norms = load_runs(paper)
-    if base_runs.empty:
-        raise ValueError(f"{paper}: no finished paper-protocol runs")
+    base_runs, norms = load_baselines(paper, baselines)
     verdicts, diagnostics = [], []
     committed: dict[str, pd.DataFrame] = {}
     for name, root in readings_of(readings):
@@ -122,7 +151,8 @@ def analyse(paper: Path, readings: Path, reps: int = DEFAULT_REPS,
         diag = causal_diagnostics(root)
         diagnostics.append(diag.assign(reading=name))
         for env in sorted(envs - set(committed)):  # each committed environment read once
-            committed[env] = causal_diagnostics(paper / env)
+            committed[env] = pd.concat([causal_diagnostics(r / env) for r in (paper, *baselines) if (r / env).is_dir()],
+                                       ignore_index=True)
         mine = pd.concat([committed[e] for e in sorted(envs)], ignore_index=True)
         diagnostics.append(mine[mine["arm"].isin(set(runs["arm"]))].assign(reading="committed"))
     v = pd.concat(verdicts, ignore_index=True) if verdicts else pd.DataFrame()
@@ -181,6 +211,9 @@ def main(argv: list[str] | None = None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--paper", type=Path, required=True,
                     help="the paper-protocol runs, e.g. results/reference/raw/paper")
+    ap.add_argument("--baselines", type=Path, nargs="*", default=[],
+                    help="more baseline run roots (one profile each) whose runs join --paper's, e.g. "
+                         "results/reference/controls/raw/paper")
     ap.add_argument("--readings", type=Path, required=True,
                     help="a directory of readings, each <name>/raw/<profile>/..., e.g. results/reference/readings")
     ap.add_argument("--out", type=Path, required=True)
@@ -188,11 +221,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--min-seeds", type=int, default=DEFAULT_MIN_SEEDS,
                     help="fewest seeds per arm and environment for a decided verdict")
     args = ap.parse_args(argv)
-    for flag, path in (("--paper", args.paper), ("--readings", args.readings)):
+    for flag, path in (("--paper", args.paper), *(("--baselines", b) for b in args.baselines),
+                       ("--readings", args.readings)):
         if not path.is_dir():
             raise SystemExit(f"error: {flag} {path}: no such directory")
     try:
-        verdicts, diagnostics = analyse(args.paper, args.readings, args.reps, args.min_seeds)
+        verdicts, diagnostics = analyse(args.paper, args.readings, args.reps, args.min_seeds, args.baselines)
     except ValueError as e:
         raise SystemExit(f"error: {e}") from None
     if verdicts.empty:
