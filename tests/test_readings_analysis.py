@@ -56,6 +56,14 @@ def test_cli_writes_the_report_and_refuses_bad_input(tmp_path, capsys):
     text = (out / "readings.md").read_text()
     assert "| copy | TD3-ERCI [copy] vs TD3-ERCI | all | 5 / 5 | 0.50" in text
     assert (out / "readings.csv").exists() and (out / "causal.csv").exists()
+    # the summary row: the committed verdict against TD3, nothing changed against the committed
+    # reading, and the causal module's figures unchanged (the committed TD3-ERCI's)
+    row = next(ln for ln in (out / "summary.md").read_text().splitlines() if ln.startswith("| copy |"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[:3] == ["copy", "TD3-ERCI (reacher)", "5 / 5"]
+    assert cells[3].startswith("0.48 [") and cells[4] == "not reproduced at this scale"
+    assert cells[5].startswith("0.50 [") and "; +0.0 % [" in cells[5]
+    assert cells[6] == "reacher: ESS 0.64 → 0.64, path to R 92% → 92%, abs(z) 0.39 → 0.39"
     # below the minimum seed count no interval is printed, only the point estimate
     assert R.main(["--paper", str(PAPER), "--readings", str(root), "--out", str(out), "--reps", "200",
                    "--min-seeds", "6"]) == 0

@@ -206,6 +206,53 @@ def report(verdicts: pd.DataFrame, diagnostics: pd.DataFrame) -> str:
     return "\n".join(lines) + "\n"
 
 
+def summary(verdicts: pd.DataFrame, diagnostics: pd.DataFrame) -> str:
+    """One row per reading and model: its verdict against the paper's baseline and against
+    the committed reading (over all its environments), and per environment how the causal
+    module moved from the committed runs' (median smallest causal ESS / pool, share of
+    analyses with a path to R, mean |z|). The README's table of readings is this one."""
+    lines = ["| reading | model | seeds | vs the baseline: P(A > B); AS change | outcome | "
+             "vs the committed reading: P(A > B); AS change | causal module, committed → reading |",
+             "|---|---|---|---|---|---|---|"]
+    for (reading, a), g in verdicts.groupby(["reading", "A"], sort=True):
+        arm = a.split("@", 1)[0]
+        alls = g[g["scope"] == "all"]
+        base, same = alls[alls["B"] != arm].iloc[0], alls[alls["B"] == arm]
+        cells = []
+        for r in [base] + ([same.iloc[0]] if len(same) else []):
+            if bool(r["min_seeds_met"]):
+                cells.append(f"{_ci(r['poi'], r['poi_lo'], r['poi_hi'])}; "
+                             f"{_ci(r['AS'], r['AS_lo'], r['AS_hi'], pct=True)}")
+            else:
+                n = int(r["seeds_A"])
+                cells.append(f"{r['poi']:.2f}; {r['AS']:+.1f} % (no CI: {n} seed{'s' if n != 1 else ''})")
+        if len(cells) == 1:
+            cells.append("—")
+        d = diagnostics[diagnostics["arm"] == arm]
+        envs = sorted(set(g["scope"]) - {"all"})
+        moved = []
+        for env in envs:
+            c = d[(d["reading"] == "committed") & (d["env"] == env)]
+            m = d[(d["reading"] == reading) & (d["env"] == env)]
+            if m.empty:
+                continue
+            m = m.iloc[0]
+            c = c.iloc[0] if len(c) else None
+
+            def was(col: str, fmt: str, c: pd.Series | None = c) -> str:
+                return fmt.format(c[col]) if c is not None else "—"
+            moved.append(f"{env}: ESS {was('median_min_ess', '{:.2f}')} → {m['median_min_ess']:.2f}, "
+                         f"path to R {was('path_to_R', '{:.0%}')} → {m['path_to_R']:.0%}, "
+                         f"abs(z) {was('mean_abs_z', '{:.2f}')} → {m['mean_abs_z']:.2f}")
+        lines.append(f"| {reading} | {model_name(*arm.split('-', 1))} ({', '.join(envs)}) | "
+                     f"{base['seeds_A']} / {base['seeds_B']} | {cells[0]} | {base['outcome']} | {cells[1]} | "
+                     f"{'; '.join(moved)} |")
+    lines += ["", "Seeds: the reading's / the baseline's. ESS: the median over runs of each run's smallest "
+              "causal ESS / pool; path to R: the share of analyses that found a TSCF with a path to the "
+              "return; abs(z): the mean |z| of the weights' strengths. Full rows, per environment: readings.md."]
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m erci.analysis.readings", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -235,6 +282,7 @@ def main(argv: list[str] | None = None) -> int:
     verdicts.to_csv(args.out / "readings.csv", index=False)
     diagnostics.to_csv(args.out / "causal.csv", index=False)
     (args.out / "readings.md").write_text(report(verdicts, diagnostics))
+    (args.out / "summary.md").write_text(summary(verdicts, diagnostics))
     print(f"readings written to {args.out}")
     return 0
 
