@@ -131,3 +131,37 @@ def test_code_version_finds_the_checkout_the_package_was_imported_from():
     if head.returncode != 0:
         pytest.skip(f"erci is not imported from a git checkout ({checkout})")
     assert provenance.code_version()["commit"] == head.stdout.strip()
+
+
+def _strip_script():
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("strip_machine_paths", ROOT / "scripts" / "strip_machine_paths.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_no_committed_run_names_a_machine_path():
+    # every committed config.yaml records run_dir relative to its results root and no code root
+    assert _strip_script().main([str(ROOT / "results" / "reference"), "--check"]) == 0
+
+
+def test_machine_paths_are_stripped_and_nothing_else_changes(tmp_path):
+    strip = _strip_script()
+    cell = tmp_path / "ref" / "paper" / "reacher" / "td3-erci" / "seed_2"
+    cell.mkdir(parents=True)
+    text = ("config:\n  seed: 2\nrun_dir: /somewhere/raw/paper/reacher/td3-erci/seed_2\nepisodes: 1000\n"
+            "provenance:\n  code:\n    commit: abc\n    dirty: false\n    root: /somewhere/tree\n  other:\n"
+            "    root: kept\n")
+    (cell / "config.yaml").write_text(text)
+    assert strip.main([str(tmp_path / "ref"), "--check"]) == 1
+    assert (cell / "config.yaml").read_text() == text  # --check changes nothing
+    assert strip.main([str(tmp_path / "ref")]) == 0
+    assert (cell / "config.yaml").read_text() == (
+        "config:\n  seed: 2\nrun_dir: paper/reacher/td3-erci/seed_2\nepisodes: 1000\n"
+        "provenance:\n  code:\n    commit: abc\n    dirty: false\n  other:\n    root: kept\n")
+    assert strip.main([str(tmp_path / "ref"), "--check"]) == 0
+    # a run_dir that is not the file's own cell is refused, naming the file
+    (cell / "config.yaml").write_text("run_dir: /x/paper/reacher/td3-erci/seed_3\n")
+    with pytest.raises(SystemExit, match="seed_2/config.yaml: run_dir .*seed_3 is not this file's cell"):
+        strip.main([str(tmp_path / "ref")])

@@ -66,7 +66,7 @@ config:
     penalty_discount: 1.0
     min_episodes: 10
   seed: 4
-run_dir: /work/sweeps/raw/paper/highway/ddpg-erci/seed_4
+run_dir: paper/highway/ddpg-erci/seed_4
 episodes: 1000
 learning_starts: 200
 versions:
@@ -163,4 +163,3 @@ provenance:
   code:
     commit: fd2f26bb57fd3a621871679625d81c84489f82a8
     dirty: false
-    root: /work/wt4

@@ -44,7 +44,7 @@ config:
     name: paper
     episodes: 1000
   seed: 1
-run_dir: /work/sweeps/raw/paper/highway/ddpg-per/seed_1
+run_dir: paper/highway/ddpg-per/seed_1
 episodes: 1000
 learning_starts: 200
 versions:
@@ -141,4 +141,3 @@ provenance:
   code:
     commit: 5b47d2206be7ce06d810247a67ce10ad7bd3c25f
     dirty: false
-    root: /work/wt3

@@ -44,7 +44,7 @@ config:
     name: paper
     episodes: 1000
   seed: 3
-run_dir: /work/sweeps/raw/paper/highway/ddpg-per/seed_3
+run_dir: paper/highway/ddpg-per/seed_3
 episodes: 1000
 learning_starts: 200
 versions:
@@ -141,4 +141,3 @@ provenance:
   code:
     commit: fd2f26bb57fd3a621871679625d81c84489f82a8
     dirty: false
-    root: /work/wt4

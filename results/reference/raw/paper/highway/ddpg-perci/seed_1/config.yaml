@@ -66,7 +66,7 @@ config:
     penalty_discount: 1.0
     min_episodes: 10
   seed: 1
-run_dir: /work/sweeps/raw/paper/highway/ddpg-perci/seed_1
+run_dir: paper/highway/ddpg-perci/seed_1
 episodes: 1000
 learning_starts: 200
 versions:
@@ -170,4 +170,3 @@ provenance:
   code:
     commit: 5b47d2206be7ce06d810247a67ce10ad7bd3c25f
     dirty: false
-    root: /work/wt3

@@ -66,7 +66,7 @@ config:
     penalty_discount: 1.0
     min_episodes: 10
   seed: 0
-run_dir: /work/sweeps/raw/paper/highway/td3-erci/seed_0
+run_dir: paper/highway/td3-erci/seed_0
 episodes: 1000
 learning_starts: 200
 versions:
@@ -186,4 +186,3 @@ provenance:
   code:
     commit: 5b47d2206be7ce06d810247a67ce10ad7bd3c25f
     dirty: false
-    root: /work/wt3

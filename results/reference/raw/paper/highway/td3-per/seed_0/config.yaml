@@ -44,7 +44,7 @@ config:
     name: paper
     episodes: 1000
   seed: 0
-run_dir: /work/sweeps/raw/paper/highway/td3-per/seed_0
+run_dir: paper/highway/td3-per/seed_0
 episodes: 1000
 learning_starts: 200
 versions:
@@ -164,4 +164,3 @@ provenance:
   code:
     commit: 5b47d2206be7ce06d810247a67ce10ad7bd3c25f
     dirty: false
-    root: /work/wt3

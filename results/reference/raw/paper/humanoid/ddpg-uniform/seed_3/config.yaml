@@ -36,7 +36,7 @@ config:
     name: paper
     episodes: 1000
   seed: 3
-run_dir: /work/sweeps/raw/paper/humanoid/ddpg-uniform/seed_3
+run_dir: paper/humanoid/ddpg-uniform/seed_3
 episodes: 1000
 learning_starts: 1000
 versions:
@@ -133,4 +133,3 @@ provenance:
   code:
     commit: fd2f26bb57fd3a621871679625d81c84489f82a8
     dirty: false
-    root: /work/wt4

@@ -62,7 +62,7 @@ config:
     penalty_discount: 1.0
     min_episodes: 10
   seed: 1
-run_dir: /work/sweeps/raw/paper/humanoid/td3-erci_placebo/seed_1
+run_dir: paper/humanoid/td3-erci_placebo/seed_1
 episodes: 1000
 learning_starts: 1000
 versions:
@@ -182,4 +182,3 @@ provenance:
   code:
     commit: fd2f26bb57fd3a621871679625d81c84489f82a8
     dirty: false
-    root: /work/wt4

@@ -40,7 +40,7 @@ config:
     name: paper
     episodes: 1000
   seed: 3
-run_dir: /work/sweeps/raw/paper/humanoid/td3-per/seed_3
+run_dir: paper/humanoid/td3-per/seed_3
 episodes: 1000
 learning_starts: 1000
 versions:
@@ -160,4 +160,3 @@ provenance:
   code:
     commit: fd2f26bb57fd3a621871679625d81c84489f82a8
     dirty: false
-    root: /work/wt4

@@ -40,7 +40,7 @@ config:
     name: paper
     episodes: 1000
   seed: 0
-run_dir: /work/sweeps/raw/paper/reacher/ddpg-per/seed_0
+run_dir: paper/reacher/ddpg-per/seed_0
 episodes: 1000
 learning_starts: 1000
 versions:

@@ -40,7 +40,7 @@ config:
     name: paper
     episodes: 1000
   seed: 3
-run_dir: /work/sweeps/raw/paper/reacher/ddpg-per/seed_3
+run_dir: paper/reacher/ddpg-per/seed_3
 episodes: 1000
 learning_starts: 1000
 versions:
@@ -137,4 +137,3 @@ provenance:
   code:
     commit: 3fc6643db77e8f1294924006e6979d81349e1bd1
     dirty: false
-    root: /work/wt

@@ -62,7 +62,7 @@ config:
     penalty_discount: 1.0
     min_episodes: 10
   seed: 3
-run_dir: /work/sweeps/raw/paper/reacher/ddpg-perci/seed_3
+run_dir: paper/reacher/ddpg-perci/seed_3
 episodes: 1000
 learning_starts: 1000
 versions:
@@ -166,4 +166,3 @@ provenance:
   code:
     commit: 3fc6643db77e8f1294924006e6979d81349e1bd1
     dirty: false
-    root: /work/wt

@@ -62,7 +62,7 @@ config:
     penalty_discount: 1.0
     min_episodes: 10
   seed: 4
-run_dir: /work/sweeps/raw/paper/reacher/ddpg-perci/seed_4
+run_dir: paper/reacher/ddpg-perci/seed_4
 episodes: 1000
 learning_starts: 1000
 versions:
@@ -166,4 +166,3 @@ provenance:
   code:
     commit: 69fe7971dcd13a9c4234b9f6f4010034581b0e90
     dirty: false
-    root: /work/wt2

@@ -36,7 +36,7 @@ config:
     name: paper
     episodes: 1000
   seed: 1
-run_dir: /work/sweeps/raw/paper/reacher/ddpg-uniform/seed_1
+run_dir: paper/reacher/ddpg-uniform/seed_1
 episodes: 1000
 learning_starts: 1000
 versions:

@@ -62,7 +62,7 @@ config:
     penalty_discount: 1.0
     min_episodes: 10
   seed: 0
-run_dir: /work/sweeps/raw/paper/reacher/td3-erci_placebo/seed_0
+run_dir: paper/reacher/td3-erci_placebo/seed_0
 episodes: 1000
 learning_starts: 1000
 versions:

@@ -62,7 +62,7 @@ config:
     penalty_discount: 1.0
     min_episodes: 10
   seed: 1
-run_dir: /work/sweeps/raw/paper/reacher/td3-erci_placebo/seed_1
+run_dir: paper/reacher/td3-erci_placebo/seed_1
 episodes: 1000
 learning_starts: 1000
 versions:
@@ -182,4 +182,3 @@ provenance:
   code:
     commit: 3fc6643db77e8f1294924006e6979d81349e1bd1
     dirty: false
-    root: /work/wt

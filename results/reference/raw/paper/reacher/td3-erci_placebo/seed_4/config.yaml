@@ -62,7 +62,7 @@ config:
     penalty_discount: 1.0
     min_episodes: 10
   seed: 4
-run_dir: /work/sweeps/raw/paper/reacher/td3-erci_placebo/seed_4
+run_dir: paper/reacher/td3-erci_placebo/seed_4
 episodes: 1000
 learning_starts: 1000
 versions:
@@ -182,4 +182,3 @@ provenance:
   code:
     commit: 5b47d2206be7ce06d810247a67ce10ad7bd3c25f
     dirty: false
-    root: /work/wt3

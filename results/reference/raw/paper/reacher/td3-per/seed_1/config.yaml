@@ -40,7 +40,7 @@ config:
     name: paper
     episodes: 1000
   seed: 1
-run_dir: /work/sweeps/raw/paper/reacher/td3-per/seed_1
+run_dir: paper/reacher/td3-per/seed_1
 episodes: 1000
 learning_starts: 1000
 versions:
@@ -160,4 +160,3 @@ provenance:
   code:
     commit: 3fc6643db77e8f1294924006e6979d81349e1bd1
     dirty: false
-    root: /work/wt

@@ -40,7 +40,7 @@ config:
     name: paper
     episodes: 1000
   seed: 4
-run_dir: /work/sweeps/raw/paper/reacher/td3-per/seed_4
+run_dir: paper/reacher/td3-per/seed_4
 episodes: 1000
 learning_starts: 1000
 versions:
@@ -137,4 +137,3 @@ provenance:
   code:
     commit: 5b47d2206be7ce06d810247a67ce10ad7bd3c25f
     dirty: false
-    root: /work/wt3

@@ -36,7 +36,7 @@ config:
     name: paper
     episodes: 1000
   seed: 4
-run_dir: /work/sweeps/raw/paper/reacher/td3-uniform/seed_4
+run_dir: paper/reacher/td3-uniform/seed_4
 episodes: 1000
 learning_starts: 1000
 versions:
@@ -156,4 +156,3 @@ provenance:
   code:
     commit: 69fe7971dcd13a9c4234b9f6f4010034581b0e90
     dirty: false
-    root: /work/wt2

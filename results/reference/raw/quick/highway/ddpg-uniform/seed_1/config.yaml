@@ -64,7 +64,7 @@ config:
     penalty_discount: 1.0
     min_episodes: 10
   seed: 1
-run_dir: /work/main/results/raw/quick/highway/ddpg-uniform/seed_1
+run_dir: quick/highway/ddpg-uniform/seed_1
 episodes: 60
 learning_starts: 200
 versions:

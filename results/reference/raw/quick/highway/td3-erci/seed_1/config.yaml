@@ -66,7 +66,7 @@ config:
     penalty_discount: 1.0
     min_episodes: 10
   seed: 1
-run_dir: /work/sweeps/quick_raw/quick/highway/td3-erci/seed_1
+run_dir: quick/highway/td3-erci/seed_1
 episodes: 60
 learning_starts: 200
 versions:

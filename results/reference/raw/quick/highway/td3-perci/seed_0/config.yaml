@@ -66,7 +66,7 @@ config:
     penalty_discount: 1.0
     min_episodes: 10
   seed: 0
-run_dir: /work/sweeps/quick_raw/quick/highway/td3-perci/seed_0
+run_dir: quick/highway/td3-perci/seed_0
 episodes: 60
 learning_starts: 200
 versions:

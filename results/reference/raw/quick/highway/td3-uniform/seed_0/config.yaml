@@ -64,7 +64,7 @@ config:
     penalty_discount: 1.0
     min_episodes: 10
   seed: 0
-run_dir: /work/main/results/raw/quick/highway/td3-uniform/seed_0
+run_dir: quick/highway/td3-uniform/seed_0
 episodes: 60
 learning_starts: 200
 versions:

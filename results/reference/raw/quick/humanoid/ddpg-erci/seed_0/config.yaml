@@ -62,7 +62,7 @@ config:
     penalty_discount: 1.0
     min_episodes: 10
   seed: 0
-run_dir: /work/sweeps/quick_raw/quick/humanoid/ddpg-erci/seed_0
+run_dir: quick/humanoid/ddpg-erci/seed_0
 episodes: 150
 learning_starts: 500
 versions:

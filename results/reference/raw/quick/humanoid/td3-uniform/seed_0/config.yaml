@@ -60,7 +60,7 @@ config:
     penalty_discount: 1.0
     min_episodes: 10
   seed: 0
-run_dir: /work/main/results/raw/quick/humanoid/td3-uniform/seed_0
+run_dir: quick/humanoid/td3-uniform/seed_0
 episodes: 150
 learning_starts: 500
 versions:

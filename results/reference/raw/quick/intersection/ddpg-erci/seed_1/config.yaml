@@ -103,7 +103,7 @@ config:
     penalty_discount: 1.0
     min_episodes: 10
   seed: 1
-run_dir: /work/sweeps/quick_raw/quick/intersection/ddpg-erci/seed_1
+run_dir: quick/intersection/ddpg-erci/seed_1
 episodes: 120
 learning_starts: 100
 versions:

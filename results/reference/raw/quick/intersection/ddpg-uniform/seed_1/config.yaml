@@ -77,7 +77,7 @@ config:
     name: quick
     episodes: 120
   seed: 1
-run_dir: /work/sweeps/quick_raw/quick/intersection/ddpg-uniform/seed_1
+run_dir: quick/intersection/ddpg-uniform/seed_1
 episodes: 120
 learning_starts: 100
 versions:

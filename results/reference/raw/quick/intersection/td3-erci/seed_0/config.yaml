@@ -103,7 +103,7 @@ config:
     penalty_discount: 1.0
     min_episodes: 10
   seed: 0
-run_dir: /work/sweeps/quick_raw/quick/intersection/td3-erci/seed_0
+run_dir: quick/intersection/td3-erci/seed_0
 episodes: 120
 learning_starts: 100
 versions:

@@ -77,7 +77,7 @@ config:
     name: quick
     episodes: 120
   seed: 0
-run_dir: /work/sweeps/quick_raw/quick/intersection/td3-uniform/seed_0
+run_dir: quick/intersection/td3-uniform/seed_0
 episodes: 120
 learning_starts: 100
 versions:

@@ -68,7 +68,7 @@ config:
     penalty_discount: 1.0
     min_episodes: 10
   seed: 0
-run_dir: /work/main/results/raw/quick/racetrack/ddpg-per/seed_0
+run_dir: quick/racetrack/ddpg-per/seed_0
 episodes: 60
 learning_starts: 150
 versions:

@@ -70,7 +70,7 @@ config:
     penalty_discount: 1.0
     min_episodes: 10
   seed: 0
-run_dir: /work/sweeps/quick_raw/quick/racetrack/td3-perci/seed_0
+run_dir: quick/racetrack/td3-perci/seed_0
 episodes: 60
 learning_starts: 150
 versions:

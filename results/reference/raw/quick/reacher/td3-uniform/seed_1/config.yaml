@@ -60,7 +60,7 @@ config:
     penalty_discount: 1.0
     min_episodes: 10
   seed: 1
-run_dir: /work/main/results/raw/quick/reacher/td3-uniform/seed_1
+run_dir: quick/reacher/td3-uniform/seed_1
 episodes: 150
 learning_starts: 1000
 versions:

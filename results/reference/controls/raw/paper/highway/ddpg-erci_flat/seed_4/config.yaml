@@ -66,7 +66,7 @@ config:
     penalty_discount: 1.0
     min_episodes: 10
   seed: 4
-run_dir: /work/sweeps/raw_flat/paper/highway/ddpg-erci_flat/seed_4
+run_dir: paper/highway/ddpg-erci_flat/seed_4
 episodes: 1000
 learning_starts: 200
 versions:
@@ -159,4 +159,3 @@ provenance:
   code:
     commit: 132716657a5e7d3ab229feba6096f03f70134088
     dirty: false
-    root: /work/wt5
