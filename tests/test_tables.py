@@ -292,6 +292,22 @@ def test_figures_are_rebuilt_byte_for_byte(tmp_path):
     assert b"CreationDate" not in outs[0]["improvements.pdf"]
 
 
+def test_figures_draw_with_matplotlib_s_own_fonts_whatever_the_system_has():
+    # a system DejaVu Sans numbers its glyphs otherwise, which changed the PDFs' bytes
+    # between machines (the committed PDFs rebuild byte for byte only with these)
+    import matplotlib
+    from matplotlib import font_manager
+
+    from erci.analysis.plots import bundled_fonts_only
+
+    bundled_fonts_only()
+    data = Path(matplotlib.get_data_path()).resolve()
+    for weight in ("normal", "bold"):
+        found = font_manager.findfont(font_manager.FontProperties(family="DejaVu Sans", weight=weight),
+                                      fallback_to_default=False)
+        assert Path(found).resolve().is_relative_to(data), found
+
+
 def test_placebo_runs_are_listed_and_drawn_but_stay_out_of_the_paper_tables(tmp_path):
     from erci.analysis.plots import load_curves
     from erci.analysis.runs import model_name

@@ -47,6 +47,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from matplotlib import font_manager
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
@@ -104,14 +105,32 @@ ROUNDING = 0.5
 WHISKER_REACH = 2.0
 
 
+def bundled_fonts_only() -> None:
+    """Draw with matplotlib's own DejaVu fonts, never a system copy of the same family, so
+    that a figure's bytes do not depend on the machine: a system DejaVu Sans (Debian's
+    fonts-dejavu) numbers its glyphs otherwise, and a PDF names its font subsets by a hash
+    of the glyph numbers, so the same figure's PDF differed between machines with and
+    without the package (its PNG did not)."""
+    data = Path(matplotlib.get_data_path()).resolve()
+    fm = font_manager.fontManager
+    system = [f for f in fm.ttflist if f.name.startswith("DejaVu") and not Path(f.fname).resolve().is_relative_to(data)]
+    if not system:
+        return
+    # the font list may not hold matplotlib's copies at all when a system copy is installed
+    fm.ttflist = [f for f in fm.ttflist if f not in system]
+    for path in sorted((data / "fonts" / "ttf").glob("DejaVu*.ttf")):
+        fm.addfont(str(path))  # also drops every cached lookup
+
+
 def _save(fig, out: Path, name: str) -> None:
     """PNG + PDF, byte-identical when nothing changed (no creation date in the PDF)."""
     save_figure(fig, out, name)
 
 
 def save_figure(fig, out: Path, name: str, dpi: int = 200) -> None:
-    """Write ``name``.png and .pdf deterministically: no timestamp, so rebuilding a figure
-    from the same data leaves a tracked file unmodified."""
+    """Write ``name``.png and .pdf deterministically: no timestamp and matplotlib's own
+    fonts, so rebuilding a figure from the same data leaves a tracked file unmodified."""
+    bundled_fonts_only()
     out.mkdir(parents=True, exist_ok=True)
     fig.savefig(out / f"{name}.png", dpi=dpi, bbox_inches="tight", metadata={"Software": None})
     fig.savefig(out / f"{name}.pdf", bbox_inches="tight", metadata={"CreationDate": None, "Producer": None,
