@@ -23,7 +23,7 @@ OVERRIDES ?=
 # PDFs carry no build date (matplotlib honours SOURCE_DATE_EPOCH): rebuilt figures are byte-equal.
 export SOURCE_DATE_EPOCH ?= 0
 
-.PHONY: help install test test-slow test-slurm lint demo bench reproduce-table1 paper-protocol paper-tables paper-reference compare cross-cpu readings-part1 readings-part2 readings-part3 update-reference add-reference verdict tables plots figure4 clean-venv
+.PHONY: help install test test-slow test-slurm lint demo bench reproduce-table1 paper-protocol paper-tables paper-reference compare cross-cpu readings-part1 readings-part2 readings-part3 readings-tables readings-reference update-reference add-reference verdict tables plots figure4 clean-venv
 
 $(STAMP): pyproject.toml requirements.lock
 	python3.11 -m venv .venv || python3 -m venv .venv
@@ -206,6 +206,18 @@ readings-part3: $(STAMP) ## the readings study part 3 (20 cells, TD3 Highway, pa
 			seed=$$s torch_threads=1 logging.progress_bar=false results_dir=$(RESULTS)/readings/flat_stratified_false/raw \
 			|| exit $$?; \
 	done
+
+## The verdict per reading from the committed readings (results/reference/readings), against the
+## committed paper runs joined by the controls and any extra seeds, into $(RESULTS)/tables/readings;
+## readings-reference makes them the committed ones (results/reference/tables/readings).
+READINGS_BASELINES := $(wildcard $(REFERENCE)/controls/raw/paper $(REFERENCE)/extra_seeds/raw/paper)
+readings-tables: $(STAMP) ## the verdict per reading of the committed readings cells
+	rm -rf $(RESULTS)/tables/readings
+	$(PY) -m erci.analysis.readings --paper $(PAPER_RUNS) --readings $(REFERENCE)/readings \
+		$(if $(READINGS_BASELINES),--baselines $(READINGS_BASELINES)) --out $(RESULTS)/tables/readings
+
+readings-reference: readings-tables ## make those the committed ones
+	rm -rf $(REFERENCE)/tables/readings && mkdir -p $(REFERENCE)/tables && cp -r $(RESULTS)/tables/readings $(REFERENCE)/tables/readings
 
 ## Rebuild tables / figures from the runs on disk only (RUNS, default $(RESULTS)/raw/$(PROFILE)).
 tables: $(STAMP) ## Tables 1-3 from RUNS (e.g. RUNS=results/reference/raw/quick)
