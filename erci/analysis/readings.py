@@ -217,6 +217,8 @@ def summary(verdicts: pd.DataFrame, diagnostics: pd.DataFrame) -> str:
     for (reading, a), g in verdicts.groupby(["reading", "A"], sort=True):
         arm = a.split("@", 1)[0]
         alls = g[g["scope"] == "all"]
+        if not (alls["B"] != arm).any():  # no environment holds both the reading and its baseline
+            continue
         base, same = alls[alls["B"] != arm].iloc[0], alls[alls["B"] == arm]
         cells = []
         for r in [base] + ([same.iloc[0]] if len(same) else []):
