@@ -105,3 +105,17 @@ def test_a_run_in_two_baseline_roots_is_refused_naming_both(tmp_path):
     with pytest.raises(ValueError, match=r"reacher td3-uniform seed 3 is in two baseline roots: "
                                          r"\S+/raw/paper/reacher/td3-uniform/seed_3 and \S+/extra/paper/"):
         R.analyse(PAPER, root, reps=200, baselines=[extra])
+
+
+def test_the_committed_readings_tables_rebuild_byte_for_byte(tmp_path):
+    # what make readings-tables writes from the committed cells is what is committed
+    committed = ROOT / "results" / "reference" / "tables" / "readings"
+    out = tmp_path / "readings"
+    baselines = [str(r) for r in (CONTROLS, ROOT / "results" / "reference" / "extra_seeds" / "raw" / "paper")
+                 if r.is_dir()]  # as the Makefile's READINGS_BASELINES
+    assert R.main(["--paper", str(PAPER), "--baselines", *baselines,
+                   "--readings", str(ROOT / "results" / "reference" / "readings"), "--out", str(out)]) == 0
+    names = sorted(p.name for p in committed.iterdir())
+    assert names == sorted(p.name for p in out.iterdir()) and "summary.md" in names
+    for name in names:
+        assert (out / name).read_bytes() == (committed / name).read_bytes(), name
