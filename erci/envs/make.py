@@ -8,7 +8,6 @@ import copy
 import functools
 import logging
 import signal
-import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -36,8 +35,8 @@ def make_env(cfg: EnvConfig, exact_speedups: bool = True) -> gym.Env:
 
     highway-env environments are configured through ``config=`` at construction (its
     ``configure`` replaces a top-level key whole, so the config files carry the full
-    ``action`` dict). Deprecation warnings from highway-env are turned into errors
-    so an out-of-date version id cannot slip into a study unnoticed. Exact speed-ups are
+    ``action`` dict). An out-of-date version id (one gymnasium would only warn about) is
+    an error, before the environment is built, so it cannot slip into a study unnoticed. Exact speed-ups are
     installed in them, the same numbers bit for bit (tests/test_highway_speedups.py): the
     kinematics and occupancy-grid observations without pandas (erci/envs/highway/obs.py); the
     road's decision pass, neighbour searches, collision pairs and right-of-way predictions
@@ -59,6 +58,7 @@ def make_env(cfg: EnvConfig, exact_speedups: bool = True) -> gym.Env:
         raise ConfigError(f"invalid config key 'env.id': unknown environment id {env_id!r} (env={cfg.name})")
     # Refused before it is built: building some out-of-date ids changes the process (the
     # library's Intersection sets attributes on the class of every environment's traffic).
+    # The test is gymnasium's own, which gym.make would only have warned about.
     from gymnasium.envs.registration import find_highest_version, parse_env_id
 
     ns, name, version = parse_env_id(env_id)
@@ -66,12 +66,7 @@ def make_env(cfg: EnvConfig, exact_speedups: bool = True) -> gym.Env:
     if version is not None and latest is not None and latest > version:
         raise ConfigError(f"invalid config key 'env.id': {env_id} is deprecated by its library: the environment "
                           f"{env_id} is out of date; its latest version is v{latest}")
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        env = gym.make(env_id, **kwargs)
-    for w in caught:
-        if "out of date" in str(w.message):
-            raise ConfigError(f"invalid config key 'env.id': {env_id} is deprecated by its library: {w.message}")
+    env = gym.make(env_id, **kwargs)
     if cfg.family == "highway" and exact_speedups:
         from erci.envs.highway import obs as highway_obs
         from erci.envs.highway import road as highway_road
