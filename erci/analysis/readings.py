@@ -239,13 +239,10 @@ def summary(verdicts: pd.DataFrame, diagnostics: pd.DataFrame) -> str:
             if m.empty:
                 continue
             m = m.iloc[0]
-            c = c.iloc[0] if len(c) else None
-
-            def was(col: str, fmt: str, c: pd.Series | None = c) -> str:
-                return fmt.format(c[col]) if c is not None else "—"
-            moved.append(f"{env}: ESS {was('median_min_ess', '{:.2f}')} → {m['median_min_ess']:.2f}, "
-                         f"path to R {was('path_to_R', '{:.0%}')} → {m['path_to_R']:.0%}, "
-                         f"abs(z) {was('mean_abs_z', '{:.2f}')} → {m['mean_abs_z']:.2f}")
+            parts = [f"{label} {fmt.format(c.iloc[0][col]) if len(c) else '—'} → {fmt.format(m[col])}"
+                     for label, col, fmt in (("ESS", "median_min_ess", "{:.2f}"), ("path to R", "path_to_R", "{:.0%}"),
+                                             ("abs(z)", "mean_abs_z", "{:.2f}"))]
+            moved.append(f"{env}: {', '.join(parts)}")
         lines.append(f"| {reading} | {model_name(*arm.split('-', 1))} ({', '.join(envs)}) | "
                      f"{base['seeds_A']} / {base['seeds_B']} | {cells[0]} | {base['outcome']} | {cells[1]} | "
                      f"{'; '.join(moved)} |")
