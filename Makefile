@@ -23,7 +23,7 @@ OVERRIDES ?=
 # PDFs carry no build date (matplotlib honours SOURCE_DATE_EPOCH): rebuilt figures are byte-equal.
 export SOURCE_DATE_EPOCH ?= 0
 
-.PHONY: help install test test-slow test-slurm lint demo bench reproduce-table1 paper-protocol paper-tables paper-reference compare cross-cpu readings-part1 readings-part2 readings-part3 readings-tables readings-reference update-reference add-reference verdict tables plots figure4 clean-venv
+.PHONY: help install test test-slow test-slurm lint demo bench reproduce-table1 paper-protocol paper-tables paper-reference compare cross-cpu readings-part1 readings-part2 readings-part3 readings-tables readings-reference readings-same-cpu update-reference add-reference verdict tables plots figure4 clean-venv
 
 $(STAMP): pyproject.toml requirements.lock
 	python3.11 -m venv .venv || python3 -m venv .venv
@@ -216,8 +216,27 @@ readings-tables: $(STAMP) ## the verdict per reading of the committed readings c
 	$(PY) -m erci.analysis.readings --paper $(PAPER_RUNS) --readings $(REFERENCE)/readings \
 		$(if $(READINGS_BASELINES),--baselines $(READINGS_BASELINES)) --out $(RESULTS)/tables/readings
 
-readings-reference: readings-tables ## make those the committed ones
-	rm -rf $(REFERENCE)/tables/readings && mkdir -p $(REFERENCE)/tables && cp -r $(RESULTS)/tables/readings $(REFERENCE)/tables/readings
+readings-reference: readings-tables readings-same-cpu ## make those (and readings-same-cpu's) the committed ones
+	rm -rf $(REFERENCE)/tables/readings $(REFERENCE)/tables/readings_same_cpu && mkdir -p $(REFERENCE)/tables
+	cp -r $(RESULTS)/tables/readings $(REFERENCE)/tables/readings
+	cp -r $(RESULTS)/tables/readings_same_cpu $(REFERENCE)/tables/readings_same_cpu
+
+## The same verdicts on one CPU type where the reruns allow it: every baseline arm that
+## results/reference/cross_cpu reruns whole (each seed the reference holds) replaces its
+## committed arm, so that arm's comparisons do not mix CPU types; arms rerun in part stay
+## as committed. Into $(RESULTS)/tables/readings_same_cpu; the swapped arms are printed.
+readings-same-cpu: $(STAMP) ## the readings' verdicts against baseline arms rerun on their CPU type
+	rm -rf $(RESULTS)/tables/readings_same_cpu $(RESULTS)/readings_overlay && mkdir -p $(RESULTS)/readings_overlay/raw
+	cp -r $(PAPER_RUNS) $(RESULTS)/readings_overlay/raw/paper
+	for arm in $$(cd $(CROSS_CPU) && ls -d */*); do \
+		if [ "$$(ls $(CROSS_CPU)/$$arm)" = "$$(ls $(PAPER_RUNS)/$$arm 2>/dev/null)" ]; then \
+			rm -rf $(RESULTS)/readings_overlay/raw/paper/$$arm && cp -r $(CROSS_CPU)/$$arm $(RESULTS)/readings_overlay/raw/paper/$$arm; \
+			echo "readings-same-cpu: $$arm from $(CROSS_CPU)"; \
+		fi; \
+	done
+	$(PY) -m erci.analysis.readings --paper $(RESULTS)/readings_overlay/raw/paper --readings $(REFERENCE)/readings \
+		$(if $(READINGS_BASELINES),--baselines $(READINGS_BASELINES)) --out $(RESULTS)/tables/readings_same_cpu
+	rm -rf $(RESULTS)/readings_overlay
 
 ## Rebuild tables / figures from the runs on disk only (RUNS, default $(RESULTS)/raw/$(PROFILE)).
 tables: $(STAMP) ## Tables 1-3 from RUNS (e.g. RUNS=results/reference/raw/quick)

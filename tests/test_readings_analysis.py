@@ -9,6 +9,8 @@ raised beats it in every pair.
 from __future__ import annotations
 
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pandas as pd
@@ -115,6 +117,29 @@ def test_the_committed_readings_tables_rebuild_byte_for_byte(tmp_path):
                  if r.is_dir()]  # as the Makefile's READINGS_BASELINES
     assert R.main(["--paper", str(PAPER), "--baselines", *baselines,
                    "--readings", str(ROOT / "results" / "reference" / "readings"), "--out", str(out)]) == 0
+    names = sorted(p.name for p in committed.iterdir())
+    assert names == sorted(p.name for p in out.iterdir()) and "summary.md" in names
+    for name in names:
+        assert (out / name).read_bytes() == (committed / name).read_bytes(), name
+
+
+def test_the_same_cpu_readings_tables_swap_whole_rerun_arms_and_rebuild_byte_for_byte(tmp_path):
+    # make readings-same-cpu: the cross-CPU reruns replace a baseline arm only where they rerun
+    # every seed of it (Reacher TD3-ERCI, all AMD), and what it writes is what is committed
+    stamp = tmp_path / "installed"
+    stamp.touch()  # newer than pyproject.toml: make uses this interpreter, builds no .venv
+    proc = subprocess.run(["make", "--no-print-directory", "readings-same-cpu", f"PY={sys.executable}",
+                           f"STAMP={stamp}", f"RESULTS={tmp_path / 'mine'}"],
+                          cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    swapped = [ln.split()[1] for ln in proc.stdout.splitlines() if ln.startswith("readings-same-cpu: ")]
+    assert swapped == ["reacher/td3-erci"]
+    out = tmp_path / "mine" / "tables" / "readings_same_cpu"
+    assert not (tmp_path / "mine" / "readings_overlay").exists()
+    causal = pd.read_csv(out / "causal.csv")
+    default = causal[(causal["reading"] == "committed") & (causal["arm"] == "td3-erci")]
+    assert default["cpu"].tolist() == ["AMD family 23 model 49 (5)"]
+    committed = ROOT / "results" / "reference" / "tables" / "readings_same_cpu"
     names = sorted(p.name for p in committed.iterdir())
     assert names == sorted(p.name for p in out.iterdir()) and "summary.md" in names
     for name in names:
