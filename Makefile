@@ -166,6 +166,8 @@ verdict: $(STAMP) ## a verdict per claim from RUNS
 ## part of it. Commit a reading's finished cells with python -m erci.analysis.reference --add
 ## --runs $(RESULTS)/readings/<name>/raw/paper --reference results/reference/readings/<name> --profile paper.
 SEEDS_READINGS ?= 0 1 2 3 4
+# one paper-protocol cell at a time, one torch thread, log lines instead of a progress bar
+PAPER_CELL = $(PY) -m erci.train profile=paper torch_threads=1 logging.progress_bar=false
 READINGS_PART1 := weight_scope_refresh:buffer.weight_scope=refresh analyse_warmup_false:buffer.analyse_warmup=false \
 	min_presence_0.1:causal.min_presence=0.1 signed_strength_true:buffer.signed_strength=true \
 	stratified_false:buffer.stratified=false perci_dilute:buffer=perci,buffer.perci_mix=dilute
@@ -173,8 +175,7 @@ readings-part1: $(STAMP) ## the readings study part 1 (6 switches x 5 seeds, TD3
 	for s in $(SEEDS_READINGS); do for r in $(READINGS_PART1); do \
 		name=$${r%%:*}; over=$$(echo $${r#*:} | tr , ' '); \
 		case "$$over" in buffer=perci*) ;; *) over="buffer=erci $$over";; esac; \
-		$(PY) -m erci.train profile=paper env=reacher algo=td3 $$over seed=$$s torch_threads=1 \
-			logging.progress_bar=false results_dir=$(RESULTS)/readings/$$name/raw || exit $$?; \
+		$(PAPER_CELL) env=reacher algo=td3 $$over seed=$$s results_dir=$(RESULTS)/readings/$$name/raw || exit $$?; \
 	done; done
 
 ## Part 2: the presets of the reading closest to the paper's text (buffer=erci_text,
@@ -186,8 +187,7 @@ readings-part2: $(STAMP) ## the readings study part 2 (2 presets x 2 algos x 3 e
 	for s in $(SEEDS_READINGS); do for env in $(READINGS_PART2_ENVS); do for algo in ddpg td3; do \
 		for preset in erci_text perci_text; do \
 		fast=$$([ $$env = highway ] && echo env.fast=true); \
-		$(PY) -m erci.train profile=paper env=$$env algo=$$algo buffer=$$preset $$fast seed=$$s torch_threads=1 \
-			logging.progress_bar=false results_dir=$(RESULTS)/readings/$$preset/raw || exit $$?; \
+		$(PAPER_CELL) env=$$env algo=$$algo buffer=$$preset $$fast seed=$$s results_dir=$(RESULTS)/readings/$$preset/raw || exit $$?; \
 	done; done; done; done
 
 ## Part 3: i.i.d. vs stratified draws on Highway TD3 (highway-fast-v0) with 10 seeds: the flat
@@ -199,12 +199,10 @@ SEEDS_PART3 ?= 0 1 2 3 4 5 6 7 8 9
 readings-part3: $(STAMP) ## the readings study part 3 (20 cells, TD3 Highway, paper protocol)
 	for s in $(SEEDS_PART3); do \
 		if [ $$s -ge 5 ]; then for b in uniform erci_flat; do \
-			$(PY) -m erci.train profile=paper env=highway env.fast=true algo=td3 buffer=$$b seed=$$s torch_threads=1 \
-				logging.progress_bar=false results_dir=$(RESULTS)/extra_seeds/raw || exit $$?; \
+			$(PAPER_CELL) env=highway env.fast=true algo=td3 buffer=$$b seed=$$s results_dir=$(RESULTS)/extra_seeds/raw || exit $$?; \
 		done; fi; \
-		$(PY) -m erci.train profile=paper env=highway env.fast=true algo=td3 buffer=erci_flat buffer.stratified=false \
-			seed=$$s torch_threads=1 logging.progress_bar=false results_dir=$(RESULTS)/readings/flat_stratified_false/raw \
-			|| exit $$?; \
+		$(PAPER_CELL) env=highway env.fast=true algo=td3 buffer=erci_flat buffer.stratified=false seed=$$s \
+			results_dir=$(RESULTS)/readings/flat_stratified_false/raw || exit $$?; \
 	done
 
 ## The verdict per reading from the committed readings (results/reference/readings), against the
