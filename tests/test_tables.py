@@ -577,3 +577,17 @@ def test_table1_says_which_cpu_each_environments_runs_ran_on():
     # the placebo is no Table 1 model: Intersection counts two runs
     assert "Intersection on 2 CPU models: AMD family 23 model 49 (1 run), Intel family 6 model 167 (1 run)" in note
     assert "Reacher: Intel family 6 model 167 (1 run), not recorded (1 run)" in note
+
+
+def test_tables_2_3_and_the_improvements_figure_say_highway_ran_as_highway_fast_v0(tmp_path):
+    # the committed Highway cells are highway-fast-v0, not the paper's highway-v0: every table
+    # note and the figure's title name the id the runs recorded
+    from erci.analysis.plots import ids_as_run
+
+    out = tmp_path / "tables"
+    runs = Path(__file__).resolve().parents[1] / "results" / "reference" / "raw" / "paper" / "highway"
+    assert main(["--runs", str(runs), "--out", str(out)]) == 0
+    for name in ("table1.md", "table2.md", "table3.md", "table2.tex"):
+        assert "Highway highway-fast-v0 (40 runs)" in (out / name).read_text(), name
+    assert ids_as_run(out, ["highway"]) == " (as run: highway-fast-v0)"
+    assert ids_as_run(tmp_path, ["highway"]) == ""  # no runs.csv: nothing claimed

@@ -459,8 +459,23 @@ def plot_improvements(tables: Path, out: Path) -> None:
     labels = [h.get_label() for h in handles]
     fig.tight_layout()
     fig.legend(handles, labels, loc="lower center", bbox_to_anchor=(0.5, 0.98), ncol=min(len(handles), 4),
-               fontsize=7, frameon=False, title=f"Tables 2-3, mean over environments; {whisk}", title_fontsize=7)
+               fontsize=7, frameon=False, title=f"Tables 2-3, mean over environments{ids_as_run(tables, envs)}; "
+                                                f"{whisk}", title_fontsize=7)
     _save(fig, out, "improvements")
+
+
+def ids_as_run(tables: Path, envs: list[str]) -> str:
+    """" (as run: highway-fast-v0, ...)": the environment ids our runs trained on, from the
+    tables' runs.csv, so that the figure says Highway ran as highway-fast-v0, as the tables'
+    notes do; empty where the runs record no id."""
+    path = tables / "runs.csv"
+    if not path.exists():
+        return ""
+    runs = pd.read_csv(path)
+    if "env_id" not in runs:
+        return ""
+    ids = [", ".join(sorted(runs.loc[runs["env"] == e, "env_id"].dropna().unique())) for e in envs]
+    return f" (as run: {', '.join(i for i in ids if i)})" if any(ids) else ""
 
 
 def normalised_runs(runs_root: Path, envs: list[str] | None = None, controls: Path | None = None,

@@ -481,8 +481,9 @@ def changes_note(label: str, spread: pd.DataFrame | None, has_floor: bool, noise
 
 def write_changes(out: Path, name: str, title: str, ours: pd.DataFrame, paper: dict[str, dict[str, float]],
                   spread: pd.DataFrame | None, label: str, noise_floor: NoiseFloor | None = None,
-                  paper_same: pd.DataFrame | None = None) -> None:
-    """<name>.csv (numbers), .md and .tex of Table 2 or 3."""
+                  paper_same: pd.DataFrame | None = None, env_note: str = "") -> None:
+    """<name>.csv (numbers), .md and .tex of Table 2 or 3; ``env_note`` (which environment ids
+    the runs trained on, :func:`env_ids_note`) ends the note, as under Table 1."""
     out.mkdir(parents=True, exist_ok=True)
     raw = ours if spread is None else ours.merge(spread, on="model")
     if paper_same is not None:
@@ -493,6 +494,7 @@ def write_changes(out: Path, name: str, title: str, ours: pd.DataFrame, paper: d
     has_floor = "SAS_n_floor_envs" in ours and bool(ours["SAS_n_floor_envs"].sum())
     note = changes_note(label, spread, has_floor, noise_floor is not None,
                         same_envs=SAME_ENVS_ROW in set(df[""]))
+    note = " ".join(n for n in (note, env_note) if n)
     (out / f"{name}.md").write_text(f"# {title}\n\n" + to_markdown(df) + "\n\n" + note + "\n")
     header = ["Model", ""] + [_tex_escape(c).replace("↑", r"$\uparrow$").replace("↓", r"$\downarrow$")
                               for c in df.columns[1:]]
@@ -518,8 +520,12 @@ def build_from_table1(t1: pd.DataFrame, out: Path, per_run: pd.DataFrame | None 
     t2, t3 = relative_changes(t1, PAIRS_T2), relative_changes(t1, PAIRS_T3)
     s2 = seed_spread(per_run, PAIRS_T2, rng) if per_run is not None else None
     s3 = seed_spread(per_run, PAIRS_T3, rng) if per_run is not None else None
-    write_changes(out, "table2", TITLE_T2, t2, PAPER_T2, s2, label, noise_floor, paper_over_our_envs(t1, PAIRS_T2))
-    write_changes(out, "table3", TITLE_T3, t3, PAPER_T3, s3, label, noise_floor, paper_over_our_envs(t1, PAIRS_T3))
+    # Highway's runs are highway-fast-v0, not the paper's highway-v0: every table says so
+    env_note = env_ids_note(per_run) if per_run is not None else ""
+    write_changes(out, "table2", TITLE_T2, t2, PAPER_T2, s2, label, noise_floor, paper_over_our_envs(t1, PAIRS_T2),
+                  env_note)
+    write_changes(out, "table3", TITLE_T3, t3, PAPER_T3, s3, label, noise_floor, paper_over_our_envs(t1, PAIRS_T3),
+                  env_note)
     return t2, t3
 
 
