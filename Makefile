@@ -102,7 +102,7 @@ paper-protocol: $(STAMP) ## the paper protocol on PAPER_ENVS, seed-major, resuma
 ## is still running stays out) and each of them alone in <env>/, into $(RESULTS)/tables/paper
 ## and $(RESULTS)/figures/paper (both replaced). `make paper-reference` makes them the committed ones.
 PAPER_RUNS ?= $(REFERENCE)/raw/paper
-PAPER_TABLE_ENVS ?= reacher,highway,humanoid
+PAPER_TABLE_ENVS ?= reacher,highway,humanoid,intersection
 paper-tables: $(STAMP) ## rebuild the committed paper tables, figures and verdicts into RESULTS
 	rm -rf $(RESULTS)/tables/paper $(RESULTS)/figures/paper
 	$(PY) -m erci.analysis.tables --runs $(PAPER_RUNS) --envs $(PAPER_TABLE_ENVS) --out $(RESULTS)/tables/paper --seeds $(SEEDS_paper)
