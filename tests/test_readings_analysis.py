@@ -109,6 +109,15 @@ def test_a_run_in_two_baseline_roots_is_refused_naming_both(tmp_path):
         R.analyse(PAPER, root, reps=200, baselines=[extra])
 
 
+def assert_same_files(out: Path, committed: Path) -> None:
+    """The rebuilt tables directory holds the committed one's files, summary.md among them,
+    byte for byte."""
+    names = sorted(p.name for p in committed.iterdir())
+    assert names == sorted(p.name for p in out.iterdir()) and "summary.md" in names
+    for name in names:
+        assert (out / name).read_bytes() == (committed / name).read_bytes(), name
+
+
 def test_the_committed_readings_tables_rebuild_byte_for_byte(tmp_path):
     # what make readings-tables writes from the committed cells is what is committed
     committed = ROOT / "results" / "reference" / "tables" / "readings"
@@ -117,10 +126,7 @@ def test_the_committed_readings_tables_rebuild_byte_for_byte(tmp_path):
                  if r.is_dir()]  # as the Makefile's READINGS_BASELINES
     assert R.main(["--paper", str(PAPER), "--baselines", *baselines,
                    "--readings", str(ROOT / "results" / "reference" / "readings"), "--out", str(out)]) == 0
-    names = sorted(p.name for p in committed.iterdir())
-    assert names == sorted(p.name for p in out.iterdir()) and "summary.md" in names
-    for name in names:
-        assert (out / name).read_bytes() == (committed / name).read_bytes(), name
+    assert_same_files(out, committed)
 
 
 def test_the_same_cpu_readings_tables_swap_whole_rerun_arms_and_rebuild_byte_for_byte(tmp_path):
@@ -140,7 +146,4 @@ def test_the_same_cpu_readings_tables_swap_whole_rerun_arms_and_rebuild_byte_for
     default = causal[(causal["reading"] == "committed") & (causal["arm"] == "td3-erci")]
     assert default["cpu"].tolist() == ["AMD family 23 model 49 (5)"]
     committed = ROOT / "results" / "reference" / "tables" / "readings_same_cpu"
-    names = sorted(p.name for p in committed.iterdir())
-    assert names == sorted(p.name for p in out.iterdir()) and "summary.md" in names
-    for name in names:
-        assert (out / name).read_bytes() == (committed / name).read_bytes(), name
+    assert_same_files(out, committed)

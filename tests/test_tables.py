@@ -585,7 +585,7 @@ def test_tables_2_3_and_the_improvements_figure_say_highway_ran_as_highway_fast_
     from erci.analysis.plots import ids_as_run
 
     out = tmp_path / "tables"
-    runs = Path(__file__).resolve().parents[1] / "results" / "reference" / "raw" / "paper" / "highway"
+    runs = ROOT / "results" / "reference" / "raw" / "paper" / "highway"
     assert main(["--runs", str(runs), "--out", str(out)]) == 0
     for name in ("table1.md", "table2.md", "table3.md", "table2.tex"):
         assert "Highway highway-fast-v0 (40 runs)" in (out / name).read_text(), name

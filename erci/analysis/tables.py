@@ -514,14 +514,13 @@ TITLE_T3 = "Relative change of X-PERCI over X-PER (Table 3)"
 
 def build_from_table1(t1: pd.DataFrame, out: Path, per_run: pd.DataFrame | None = None,
                       rng: np.random.Generator | None = None, label: str = "ours",
-                      noise_floor: NoiseFloor | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """Tables 2 and 3 from a long-form Table 1 (with seed spreads when the runs are given)."""
+                      noise_floor: NoiseFloor | None = None, env_note: str = "") -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Tables 2 and 3 from a long-form Table 1 (with seed spreads when the runs are given);
+    ``env_note`` (:func:`env_ids_note` of the runs) ends their notes, as under Table 1."""
     rng = rng or np.random.default_rng(0)
     t2, t3 = relative_changes(t1, PAIRS_T2), relative_changes(t1, PAIRS_T3)
     s2 = seed_spread(per_run, PAIRS_T2, rng) if per_run is not None else None
     s3 = seed_spread(per_run, PAIRS_T3, rng) if per_run is not None else None
-    # Highway's runs are highway-fast-v0, not the paper's highway-v0: every table says so
-    env_note = env_ids_note(per_run) if per_run is not None else ""
     write_changes(out, "table2", TITLE_T2, t2, PAPER_T2, s2, label, noise_floor, paper_over_our_envs(t1, PAIRS_T2),
                   env_note)
     write_changes(out, "table3", TITLE_T3, t3, PAPER_T3, s3, label, noise_floor, paper_over_our_envs(t1, PAIRS_T3),
@@ -585,9 +584,10 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     per_run.to_csv(args.out / "runs.csv", index=False)
     t1[["model", "algo", "buffer", "env", "metric", "value"]].to_csv(args.out / "table1_long.csv", index=False)
-    write_table1(args.out, t1, "ours", args.window,
-                 " ".join(n for n in (env_ids_note(per_run), cpus_note(per_run)) if n))
-    build_from_table1(t1, args.out, per_run, rng, noise_floor=_noise_floor(per_run))
+    # Highway's runs are highway-fast-v0, not the paper's highway-v0: every table says so
+    env_note = env_ids_note(per_run)
+    write_table1(args.out, t1, "ours", args.window, " ".join(n for n in (env_note, cpus_note(per_run)) if n))
+    build_from_table1(t1, args.out, per_run, rng, noise_floor=_noise_floor(per_run), env_note=env_note)
     print(f"tables written to {args.out}")
     return 0
 
