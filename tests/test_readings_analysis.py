@@ -56,7 +56,7 @@ def test_cli_writes_the_report_and_refuses_bad_input(tmp_path, capsys):
     out = tmp_path / "out"
     assert R.main(["--paper", str(PAPER), "--readings", str(root), "--out", str(out), "--reps", "200"]) == 0
     text = (out / "readings.md").read_text()
-    assert "| copy | TD3-ERCI [copy] vs TD3-ERCI | all | 5 / 5 | 0.50" in text
+    assert "| copy | TD3-ERCI [copy] vs TD3-ERCI | all | all | 5 / 5 | 0.50" in text
     assert (out / "readings.csv").exists() and (out / "causal.csv").exists()
     # the summary row: the committed verdict against TD3, nothing changed against the committed
     # reading, and the causal module's figures unchanged (the committed TD3-ERCI's)
@@ -65,11 +65,13 @@ def test_cli_writes_the_report_and_refuses_bad_input(tmp_path, capsys):
     assert cells[:3] == ["copy", "TD3-ERCI (reacher)", "5 / 5"]
     assert cells[3].startswith("0.48 [") and cells[4] == "not reproduced at this scale"
     assert cells[5].startswith("0.50 [") and "; +0.0 % [" in cells[5]
-    assert cells[6] == "reacher: ESS 0.64 → 0.64, path to R 92% → 92%, abs(z) 0.39 → 0.39"
+    # the committed reading against the same baseline: the committed verdict again, with its seeds
+    assert cells[6].startswith("5 / 5: 0.48 [")
+    assert cells[7] == "reacher: ESS 0.64 → 0.64, path to R 92% → 92%, abs(z) 0.39 → 0.39"
     # below the minimum seed count no interval is printed, only the point estimate
     assert R.main(["--paper", str(PAPER), "--readings", str(root), "--out", str(out), "--reps", "200",
                    "--min-seeds", "6"]) == 0
-    assert "| all | 5 / 5 | 0.50 (no CI: too few seeds) | +0.0 % (no CI: too few seeds) |" in \
+    assert "| all | all | 5 / 5 | 0.50 (no CI: too few seeds) | +0.0 % (no CI: too few seeds) |" in \
         (out / "readings.md").read_text()
     with pytest.raises(SystemExit, match="--readings .*: no such directory"):
         R.main(["--paper", str(PAPER), "--readings", str(tmp_path / "nope"), "--out", str(out)])
@@ -98,6 +100,46 @@ def test_a_flat_control_reading_is_set_against_the_flat_runs_of_a_baselines_root
     v5, _ = R.analyse(PAPER, root, reps=500, baselines=[CONTROLS])
     five = v5[v5["scope"] == "all"].set_index("claim").loc["TD3-ERCI-flat [flat_copy] vs TD3"]
     assert five["AS"] == pytest.approx(-12.7, abs=0.05)
+
+
+def as_amd(run: Path, shift: float) -> None:
+    """Make ``run`` read as an AMD run whose every return is raised by ``shift``."""
+    cfg = run / "config.yaml"
+    text = cfg.read_text()
+    for old, new in (("vendor: GenuineIntel", "vendor: AuthenticAMD"), ("family: '6'", "family: '23'"),
+                     ("model: '167'", "model: '49'")):
+        assert old in text, (cfg, old)
+        text = text.replace(old, new)
+    cfg.write_text(text)
+    df = pd.read_csv(run / "episodes.csv")
+    df["return"] = df["return"] + shift
+    df.to_csv(run / "episodes.csv", index=False)
+
+
+def test_every_claim_is_also_decided_on_each_cpu_type_where_it_mixes_types(tmp_path):
+    # the committed Reacher TD3 and TD3-ERCI ran on Intel; five more TD3 seeds "ran on AMD",
+    # every return raised: over all runs TD3 gains, on Intel alone the committed verdict stands
+    root = reading(tmp_path, "copy")
+    extra = tmp_path / "extra" / "paper"
+    for s in range(5):
+        dst = extra / "reacher" / "td3-uniform" / f"seed_{s + 5}"
+        shutil.copytree(PAPER / "reacher" / "td3-uniform" / f"seed_{s}", dst)
+        as_amd(dst, shift=5.0)
+    v, _ = R.analyse(PAPER, root, reps=500, baselines=[extra])
+    rows = v[v["scope"] == "all"].set_index(["cpu", "claim"])
+    intel = "Intel family 6 model 167"
+    assert set(rows.index.get_level_values("cpu")) == {"all", intel}
+    committed = rows.loc[("all", "TD3-ERCI vs TD3")]
+    assert (committed["seeds_A"], committed["seeds_B"]) == (5, 10) and committed["poi"] < 0.48
+    # on Intel alone, both the reading and the committed reading meet the committed verdict
+    for claim in ("TD3-ERCI [copy] vs TD3", "TD3-ERCI vs TD3"):
+        one = rows.loc[(intel, claim)]
+        assert (one["seeds_A"], one["seeds_B"]) == (5, 5) and one["poi"] == pytest.approx(0.48)
+    # the copy against the committed reading ran on one type only: no row repeats its 'all' row,
+    # and AMD holds no TD3-ERCI run, so it decides nothing
+    assert (intel, "TD3-ERCI [copy] vs TD3-ERCI") not in rows.index
+    summary = R.summary(v, pd.DataFrame(columns=["reading", "env", "arm"]))
+    assert f"| copy | TD3-ERCI (reacher) | {intel} | 5 / 5: 0.48 [" in summary
 
 
 def test_a_run_in_two_baseline_roots_is_refused_naming_both(tmp_path):

@@ -16,6 +16,10 @@ arms have runs:
 - the reading against the committed reading of the same model: does the reading itself
   change anything?
 
+and, beside them, the committed reading against the same baseline on the same baseline
+runs (e.g. at the extra seeds a reading brings), so the three sides of one question are
+decided on one seed set.
+
     python -m erci.analysis.readings --paper results/reference/raw/paper \
         --baselines results/reference/controls/raw/paper results/reference/extra_seeds/raw/paper \
         --readings results/reference/readings --out results/tables/readings
@@ -26,6 +30,11 @@ normalised with the paper runs' environments (their random warm-up floor and bes
 Beside them, what the reading did to the causal module: the median over runs of each
 run's smallest causal ESS / pool, the share of analyses that found a TSCF with a path to
 R, the share that fell back, and the mean |z| of the weights' strengths.
+
+Runs of two CPU types are draws of one process, never bit-for-bit pairs
+(docs/reproducibility.md). So every claim is also decided on each CPU type alone, wherever
+that type holds at least the minimum seed count of both arms in every environment of the
+claim (the ``cpu`` column; ``all`` is every run).
 """
 
 from __future__ import annotations
@@ -52,10 +61,15 @@ from erci.run.layout import CAUSAL_RECORDS, EPISODES, find_runs, parse_run_dir, 
 BASELINE = {"erci": "uniform", "perci": "per", "erci_flat": "uniform"}
 
 
+ALL_CPUS = "all"
+
+
 def reading_claims(name: str, arms: list[str]) -> list[Claim]:
     """For each reading arm ``<algo>-<erci|perci|erci_flat>``: the reading vs the paper's
-    baseline and vs the committed reading of the same model."""
-    out = []
+    baseline and vs the committed reading of the same model; then, for each arm, the
+    committed reading vs that baseline (last, so that the first two claims' bootstrap draws
+    do not depend on it)."""
+    out, committed = [], []
     for arm in sorted(arms):
         algo, buffer = arm.split("-", 1)
         if buffer not in BASELINE:
@@ -65,7 +79,49 @@ def reading_claims(name: str, arms: list[str]) -> list[Claim]:
         base = f"{algo}-{BASELINE[buffer]}"
         out += [Claim(f"{label} vs {model_name(algo, BASELINE[buffer])}", f"{arm}@{name}", base),
                 Claim(f"{label} vs {model_name(algo, buffer)}", f"{arm}@{name}", arm)]
-    return out
+        committed.append(Claim(f"{model_name(algo, buffer)} vs {model_name(algo, BASELINE[buffer])}", arm, base))
+    return out + committed
+
+
+def with_cpu(runs: pd.DataFrame) -> pd.DataFrame:
+    """``runs`` with the CPU type each run recorded ("not recorded" where none)."""
+    return runs.assign(cpu=[recorded_cpu(recorded(Path(d))) or "not recorded" for d in runs["run_dir"]])
+
+
+def decide(runs: pd.DataFrame, norms: pd.DataFrame, claims: list[Claim], reps: int,
+           min_seeds: int) -> pd.DataFrame:
+    """The verdict rows of ``claims`` over every run (cpu ``all``), then over each CPU
+    type's runs alone, keeping a claim's rows of one type only where that type holds at
+    least ``min_seeds`` of both arms in every environment of the claim. The normalisation
+    stays the paper runs' (``norms``) throughout."""
+    out: list[pd.DataFrame] = []
+    n_envs: dict[str, int] = {}
+    for cpu in [ALL_CPUS, *sorted(set(runs["cpu"]))]:
+        sub = runs if cpu == ALL_CPUS else runs[runs["cpu"] == cpu]
+        v = evaluate(sub, norms, claims, reps=reps, min_seeds=min_seeds)
+        if v.empty:
+            continue
+        impr = improvements(sub, claims, reps)[["claim", "AS", "AS_lo", "AS_hi"]]
+        v = v.merge(impr, on="claim", how="left").assign(cpu=cpu)
+        alls = v[v["scope"] == "all"]
+        if cpu == ALL_CPUS:
+            n_envs = dict(zip(alls["claim"], alls["n_envs"].astype(int), strict=True))
+        else:
+            keep = alls[alls["min_seeds_met"].astype(bool)
+                        & (alls["n_envs"].astype(int) == alls["claim"].map(n_envs))]["claim"]
+            # a type that ran every one of the claim's runs repeats the 'all' rows: left out
+            v = v[v["claim"].isin({c for c in keep if _mixed(runs, claims, c)})]
+        out.append(v)
+    return pd.concat(out, ignore_index=True) if out else pd.DataFrame()
+
+
+def _mixed(runs: pd.DataFrame, claims: list[Claim], name: str) -> bool:
+    """Whether the runs of claim ``name``'s two arms (in the environments holding both) ran
+    on more than one CPU type."""
+    claim = next(c for c in claims if c.name == name)
+    arms = runs[runs["arm"].isin({claim.a, claim.b})]
+    envs = [e for e, g in arms.groupby("env") if {claim.a, claim.b} <= set(g["arm"])]
+    return arms[arms["env"].isin(envs)]["cpu"].nunique() > 1
 
 
 def causal_diagnostics(root: Path) -> pd.DataFrame:
@@ -143,11 +199,9 @@ def analyse(paper: Path, readings: Path, reps: int = DEFAULT_REPS,
         if missing:
             raise ValueError(f"{root}: environments {sorted(missing)} have no paper runs under {paper}")
         claims = reading_claims(name, sorted(set(runs["arm"])))
-        both = pd.concat([base_runs[base_runs["env"].isin(envs)], runs.assign(arm=runs["arm"] + "@" + name)],
-                         ignore_index=True)
-        v = evaluate(both, norms[norms["env"].isin(envs)], claims, reps=reps, min_seeds=min_seeds)
-        impr = improvements(both, claims, reps)[["claim", "AS", "AS_lo", "AS_hi"]]
-        verdicts.append(v.merge(impr, on="claim", how="left").assign(reading=name))
+        both = with_cpu(pd.concat([base_runs[base_runs["env"].isin(envs)],
+                                   runs.assign(arm=runs["arm"] + "@" + name)], ignore_index=True))
+        verdicts.append(decide(both, norms[norms["env"].isin(envs)], claims, reps, min_seeds).assign(reading=name))
         diag = causal_diagnostics(root)
         diagnostics.append(diag.assign(reading=name))
         for env in sorted(envs - set(committed)):  # each committed environment read once
@@ -174,14 +228,25 @@ def _ci(est: float, lo: float, hi: float, pct: bool = False) -> str:
     return f"{f.format(est)} [{g.format(lo)}, {g.format(hi)}]"
 
 
+def _verdict_cell(r: pd.Series) -> str:
+    """P(A > B) and the AS change of one 'all' row; points only below the minimum seed
+    count, where a bootstrap interval is not an honest one."""
+    if bool(r["min_seeds_met"]):
+        return f"{_ci(r['poi'], r['poi_lo'], r['poi_hi'])}; {_ci(r['AS'], r['AS_lo'], r['AS_hi'], pct=True)}"
+    n = int(r["seeds_A"])
+    return f"{r['poi']:.2f}; {r['AS']:+.1f} % (no CI: {n} seed{'s' if n != 1 else ''})"
+
+
 def report(verdicts: pd.DataFrame, diagnostics: pd.DataFrame) -> str:
     """The readings' verdicts and causal diagnostics as Markdown."""
     lines = ["# The verdict per reading", "",
              "P(A > B) and the AS change with 95 % stratified-bootstrap CIs over seeds; the rule of "
              "erci.analysis.verdict (reproduced when the CI of P(A > B) lies above 0.5, contradicted when "
-             "below, not reproduced at this scale otherwise or with fewer seeds than the minimum).", "",
-             "| reading | claim | scope | seeds A / B | P(A > B) | AS change | outcome |",
-             "|---|---|---|---|---|---|---|"]
+             "below, not reproduced at this scale otherwise or with fewer seeds than the minimum). CPU: "
+             "'all' is every run; a CPU type's rows use that type's runs alone, where it holds the minimum "
+             "seed count of both arms in every environment of the claim.", "",
+             "| reading | claim | scope | CPU | seeds A / B | P(A > B) | AS change | outcome |",
+             "|---|---|---|---|---|---|---|---|"]
     for _, r in verdicts.iterrows():
         # below the minimum seed count a bootstrap interval is not an honest one: point only
         enough = bool(r["min_seeds_met"])
@@ -190,8 +255,8 @@ def report(verdicts: pd.DataFrame, diagnostics: pd.DataFrame) -> str:
         if r["scope"] == "all":
             change = (_ci(r["AS"], r["AS_lo"], r["AS_hi"], pct=True) if enough
                       else f"{r['AS']:+.1f} % (no CI: too few seeds)")
-        lines.append(f"| {r['reading']} | {r['claim']} | {r['scope']} | {r['seeds_A']} / {r['seeds_B']} | "
-                     f"{poi} | {change} | {r['outcome']} |")
+        lines.append(f"| {r['reading']} | {r['claim']} | {r['scope']} | {r['cpu']} | {r['seeds_A']} / "
+                     f"{r['seeds_B']} | {poi} | {change} | {r['outcome']} |")
     lines += ["", "AS change: over the environments of the claim (its 'all' row).", "",
               "## What the reading did to the causal module", "",
               "| reading | env | model | runs | median of per-run min ESS / pool | analyses with a path to R | "
@@ -206,31 +271,39 @@ def report(verdicts: pd.DataFrame, diagnostics: pd.DataFrame) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _sides(g: pd.DataFrame, arm: str, base: str) -> tuple[pd.Series | None, pd.Series | None, pd.Series | None]:
+    """Of one reading's 'all' rows on one CPU scope: the reading vs the baseline, the reading
+    vs the committed reading, the committed reading vs the baseline (None where absent)."""
+    def one(a: str, b: str) -> pd.Series | None:
+        hit = g[(g["A"] == a) & (g["B"] == b)]
+        return hit.iloc[0] if len(hit) else None
+    reading = g["A"][g["A"].str.startswith(arm + "@")]
+    a = reading.iloc[0] if len(reading) else ""
+    return one(a, base), one(a, arm), one(arm, base)
+
+
 def summary(verdicts: pd.DataFrame, diagnostics: pd.DataFrame) -> str:
-    """One row per reading and model: its verdict against the paper's baseline and against
-    the committed reading (over all its environments), and per environment how the causal
-    module moved from the committed runs' (median smallest causal ESS / pool, share of
-    analyses with a path to R, mean |z|). The README's table of readings is this one."""
+    """One row per reading and model: its verdict against the paper's baseline, against
+    the committed reading, and the committed reading's against the same baseline on the same
+    runs (over all its environments), and per environment how the causal module moved from
+    the committed runs' (median smallest causal ESS / pool, share of analyses with a path to
+    R, mean |z|). Then the same verdicts on one CPU type alone, where one holds enough seeds.
+    The README's table of readings is taken from this one."""
     lines = ["| reading | model | seeds | vs the baseline: P(A > B); AS change | outcome | "
-             "vs the committed reading: P(A > B); AS change | causal module, committed → reading |",
-             "|---|---|---|---|---|---|---|"]
-    for (reading, a), g in verdicts.groupby(["reading", "A"], sort=True):
+             "vs the committed reading: P(A > B); AS change | the committed reading vs the baseline | "
+             "causal module, committed → reading |",
+             "|---|---|---|---|---|---|---|---|"]
+    one_cpu = []
+    alls = verdicts[verdicts["scope"] == "all"]
+    for (reading, a), _ in verdicts[verdicts["A"].str.contains("@")].groupby(["reading", "A"], sort=True):
         arm = a.split("@", 1)[0]
-        alls = g[g["scope"] == "all"]
-        if not (alls["B"] != arm).any():  # no environment holds both the reading and its baseline
+        base = f"{arm.split('-', 1)[0]}-{BASELINE[arm.split('-', 1)[1]]}"
+        mine = alls[alls["reading"] == reading]
+        vs_base, vs_same, committed = _sides(mine[mine["cpu"] == ALL_CPUS], arm, base)
+        if vs_base is None:  # no environment holds both the reading and its baseline
             continue
-        base, same = alls[alls["B"] != arm].iloc[0], alls[alls["B"] == arm]
-        cells = []
-        for r in [base] + ([same.iloc[0]] if len(same) else []):
-            if bool(r["min_seeds_met"]):
-                cells.append(f"{_ci(r['poi'], r['poi_lo'], r['poi_hi'])}; "
-                             f"{_ci(r['AS'], r['AS_lo'], r['AS_hi'], pct=True)}")
-            else:
-                n = int(r["seeds_A"])
-                cells.append(f"{r['poi']:.2f}; {r['AS']:+.1f} % (no CI: {n} seed{'s' if n != 1 else ''})")
-        if len(cells) == 1:
-            cells.append("—")
         d = diagnostics[diagnostics["arm"] == arm]
+        g = verdicts[(verdicts["reading"] == reading) & (verdicts["A"] == a) & (verdicts["cpu"] == ALL_CPUS)]
         envs = sorted(set(g["scope"]) - {"all"})
         moved = []
         for env in envs:
@@ -243,12 +316,29 @@ def summary(verdicts: pd.DataFrame, diagnostics: pd.DataFrame) -> str:
                      for label, col, fmt in (("ESS", "median_min_ess", "{:.2f}"), ("path to R", "path_to_R", "{:.0%}"),
                                              ("abs(z)", "mean_abs_z", "{:.2f}"))]
             moved.append(f"{env}: {', '.join(parts)}")
-        lines.append(f"| {reading} | {model_name(*arm.split('-', 1))} ({', '.join(envs)}) | "
-                     f"{base['seeds_A']} / {base['seeds_B']} | {cells[0]} | {base['outcome']} | {cells[1]} | "
-                     f"{'; '.join(moved)} |")
-    lines += ["", "Seeds: the reading's / the baseline's. ESS: the median over runs of each run's smallest "
-              "causal ESS / pool; path to R: the share of analyses that found a TSCF with a path to the "
+        model = f"{model_name(*arm.split('-', 1))} ({', '.join(envs)})"
+        cell = [_verdict_cell(r) if r is not None else "—" for r in (vs_base, vs_same)]
+        cell.append(f"{committed['seeds_A']} / {committed['seeds_B']}: {_verdict_cell(committed)}"
+                    if committed is not None else "—")
+        lines.append(f"| {reading} | {model} | {vs_base['seeds_A']} / {vs_base['seeds_B']} | {cell[0]} | "
+                     f"{vs_base['outcome']} | {cell[1]} | {cell[2]} | {'; '.join(moved)} |")
+        for cpu in sorted(set(mine["cpu"]) - {ALL_CPUS}):
+            sides = _sides(mine[mine["cpu"] == cpu], arm, base)
+            if any(r is not None for r in sides):
+                one_cpu.append(f"| {reading} | {model} | {cpu} | "
+                               + " | ".join(f"{r['seeds_A']} / {r['seeds_B']}: {_verdict_cell(r)}"
+                                            if r is not None else "—" for r in sides) + " |")
+    lines += ["", "Seeds: the reading's / the baseline's (the committed reading's column names its own). "
+              "ESS: the median over runs of each run's smallest causal "
+              "ESS / pool; path to R: the share of analyses that found a TSCF with a path to the "
               "return; abs(z): the mean |z| of the weights' strengths. Full rows, per environment: readings.md."]
+    if one_cpu:
+        lines += ["", "On one CPU type alone (runs of two CPU types are draws of one process, never bit-for-bit "
+                  "pairs; a side is shown where that type holds at least the minimum seed count of both arms "
+                  "in every environment):", "",
+                  "| reading | model | CPU | vs the baseline | vs the committed reading | "
+                  "the committed reading vs the baseline |",
+                  "|---|---|---|---|---|---|", *one_cpu]
     return "\n".join(lines) + "\n"
 
 
