@@ -209,10 +209,21 @@ readings-part3: $(STAMP) ## the readings study part 3 (20 cells, TD3 Highway, pa
 ## committed paper runs joined by the controls and any extra seeds, into $(RESULTS)/tables/readings;
 ## readings-reference makes them the committed ones (results/reference/tables/readings).
 READINGS_BASELINES := $(wildcard $(REFERENCE)/controls/raw/paper $(REFERENCE)/extra_seeds/raw/paper)
+## With part 3's cells it also writes the control window (python -m erci.analysis.pre_refresh)
+## of Highway TD3's flat control against TD3 over seeds 0-9, with ERCI's stratified draws
+## (window_flat_stratified.txt) and with i.i.d. draws (window_flat_iid.txt).
+PART3_TD3 := $(PAPER_RUNS)/highway/td3-uniform $(wildcard $(REFERENCE)/extra_seeds/raw/paper/highway/td3-uniform)
+PART3_FLAT := $(REFERENCE)/controls/raw/paper/highway/td3-erci_flat \
+	$(wildcard $(REFERENCE)/extra_seeds/raw/paper/highway/td3-erci_flat)
+PART3_IID := $(wildcard $(REFERENCE)/readings/flat_stratified_false/raw/paper/highway)
 readings-tables: $(STAMP) ## the verdict per reading of the committed readings cells
 	rm -rf $(RESULTS)/tables/readings
 	$(PY) -m erci.analysis.readings --paper $(PAPER_RUNS) --readings $(REFERENCE)/readings \
 		$(if $(READINGS_BASELINES),--baselines $(READINGS_BASELINES)) --out $(RESULTS)/tables/readings
+	$(if $(PART3_IID),$(PY) -m erci.analysis.pre_refresh --per-seed $(PART3_TD3) $(PART3_FLAT) \
+		> $(RESULTS)/tables/readings/window_flat_stratified.txt)
+	$(if $(PART3_IID),$(PY) -m erci.analysis.pre_refresh --per-seed $(PART3_TD3) $(PART3_IID) \
+		> $(RESULTS)/tables/readings/window_flat_iid.txt)
 
 readings-reference: readings-tables readings-same-cpu ## make those (and readings-same-cpu's) the committed ones
 	rm -rf $(REFERENCE)/tables/readings $(REFERENCE)/tables/readings_same_cpu && mkdir -p $(REFERENCE)/tables

@@ -9,6 +9,7 @@ import pytest
 import yaml
 
 from erci.analysis import pre_refresh as prc
+from tests.conftest import ROOT
 
 STEPS = [2, 4, 6, 8, 10, 12]  # every episode 2 env steps long
 
@@ -40,9 +41,10 @@ def test_windows_start_at_the_first_non_zero_strengths(tmp_path):
     _run(tmp_path, "td3-uniform", 2, [1, 1, 1, 1], finished=False)  # its uniform run still running: left out
     _run(tmp_path, "td3-erci", 2, [2, 2, 2, 2, 2, 2], RECORDS)
     _run(tmp_path, "td3-perci", 0, [2, 2, 2, 2, 2, 2], RECORDS)  # no uniform window: left out
-    flat = [{**r, "weight_strength": dict.fromkeys(r["weight_strength"], 0.0)} if "weight_strength" in r else r
-            for r in RECORDS]
-    _run(tmp_path / "controls", "td3-erci_flat", 0, [3, 3, 3, 3, 3, 3], flat)  # its seed's ERCI window
+    # the flat control's records: the analyses' TSCF strengths kept, its weights' all 0
+    flat = [{**r, "tscf_strength": r["weight_strength"], "weight_strength": dict.fromkeys(r["weight_strength"], 0.0)}
+            if "weight_strength" in r else r for r in RECORDS]
+    _run(tmp_path / "controls", "td3-erci_flat", 0, [3, 3, 3, 3, 3, 3], flat)  # where ERCI would weight: its window
     # another profile's runs of the same env, model and seed stay apart from these
     _run(tmp_path, "td3-uniform", 0, [9, 9, 9, 9, 9, 9], profile="quick")
     _run(tmp_path, "td3-erci", 0, [3, 3, 3, 3, 3, 3], RECORDS, profile="quick")
@@ -66,6 +68,45 @@ def test_windows_start_at_the_first_non_zero_strengths(tmp_path):
     g = pd.DataFrame({"pre": [1.0], "pre_base": [2.0], "start": [4], "post": [1.0], "post_base": [4.0],
                       "n_post": [2]})
     assert prc.share_before(g) == pytest.approx(40.0)
+
+
+def test_a_flat_control_takes_its_window_from_its_own_analyses(tmp_path):
+    # no ERCI run of its seed, and its first analysis found no TSCF strength: its window ends
+    # at its second (episode 4), where an ERCI run with these analyses would first weight
+    flat = [{"refresh": 0, "episode_ids": [0, 1], "tscf_strength": {"0": 0.0}, "weight_strength": {"0": 0.0}},
+            {"refresh": 1, "episode_ids": [1, 2], "tscf_strength": {"0": 0.0}, "weight_strength": {"0": 0.0}},
+            {"refresh": 2, "episode_ids": [3, 4], "tscf_strength": {"0": 1.3}, "weight_strength": {"0": 0.0}}]
+    _run(tmp_path, "td3-uniform", 7, [1, 1, 1, 1, 4, 4])
+    _run(tmp_path, "td3-erci_flat", 7, [0, 2, 2, 2, 2, 5], flat)
+    df = prc.windows(tmp_path)
+    assert df[["model", "seed", "start", "pre", "pre_base", "post", "post_base"]].values.tolist() == \
+        [["TD3-ERCI-flat", 7, 4, 1.5, 1.0, 3.5, 4.0]]
+    # 1 seed above before the window's end and 1 below after: a sign test cannot tell either
+    s = prc.summary(df).iloc[0]
+    assert (s["before: seeds above"], s["before: sign p"], s["after: sign p"]) == ("1/1", 1.0, 1.0)
+
+
+def test_the_sign_test_counts_seeds_above_and_below_leaving_ties_out():
+    above, below = pd.Series([2.0, 2.0, 2.0, 2.0, 2.0, 1.0]), pd.Series([1.0, 1.0, 1.0, 1.0, 1.0, 1.0])
+    assert prc.sign_test(above, below) == pytest.approx(2 / 32)  # 5 of 5 (a tie left out): 2 * 0.5^5
+    assert prc.sign_test(below, above) == pytest.approx(2 / 32)
+    assert prc.sign_test(below, below) == 1.0
+    ten = pd.Series([0.0] * 9 + [2.0])  # 1 of 10 above: 2 * 11 / 1024
+    assert prc.sign_test(ten, pd.Series([1.0] * 10)) == pytest.approx(22 / 1024)
+
+
+def test_the_committed_flat_controls_window_is_their_erci_runs_bit_for_bit(tmp_path):
+    # the flat control equals the ERCI run of its seed until ERCI's first weights: the window
+    # read from its own analyses is the one read from ERCI's weights, for every committed seed
+    ref = ROOT / "results" / "reference"
+    df = prc.windows(ref / "raw" / "paper" / "highway", ref / "controls" / "raw" / "paper" / "highway")
+    starts = df.pivot_table(index=["algo", "seed"], columns="model", values="start")
+    for algo in ("DDPG", "TD3"):
+        pair = starts[[f"{algo}-ERCI", f"{algo}-ERCI-flat"]].dropna()
+        assert len(pair) == 5 and (pair[f"{algo}-ERCI"] == pair[f"{algo}-ERCI-flat"]).all()
+    pre = df.set_index(["model", "seed"])["pre"]
+    for seed in range(5):  # bit for bit through the window: the same mean return before it
+        assert pre[("TD3-ERCI", seed)] == pre[("TD3-ERCI-flat", seed)]
 
 
 def test_weights_from_an_episodes_last_step_start_with_the_next_episode(tmp_path):

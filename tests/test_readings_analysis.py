@@ -160,26 +160,29 @@ def assert_same_files(out: Path, committed: Path) -> None:
         assert (out / name).read_bytes() == (committed / name).read_bytes(), name
 
 
+def make_target(target: str, tmp: Path) -> subprocess.CompletedProcess:
+    """Run a Makefile target with this interpreter into ``tmp / 'mine'``."""
+    stamp = tmp / "installed"
+    stamp.touch()  # newer than pyproject.toml: make uses this interpreter, builds no .venv
+    proc = subprocess.run(["make", "--no-print-directory", target, f"PY={sys.executable}", f"STAMP={stamp}",
+                           f"RESULTS={tmp / 'mine'}"], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    return proc
+
+
 def test_the_committed_readings_tables_rebuild_byte_for_byte(tmp_path):
-    # what make readings-tables writes from the committed cells is what is committed
-    committed = ROOT / "results" / "reference" / "tables" / "readings"
-    out = tmp_path / "readings"
-    baselines = [str(r) for r in (CONTROLS, ROOT / "results" / "reference" / "extra_seeds" / "raw" / "paper")
-                 if r.is_dir()]  # as the Makefile's READINGS_BASELINES
-    assert R.main(["--paper", str(PAPER), "--baselines", *baselines,
-                   "--readings", str(ROOT / "results" / "reference" / "readings"), "--out", str(out)]) == 0
-    assert_same_files(out, committed)
+    # what make readings-tables writes from the committed cells (with part 3's control
+    # windows, python -m erci.analysis.pre_refresh) is what is committed
+    make_target("readings-tables", tmp_path)
+    out = tmp_path / "mine" / "tables" / "readings"
+    assert {"window_flat_stratified.txt", "window_flat_iid.txt"} <= {p.name for p in out.iterdir()}
+    assert_same_files(out, ROOT / "results" / "reference" / "tables" / "readings")
 
 
 def test_the_same_cpu_readings_tables_swap_whole_rerun_arms_and_rebuild_byte_for_byte(tmp_path):
     # make readings-same-cpu: the cross-CPU reruns replace a baseline arm only where they rerun
     # every seed of it (Reacher TD3-ERCI, all AMD), and what it writes is what is committed
-    stamp = tmp_path / "installed"
-    stamp.touch()  # newer than pyproject.toml: make uses this interpreter, builds no .venv
-    proc = subprocess.run(["make", "--no-print-directory", "readings-same-cpu", f"PY={sys.executable}",
-                           f"STAMP={stamp}", f"RESULTS={tmp_path / 'mine'}"],
-                          cwd=ROOT, capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr
+    proc = make_target("readings-same-cpu", tmp_path)
     swapped = [ln.split()[1] for ln in proc.stdout.splitlines() if ln.startswith("readings-same-cpu: ")]
     assert swapped == ["reacher/td3-erci"]
     out = tmp_path / "mine" / "tables" / "readings_same_cpu"

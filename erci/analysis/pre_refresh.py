@@ -9,8 +9,12 @@ the share mu of each batch that ERCI draws from its weights, which the sum tree 
 stratified (one draw per slice), so that part of the batch is spread evenly over the
 buffer (over transition age, before the buffer wraps). So the gap over these episodes is
 chance plus that stratification, never the causal weights. The placebo's window is
-ERCI's, bit for bit, and so is the flat control's (buffer=erci_flat: every strength 0, so
-its weights never become non-uniform; its window is the ERCI run's of the same seed).
+ERCI's, bit for bit. The flat control (buffer=erci_flat) sets every strength to 0, so its
+weights never become non-uniform; its window ends where an ERCI run would take its first
+weights: at its first analysis that found a TSCF strength (its records keep them). With
+ERCI's draws that is the ERCI run's window of the same seed, bit for bit; it is read from
+the flat run's own records, so a flat control without an ERCI run of its seed, or with
+other draws (buffer.stratified=false, whose episodes part from ERCI's), has its own.
 
 This module sets each ERCI / placebo / flat run beside the same seed's uniform run over
 the episodes before the weights and over the episodes from then on. PERCI has no such
@@ -28,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from scipy.stats import binomtest
 
 from erci.analysis.runs import (
     find_runs,
@@ -47,8 +52,11 @@ class PreRefreshError(ValueError):
 
 
 def first_weighted_episode(records_path: Path, env_steps: pd.Series, temp_capacity: int,
-                           temp_start: int = 0) -> int | None:
+                           temp_start: int = 0, field: str = "weight_strength") -> int | None:
     """The first episode that trains with non-uniform causal weights; None if the run has none.
+    ``field`` is the record's strengths that decide it: the weights' (``weight_strength``),
+    or for the flat control, whose weights stay uniform, the analysis' TSCF strengths
+    (``tscf_strength``: where ERCI would first weight).
 
     Analysis k runs when the temporary buffer fills for the (k+1)-th time, at env step
     temp_start + (k+1) * temp_capacity (temp_start: the warm-up's steps when the run kept
@@ -59,7 +67,7 @@ def first_weighted_episode(records_path: Path, env_steps: pd.Series, temp_capaci
     if not records_path.exists():
         return None
     for n, record in numbered_causal_records(records_path):
-        z = record.get("weight_strength")
+        z = record.get(field)
         values = z.values() if isinstance(z, dict) else (z or [])
         if not any(abs(float(v)) > 0 for v in values):
             continue
@@ -73,16 +81,16 @@ def first_weighted_episode(records_path: Path, env_steps: pd.Series, temp_capaci
     return None
 
 
-def _start(run: Path, episodes: pd.DataFrame) -> int | None:
-    """The run's first weighted episode, from its recorded temp_capacity and its episodes
-    (indexed by episode)."""
+def _start(run: Path, episodes: pd.DataFrame, field: str = "weight_strength") -> int | None:
+    """The run's first weighted episode (by ``field``, as first_weighted_episode), from its
+    recorded temp_capacity and its episodes (indexed by episode)."""
     temp_capacity = recorded_config(run).get("buffer", {}).get("temp_capacity")
     if not isinstance(temp_capacity, int):
         raise PreRefreshError(f"{run / CONFIG}: no buffer.temp_capacity recorded")
     config = recorded_config(run)
     warmup_kept_out = config.get("buffer", {}).get("analyse_warmup") is False
     temp_start = int(config.get("env", {}).get("learning_starts") or 0) if warmup_kept_out else 0
-    return first_weighted_episode(run / CAUSAL_RECORDS, episodes["env_steps"], temp_capacity, temp_start)
+    return first_weighted_episode(run / CAUSAL_RECORDS, episodes["env_steps"], temp_capacity, temp_start, field)
 
 
 def windows(*roots: Path) -> pd.DataFrame:
@@ -103,12 +111,8 @@ def windows(*roots: Path) -> pd.DataFrame:
         if buffer not in VARIANTS or base is None or not all(is_finished(r) for r in (run, base)):
             continue
         episodes = load_episodes(run).set_index("episode")
-        # the flat control is the ERCI run of its seed until that run's weights: its window
-        if buffer == "erci_flat":
-            erci = runs.get((profile, env, algo, "erci", seed))
-            start = None if erci is None else _start(erci, load_episodes(erci).set_index("episode"))
-        else:
-            start = _start(run, episodes)
+        # the flat control never weights: its window ends where ERCI would first weight
+        start = _start(run, episodes, "tscf_strength" if buffer == "erci_flat" else "weight_strength")
         if start is None:
             continue
         ours = episodes["return"]
@@ -133,6 +137,14 @@ def share_before(g: pd.DataFrame) -> float:
     return 100.0 * before / (before + after) if before * after > 0 else float("nan")
 
 
+def sign_test(a: pd.Series, b: pd.Series) -> float:
+    """The two-sided sign test's p-value of seeds above against seeds below (ties left out;
+    1.0 when every seed ties): how often chance alone splits the seeds at least this
+    unevenly."""
+    above, below = int((a > b).sum()), int((a < b).sum())
+    return float(binomtest(above, above + below, 0.5).pvalue) if above + below else 1.0
+
+
 def summary(df: pd.DataFrame) -> pd.DataFrame:
     """Per profile, environment and model: the relative change of the mean return over
     seeds, in percent of the uniform runs' mean over the same episodes, before and after."""
@@ -145,8 +157,10 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
                     "first weighted episode": f"{g.start.min()}-{g.start.max()}",
                     "before: change %": round(change(g.pre, g.pre_base), 1),
                     "before: seeds above": f"{int((g.pre > g.pre_base).sum())}/{len(g)}",
+                    "before: sign p": round(sign_test(g.pre, g.pre_base), 3),
                     "after: change %": round(change(g.post, g.post_base), 1),
                     "after: seeds above": f"{int((g.post > g.post_base).sum())}/{len(g)}",
+                    "after: sign p": round(sign_test(g.post, g.post_base), 3),
                     "gap before, % of the run's": round(share_before(g), 0)})
     return pd.DataFrame(out)
 
@@ -191,10 +205,12 @@ def main() -> None:
     print(summary(df).to_string(index=False))
     print("\nwhole runs (AS):")
     print(whole_runs(df).to_string(index=False))
-    print("\nbefore: the episodes before the run's first non-uniform causal weights (each batch element "
+    print("\nbefore: the episodes before the run's first non-uniform causal weights (the flat control's: where "
+          "ERCI would take them, its first analysis with a TSCF strength; each batch element "
           "is any transition with probability 1/N, as in uniform replay; the gap is chance plus ERCI's "
           "stratified draws); after: from that episode on. Change: of the mean return over seeds, against "
-          "the same seed's uniform run over the same episodes. Gap before: the share of the whole-run "
+          "the same seed's uniform run over the same episodes. Sign p: the two-sided sign test of seeds above "
+          "against below. Gap before: the share of the whole-run "
           "difference in summed return (all episodes and seeds) that accrues before the weights "
           "(NaN where the two parts differ in sign).")
 
