@@ -84,10 +84,10 @@ def first_weighted_episode(records_path: Path, env_steps: pd.Series, temp_capaci
 def _start(run: Path, episodes: pd.DataFrame, field: str = "weight_strength") -> int | None:
     """The run's first weighted episode (by ``field``, as first_weighted_episode), from its
     recorded temp_capacity and its episodes (indexed by episode)."""
-    temp_capacity = recorded_config(run).get("buffer", {}).get("temp_capacity")
+    config = recorded_config(run)
+    temp_capacity = config.get("buffer", {}).get("temp_capacity")
     if not isinstance(temp_capacity, int):
         raise PreRefreshError(f"{run / CONFIG}: no buffer.temp_capacity recorded")
-    config = recorded_config(run)
     warmup_kept_out = config.get("buffer", {}).get("analyse_warmup") is False
     temp_start = int(config.get("env", {}).get("learning_starts") or 0) if warmup_kept_out else 0
     return first_weighted_episode(run / CAUSAL_RECORDS, episodes["env_steps"], temp_capacity, temp_start, field)

@@ -64,6 +64,17 @@ BASELINE = {"erci": "uniform", "perci": "per", "erci_flat": "uniform"}
 ALL_CPUS = "all"
 
 
+def baseline_of(arm: str) -> str:
+    """The paper's baseline arm a reading arm ``<algo>-<erci|perci|erci_flat>`` is set against."""
+    algo, buffer = arm.split("-", 1)
+    return f"{algo}-{BASELINE[buffer]}"
+
+
+def cpu_of(run_dir: Path) -> str:
+    """The CPU type a run recorded ("not recorded" where none)."""
+    return recorded_cpu(recorded(Path(run_dir))) or "not recorded"
+
+
 def reading_claims(name: str, arms: list[str]) -> list[Claim]:
     """For each reading arm ``<algo>-<erci|perci|erci_flat>``: the reading vs the paper's
     baseline and vs the committed reading of the same model; then, for each arm, the
@@ -76,7 +87,7 @@ def reading_claims(name: str, arms: list[str]) -> list[Claim]:
             raise ValueError(f"{name}: {arm}: a reading's runs must be ERCI, PERCI or flat-control runs "
                              f"(<algo>-erci, <algo>-perci or <algo>-erci_flat), got {arm}")
         label = f"{model_name(algo, buffer)} [{name}]"
-        base = f"{algo}-{BASELINE[buffer]}"
+        base = baseline_of(arm)
         out += [Claim(f"{label} vs {model_name(algo, BASELINE[buffer])}", f"{arm}@{name}", base),
                 Claim(f"{label} vs {model_name(algo, buffer)}", f"{arm}@{name}", arm)]
         committed.append(Claim(f"{model_name(algo, buffer)} vs {model_name(algo, BASELINE[buffer])}", arm, base))
@@ -85,7 +96,7 @@ def reading_claims(name: str, arms: list[str]) -> list[Claim]:
 
 def with_cpu(runs: pd.DataFrame) -> pd.DataFrame:
     """``runs`` with the CPU type each run recorded ("not recorded" where none)."""
-    return runs.assign(cpu=[recorded_cpu(recorded(Path(d))) or "not recorded" for d in runs["run_dir"]])
+    return runs.assign(cpu=[cpu_of(d) for d in runs["run_dir"]])
 
 
 def decide(runs: pd.DataFrame, norms: pd.DataFrame, claims: list[Claim], reps: int,
@@ -96,7 +107,9 @@ def decide(runs: pd.DataFrame, norms: pd.DataFrame, claims: list[Claim], reps: i
     stays the paper runs' (``norms``) throughout."""
     out: list[pd.DataFrame] = []
     n_envs: dict[str, int] = {}
-    for cpu in [ALL_CPUS, *sorted(set(runs["cpu"]))]:
+    # a type that ran every one of a claim's runs would repeat its 'all' rows: left out
+    mixed = {c.name for c in claims if _mixed(runs, c)}
+    for cpu in [ALL_CPUS, *(sorted(set(runs["cpu"])) if mixed else [])]:
         sub = runs if cpu == ALL_CPUS else runs[runs["cpu"] == cpu]
         v = evaluate(sub, norms, claims, reps=reps, min_seeds=min_seeds)
         if v.empty:
@@ -109,16 +122,14 @@ def decide(runs: pd.DataFrame, norms: pd.DataFrame, claims: list[Claim], reps: i
         else:
             keep = alls[alls["min_seeds_met"].astype(bool)
                         & (alls["n_envs"].astype(int) == alls["claim"].map(n_envs))]["claim"]
-            # a type that ran every one of the claim's runs repeats the 'all' rows: left out
-            v = v[v["claim"].isin({c for c in keep if _mixed(runs, claims, c)})]
+            v = v[v["claim"].isin(set(keep) & mixed)]
         out.append(v)
     return pd.concat(out, ignore_index=True) if out else pd.DataFrame()
 
 
-def _mixed(runs: pd.DataFrame, claims: list[Claim], name: str) -> bool:
-    """Whether the runs of claim ``name``'s two arms (in the environments holding both) ran
-    on more than one CPU type."""
-    claim = next(c for c in claims if c.name == name)
+def _mixed(runs: pd.DataFrame, claim: Claim) -> bool:
+    """Whether the runs of ``claim``'s two arms (in the environments holding both) ran on
+    more than one CPU type."""
     arms = runs[runs["arm"].isin({claim.a, claim.b})]
     envs = [e for e, g in arms.groupby("env") if {claim.a, claim.b} <= set(g["arm"])]
     return arms[arms["env"].isin(envs)]["cpu"].nunique() > 1
@@ -139,7 +150,7 @@ def causal_diagnostics(root: Path) -> pd.DataFrame:
             path.append(any(abs(v) > 0 for v in (r.get("tscf_strength") or {}).values()))
             z += [abs(float(v)) for v in (r.get("weight_strength") or {}).values()]
         rows.append({"env": ids["env"], "arm": f"{ids['algo']}-{ids['buffer']}", "seed": ids["seed"],
-                     "cpu": recorded_cpu(recorded(run)) or "not recorded", "min_ess": ess, "analyses": len(records),
+                     "cpu": cpu_of(run), "min_ess": ess, "analyses": len(records),
                      "path_to_R": float(np.mean(path)) if path else np.nan,
                      "fallback": float(np.mean(fallback)) if fallback else np.nan,
                      "mean_abs_z": float(np.mean(z)) if z else np.nan})
@@ -271,15 +282,22 @@ def report(verdicts: pd.DataFrame, diagnostics: pd.DataFrame) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _sides(g: pd.DataFrame, arm: str, base: str) -> tuple[pd.Series | None, pd.Series | None, pd.Series | None]:
-    """Of one reading's 'all' rows on one CPU scope: the reading vs the baseline, the reading
-    vs the committed reading, the committed reading vs the baseline (None where absent)."""
-    def one(a: str, b: str) -> pd.Series | None:
-        hit = g[(g["A"] == a) & (g["B"] == b)]
+def _sides(g: pd.DataFrame, a: str) -> tuple[pd.Series | None, pd.Series | None, pd.Series | None]:
+    """Of one reading's 'all' rows on one CPU scope, for its arm ``a`` (``<arm>@<reading>``):
+    the reading vs the baseline, the reading vs the committed reading, the committed reading
+    vs the baseline (None where absent)."""
+    arm = a.split("@", 1)[0]
+    base = baseline_of(arm)
+
+    def one(x: str, y: str) -> pd.Series | None:
+        hit = g[(g["A"] == x) & (g["B"] == y)]
         return hit.iloc[0] if len(hit) else None
-    reading = g["A"][g["A"].str.startswith(arm + "@")]
-    a = reading.iloc[0] if len(reading) else ""
     return one(a, base), one(a, arm), one(arm, base)
+
+
+def _with_seeds(r: pd.Series | None) -> str:
+    """A verdict cell that names its own seed counts ("—" where the side is absent)."""
+    return f"{r['seeds_A']} / {r['seeds_B']}: {_verdict_cell(r)}" if r is not None else "—"
 
 
 def summary(verdicts: pd.DataFrame, diagnostics: pd.DataFrame) -> str:
@@ -297,9 +315,8 @@ def summary(verdicts: pd.DataFrame, diagnostics: pd.DataFrame) -> str:
     alls = verdicts[verdicts["scope"] == "all"]
     for (reading, a), _ in verdicts[verdicts["A"].str.contains("@")].groupby(["reading", "A"], sort=True):
         arm = a.split("@", 1)[0]
-        base = f"{arm.split('-', 1)[0]}-{BASELINE[arm.split('-', 1)[1]]}"
         mine = alls[alls["reading"] == reading]
-        vs_base, vs_same, committed = _sides(mine[mine["cpu"] == ALL_CPUS], arm, base)
+        vs_base, vs_same, committed = _sides(mine[mine["cpu"] == ALL_CPUS], a)
         if vs_base is None:  # no environment holds both the reading and its baseline
             continue
         d = diagnostics[diagnostics["arm"] == arm]
@@ -317,17 +334,13 @@ def summary(verdicts: pd.DataFrame, diagnostics: pd.DataFrame) -> str:
                                              ("abs(z)", "mean_abs_z", "{:.2f}"))]
             moved.append(f"{env}: {', '.join(parts)}")
         model = f"{model_name(*arm.split('-', 1))} ({', '.join(envs)})"
-        cell = [_verdict_cell(r) if r is not None else "—" for r in (vs_base, vs_same)]
-        cell.append(f"{committed['seeds_A']} / {committed['seeds_B']}: {_verdict_cell(committed)}"
-                    if committed is not None else "—")
+        cell = [_verdict_cell(r) if r is not None else "—" for r in (vs_base, vs_same)] + [_with_seeds(committed)]
         lines.append(f"| {reading} | {model} | {vs_base['seeds_A']} / {vs_base['seeds_B']} | {cell[0]} | "
                      f"{vs_base['outcome']} | {cell[1]} | {cell[2]} | {'; '.join(moved)} |")
         for cpu in sorted(set(mine["cpu"]) - {ALL_CPUS}):
-            sides = _sides(mine[mine["cpu"] == cpu], arm, base)
+            sides = _sides(mine[mine["cpu"] == cpu], a)
             if any(r is not None for r in sides):
-                one_cpu.append(f"| {reading} | {model} | {cpu} | "
-                               + " | ".join(f"{r['seeds_A']} / {r['seeds_B']}: {_verdict_cell(r)}"
-                                            if r is not None else "—" for r in sides) + " |")
+                one_cpu.append(f"| {reading} | {model} | {cpu} | {' | '.join(_with_seeds(r) for r in sides)} |")
     lines += ["", "Seeds: the reading's / the baseline's (the committed reading's column names its own). "
               "ESS: the median over runs of each run's smallest causal "
               "ESS / pool; path to R: the share of analyses that found a TSCF with a path to the "
