@@ -102,6 +102,24 @@ def test_a_flat_control_reading_is_set_against_the_flat_runs_of_a_baselines_root
     assert five["AS"] == pytest.approx(-12.7, abs=0.05)
 
 
+def test_a_models_committed_claim_covers_only_the_environments_its_reading_ran_in(tmp_path):
+    # a reading part way through: DDPG-ERCI on Reacher and Highway, TD3-ERCI on Reacher alone
+    root = reading(tmp_path, "partial")
+    arm = Path("highway") / "ddpg-erci"
+    for a in (Path("reacher") / "ddpg-erci", arm):
+        shutil.copytree(PAPER / a, root / "partial" / "raw" / "paper" / a)
+    v, d = R.analyse(PAPER, root, reps=200)
+    rows = v[(v["scope"] == "all") & (v["cpu"] == R.ALL_CPUS)].set_index("claim")
+    assert rows.loc["TD3-ERCI vs TD3", "n_envs"] == 1  # Reacher, not Highway's committed TD3 runs too
+    assert rows.loc["TD3-ERCI vs TD3", "poi"] == pytest.approx(0.48)  # the committed Reacher verdict
+    assert rows.loc["DDPG-ERCI vs DDPG", "n_envs"] == 2
+    assert set(v[v["claim"] == "TD3-ERCI vs TD3"]["scope"]) == {"reacher", "all"}
+    # and the causal module's committed side compares the same runs
+    committed = d[d["reading"] == "committed"]
+    assert set(committed[committed["arm"] == "td3-erci"]["env"]) == {"reacher"}
+    assert set(committed[committed["arm"] == "ddpg-erci"]["env"]) == {"reacher", "highway"}
+
+
 def as_amd(run: Path, shift: float) -> None:
     """Make ``run`` read as an AMD run whose every return is raised by ``shift``."""
     cfg = run / "config.yaml"

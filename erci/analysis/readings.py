@@ -210,7 +210,7 @@ def analyse(paper: Path, readings: Path, reps: int = DEFAULT_REPS,
         if missing:
             raise ValueError(f"{root}: environments {sorted(missing)} have no paper runs under {paper}")
         claims = reading_claims(name, sorted(set(runs["arm"])))
-        both = with_cpu(pd.concat([base_runs[base_runs["env"].isin(envs)],
+        both = with_cpu(pd.concat([_baselines_for(base_runs, runs),
                                    runs.assign(arm=runs["arm"] + "@" + name)], ignore_index=True))
         verdicts.append(decide(both, norms[norms["env"].isin(envs)], claims, reps, min_seeds).assign(reading=name))
         diag = causal_diagnostics(root)
@@ -219,7 +219,9 @@ def analyse(paper: Path, readings: Path, reps: int = DEFAULT_REPS,
             committed[env] = pd.concat([causal_diagnostics(r / env) for r in (paper, *baselines) if (r / env).is_dir()],
                                        ignore_index=True)
         mine = pd.concat([committed[e] for e in sorted(envs)], ignore_index=True)
-        diagnostics.append(mine[mine["arm"].isin(set(runs["arm"]))].assign(reading="committed"))
+        ran = set(zip(runs["env"], runs["arm"], strict=True))
+        diagnostics.append(mine[[(e, a) in ran for e, a in zip(mine["env"], mine["arm"], strict=True)]]
+                           .assign(reading="committed"))
     v = pd.concat(verdicts, ignore_index=True) if verdicts else pd.DataFrame()
     d = pd.concat(diagnostics, ignore_index=True) if diagnostics else pd.DataFrame()
     if not d.empty:
@@ -229,6 +231,19 @@ def analyse(paper: Path, readings: Path, reps: int = DEFAULT_REPS,
                   fallback=("fallback", "mean"), mean_abs_z=("mean_abs_z", "mean"),
                   cpu=("cpu", lambda c: ", ".join(f"{k} ({n})" for k, n in sorted(c.value_counts().items())))))
     return v, d
+
+
+def _baselines_for(base_runs: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
+    """The baseline runs a reading's ``runs`` are set against: for each reading arm, its
+    baseline arm and its committed arm in the environments that arm ran in. So a reading
+    that has run DDPG on two environments but TD3 on one yet sets the committed TD3 arm
+    against its baseline on that one environment alone, as its own TD3 claim is."""
+    need: dict[str, set[str]] = {}
+    for arm, envs in runs.groupby("arm")["env"]:
+        for b in (arm, baseline_of(arm)):
+            need.setdefault(b, set()).update(envs)
+    keep = [env in need.get(arm, ()) for arm, env in zip(base_runs["arm"], base_runs["env"], strict=True)]
+    return base_runs[keep]
 
 
 def _ci(est: float, lo: float, hi: float, pct: bool = False) -> str:
