@@ -114,6 +114,12 @@ def test_a_models_committed_claim_covers_only_the_environments_its_reading_ran_i
     assert rows.loc["TD3-ERCI vs TD3", "poi"] == pytest.approx(0.48)  # the committed Reacher verdict
     assert rows.loc["DDPG-ERCI vs DDPG", "n_envs"] == 2
     assert set(v[v["claim"] == "TD3-ERCI vs TD3"]["scope"]) == {"reacher", "all"}
+    # each environment's row carries that environment's AS change: the copies give the committed
+    # per-environment changes (README: Highway DDPG-ERCI -7.9 %, Reacher +0.1 %)
+    env_rows = v[v["cpu"] == R.ALL_CPUS].set_index(["claim", "scope"])
+    assert env_rows.loc[("DDPG-ERCI [partial] vs DDPG", "highway"), "AS"] == pytest.approx(-7.9, abs=0.05)
+    assert env_rows.loc[("DDPG-ERCI [partial] vs DDPG", "reacher"), "AS"] == pytest.approx(0.1, abs=0.05)
+    assert env_rows.loc[("DDPG-ERCI [partial] vs DDPG-ERCI", "highway"), "AS"] == pytest.approx(0.0, abs=1e-12)
     # and the causal module's committed side compares the same runs
     committed = d[d["reading"] == "committed"]
     assert set(committed[committed["arm"] == "td3-erci"]["env"]) == {"reacher"}
@@ -206,7 +212,7 @@ def test_the_same_cpu_readings_tables_swap_whole_rerun_arms_and_rebuild_byte_for
     out = tmp_path / "mine" / "tables" / "readings_same_cpu"
     assert not (tmp_path / "mine" / "readings_overlay").exists()
     causal = pd.read_csv(out / "causal.csv")
-    default = causal[(causal["reading"] == "committed") & (causal["arm"] == "td3-erci")]
+    default = causal[(causal["reading"] == "committed") & (causal["arm"] == "td3-erci") & (causal["env"] == "reacher")]
     assert default["cpu"].tolist() == ["AMD family 23 model 49 (5)"]
     committed = ROOT / "results" / "reference" / "tables" / "readings_same_cpu"
     assert_same_files(out, committed)

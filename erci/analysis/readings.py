@@ -114,8 +114,7 @@ def decide(runs: pd.DataFrame, norms: pd.DataFrame, claims: list[Claim], reps: i
         v = evaluate(sub, norms, claims, reps=reps, min_seeds=min_seeds)
         if v.empty:
             continue
-        impr = improvements(sub, claims, reps)[["claim", "AS", "AS_lo", "AS_hi"]]
-        v = v.merge(impr, on="claim", how="left").assign(cpu=cpu)
+        v = v.merge(_as_changes(sub, claims, reps), on=["claim", "scope"], how="left").assign(cpu=cpu)
         alls = v[v["scope"] == "all"]
         if cpu == ALL_CPUS:
             n_envs = dict(zip(alls["claim"], alls["n_envs"].astype(int), strict=True))
@@ -125,6 +124,19 @@ def decide(runs: pd.DataFrame, norms: pd.DataFrame, claims: list[Claim], reps: i
             v = v[v["claim"].isin(set(keep) & mixed)]
         out.append(v)
     return pd.concat(out, ignore_index=True) if out else pd.DataFrame()
+
+
+def _as_changes(runs: pd.DataFrame, claims: list[Claim], reps: int) -> pd.DataFrame:
+    """Each claim's AS change with its interval per scope: over all its environments
+    ('all') and in each environment alone, so an environment's row says how far apart the
+    two arms are there, not only which is ahead."""
+    cols = ["claim", "AS", "AS_lo", "AS_hi"]
+    out = []
+    for scope in ["all", *sorted(set(runs["env"]))]:
+        impr = improvements(runs if scope == "all" else runs[runs["env"] == scope], claims, reps)
+        if not impr.empty:  # no claim with both arms there (one CPU type's runs, say)
+            out.append(impr[cols].assign(scope=scope))
+    return pd.concat(out, ignore_index=True) if out else pd.DataFrame(columns=[*cols, "scope"])
 
 
 def _mixed(runs: pd.DataFrame, claim: Claim) -> bool:
@@ -277,13 +289,12 @@ def report(verdicts: pd.DataFrame, diagnostics: pd.DataFrame) -> str:
         # below the minimum seed count a bootstrap interval is not an honest one: point only
         enough = bool(r["min_seeds_met"])
         poi = _ci(r["poi"], r["poi_lo"], r["poi_hi"]) if enough else f"{r['poi']:.2f} (no CI: too few seeds)"
-        change = "—"
-        if r["scope"] == "all":
-            change = (_ci(r["AS"], r["AS_lo"], r["AS_hi"], pct=True) if enough
-                      else f"{r['AS']:+.1f} % (no CI: too few seeds)")
+        change = (_ci(r["AS"], r["AS_lo"], r["AS_hi"], pct=True) if enough
+                  else f"{r['AS']:+.1f} % (no CI: too few seeds)")
         lines.append(f"| {r['reading']} | {r['claim']} | {r['scope']} | {r['cpu']} | {r['seeds_A']} / "
                      f"{r['seeds_B']} | {poi} | {change} | {r['outcome']} |")
-    lines += ["", "AS change: over the environments of the claim (its 'all' row).", "",
+    lines += ["", "AS change: the mean relative change of AS, (A - B) / |B|, over the row's environments "
+              "(an environment's row: that environment alone; 'all': every environment of the claim).", "",
               "## What the reading did to the causal module", "",
               "| reading | env | model | runs | median of per-run min ESS / pool | analyses with a path to R | "
               "fell back | mean abs(z) | CPU (runs) |",
