@@ -205,10 +205,10 @@ def test_the_committed_readings_tables_rebuild_byte_for_byte(tmp_path):
 
 def test_the_same_cpu_readings_tables_swap_whole_rerun_arms_and_rebuild_byte_for_byte(tmp_path):
     # make readings-same-cpu: the cross-CPU reruns replace a baseline arm only where they rerun
-    # every seed of it (Reacher TD3-ERCI, all AMD), and what it writes is what is committed
+    # every seed of it (Reacher DDPG-PER and TD3-ERCI, all AMD), and what it writes is what is committed
     proc = make_target("readings-same-cpu", tmp_path)
     swapped = [ln.split()[1] for ln in proc.stdout.splitlines() if ln.startswith("readings-same-cpu: ")]
-    assert swapped == ["reacher/td3-erci"]
+    assert swapped == ["reacher/ddpg-per", "reacher/td3-erci"]
     out = tmp_path / "mine" / "tables" / "readings_same_cpu"
     assert not (tmp_path / "mine" / "readings_overlay").exists()
     causal = pd.read_csv(out / "causal.csv")
