@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import fcntl
+import importlib.util
 import os
 import subprocess
 import sys
@@ -22,6 +23,17 @@ from erci.run.layout import is_finished
 
 ROOT = Path(__file__).resolve().parents[1]
 CONF = ROOT / "conf"
+
+
+def load_script(rel: str):
+    """The script ``ROOT / rel`` (e.g. ``scripts/rule_null_rate.py``) imported as a module, so a
+    test calls its functions and main() in process."""
+    path = ROOT / rel
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 @contextlib.contextmanager

@@ -4,25 +4,19 @@ text; a differing rerun or a cell with provenance leaves the cell byte for byte.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import sys
 from pathlib import Path
 
 import yaml
 
-from tests.conftest import ROOT
+from tests.conftest import load_script
 
 PROV = {"cpu": {"model_name": "AMD EPYC", "model": "49"}, "code": {"commit": "0123456789abcdef"}}
 
 
 def _script():
-    path = ROOT / "scripts" / "adopt_rerun_provenance.py"
-    spec = importlib.util.spec_from_file_location("adopt_rerun_provenance", path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("scripts/adopt_rerun_provenance.py")
 
 
 def _cell(root: Path, cell: str, returns: list[float], wall: float, provenance: dict | None) -> Path:

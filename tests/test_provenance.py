@@ -16,7 +16,7 @@ import yaml
 from erci.run import provenance, signature
 from erci.run.numerics import resolve_threads
 from erci.train import train
-from tests.conftest import ROOT, smoke_cfg
+from tests.conftest import ROOT, load_script, smoke_cfg
 
 
 def _cpuinfo_model() -> str | None:
@@ -134,11 +134,7 @@ def test_code_version_finds_the_checkout_the_package_was_imported_from():
 
 
 def _strip_script():
-    import importlib.util
-    spec = importlib.util.spec_from_file_location("strip_machine_paths", ROOT / "scripts" / "strip_machine_paths.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("scripts/strip_machine_paths.py")
 
 
 def test_no_committed_run_names_a_machine_path():

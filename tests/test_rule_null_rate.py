@@ -3,22 +3,17 @@ exact at 5 seeds per arm in one environment (every rank interleaving equally lik
 
 from __future__ import annotations
 
-import importlib.util
 import math
 
 import numpy as np
 import pytest
 
 from erci.analysis.verdict import probability_of_improvement
-from tests.conftest import ROOT
+from tests.conftest import load_script
 
 
 def load():
-    spec = importlib.util.spec_from_file_location("rule_null_rate", ROOT / "scripts" / "rule_null_rate.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("scripts/rule_null_rate.py")
 
 
 def test_the_interleavings_are_every_split_of_the_ranks_once():
