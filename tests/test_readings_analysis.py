@@ -205,14 +205,18 @@ def test_the_committed_readings_tables_rebuild_byte_for_byte(tmp_path):
 
 def test_the_same_cpu_readings_tables_swap_whole_rerun_arms_and_rebuild_byte_for_byte(tmp_path):
     # make readings-same-cpu: the cross-CPU reruns replace a baseline arm only where they rerun
-    # every seed of it (Reacher DDPG-PER and TD3-ERCI, all AMD), and what it writes is what is committed
+    # every seed of it (Humanoid DDPG-PER and DDPG-PERCI, Reacher DDPG-PER and TD3-ERCI, all AMD;
+    # Reacher's TD3-uniform and other arms are rerun in part and stay), and what it writes is
+    # what is committed
     proc = make_target("readings-same-cpu", tmp_path)
     swapped = [ln.split()[1] for ln in proc.stdout.splitlines() if ln.startswith("readings-same-cpu: ")]
-    assert swapped == ["reacher/ddpg-per", "reacher/td3-erci"]
+    assert swapped == ["humanoid/ddpg-per", "humanoid/ddpg-perci", "reacher/ddpg-per", "reacher/td3-erci"]
     out = tmp_path / "mine" / "tables" / "readings_same_cpu"
     assert not (tmp_path / "mine" / "readings_overlay").exists()
     causal = pd.read_csv(out / "causal.csv")
     default = causal[(causal["reading"] == "committed") & (causal["arm"] == "td3-erci") & (causal["env"] == "reacher")]
     assert default["cpu"].tolist() == ["AMD family 23 model 49 (5)"]
+    perci = causal[(causal["reading"] == "committed") & (causal["arm"] == "ddpg-perci") & (causal["env"] == "humanoid")]
+    assert perci["cpu"].tolist() == ["AMD family 26 model 2 (5)"]
     committed = ROOT / "results" / "reference" / "tables" / "readings_same_cpu"
     assert_same_files(out, committed)
