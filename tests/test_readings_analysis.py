@@ -214,9 +214,12 @@ def test_the_same_cpu_readings_tables_swap_whole_rerun_arms_and_rebuild_byte_for
     out = tmp_path / "mine" / "tables" / "readings_same_cpu"
     assert not (tmp_path / "mine" / "readings_overlay").exists()
     causal = pd.read_csv(out / "causal.csv")
-    default = causal[(causal["reading"] == "committed") & (causal["arm"] == "td3-erci") & (causal["env"] == "reacher")]
-    assert default["cpu"].tolist() == ["AMD family 23 model 49 (5)"]
-    perci = causal[(causal["reading"] == "committed") & (causal["arm"] == "ddpg-perci") & (causal["env"] == "humanoid")]
-    assert perci["cpu"].tolist() == ["AMD family 26 model 2 (5)"]
+
+    def committed_cpu(env: str, arm: str) -> list[str]:
+        rows = causal[(causal["reading"] == "committed") & (causal["arm"] == arm) & (causal["env"] == env)]
+        return rows["cpu"].tolist()
+
+    assert committed_cpu("reacher", "td3-erci") == ["AMD family 23 model 49 (5)"]
+    assert committed_cpu("humanoid", "ddpg-perci") == ["AMD family 26 model 2 (5)"]
     committed = ROOT / "results" / "reference" / "tables" / "readings_same_cpu"
     assert_same_files(out, committed)
