@@ -73,7 +73,9 @@ class BufferConfig:
     # causal: the analysis' strengths; shuffled: the placebo control, the same strengths
     # deranged across TSCFs (same weight distribution, causal information destroyed);
     # zero: the flat control, every strength 0 (the same analyses, equal weights: ERCI's
-    # sampler, curriculum and stratified draws without any reweighting).
+    # sampler, curriculum and stratified draws without any reweighting); warmup: the
+    # known-harm positive control, the causal half uniform over the env.learning_starts
+    # random warm-up transitions only, no analysis (docs/results-dose.md; never a reading).
     strengths: str = "causal"
     # Readings of the paper's open steps (docs/causal.md, "Readings"); the defaults are the
     # reading of every committed run. weight_scope: slots (one softmax over every analysed
@@ -174,9 +176,9 @@ ALGOS = ("ddpg", "td3")
 BUFFERS = ("uniform", "per", "erci", "perci")
 ENV_FAMILIES = ("gym", "highway")
 STRENGTH_SCALES = ("outcome_sd", "none")
-STRENGTH_SOURCES = ("causal", "shuffled", "zero")
+STRENGTH_SOURCES = ("causal", "shuffled", "zero", "warmup")
 # run-directory suffix of each control (so a control never shares a directory with ERCI)
-CONTROL_SUFFIX = {"shuffled": "_placebo", "zero": "_flat"}
+CONTROL_SUFFIX = {"shuffled": "_placebo", "zero": "_flat", "warmup": "_warmup"}
 # Keys that change nothing for a sampler that does not use them (left out of its semantic config).
 _CAUSAL_ONLY = ("eta", "temperature", "temp_capacity", "importance_sampling", "signed_strength",
                 "strength_scale", "strengths", "weight_scope", "analyse_warmup", "stratified", "perci_mix")
@@ -274,6 +276,9 @@ def validate(c: RunConfig) -> None:
            f"must be one of {STRENGTH_SOURCES}, got {b.strengths!r}")
     _check(b.strengths == "causal" or b.name in ("erci", "perci"), "buffer.strengths",
            f"a control ({b.strengths!r}) needs buffer=erci or buffer=perci, got buffer={b.name}")
+    _check(b.strengths != "warmup" or e.learning_starts >= 1, "buffer.strengths",
+           "the warm-up control weights the env.learning_starts random transitions: it needs "
+           f"env.learning_starts >= 1, got {e.learning_starts}")
     _check(b.weight_scope in WEIGHT_SCOPES, "buffer.weight_scope",
            f"must be one of {WEIGHT_SCOPES}, got {b.weight_scope!r}")
     _check(b.perci_mix in PERCI_MIXES, "buffer.perci_mix", f"must be one of {PERCI_MIXES}, got {b.perci_mix!r}")

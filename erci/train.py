@@ -203,15 +203,17 @@ def _train(cfg: RunConfig, run_dir: Path, provider_factory: ProviderFactory | No
     agent = TD3Agent(spec.obs_dim, spec.act_dim, cfg.algo, device)
     storage = TransitionStorage(cfg.buffer.capacity, spec.obs_dim, spec.act_dim)
     provider = None
-    if cfg.buffer.name in ("erci", "perci"):
-        provider = (provider_factory or default_provider_factory)(cfg, storage, run_dir)
     b = cfg.buffer
+    # the warm-up control has fixed weights: no causal analysis runs
+    warmup = cfg.env.learning_starts if b.strengths == "warmup" else None
+    if b.name in ("erci", "perci") and warmup is None:
+        provider = (provider_factory or default_provider_factory)(cfg, storage, run_dir)
     sampler = make_sampler(b.name, b.capacity, alpha=b.alpha, beta_start=b.beta_start, beta_end=b.beta_end,
                            priority_eps=b.priority_eps, eta=b.eta, temperature=b.temperature,
                            temp_capacity=b.temp_capacity, importance_sampling=b.importance_sampling,
                            signed_strength=b.signed_strength, provider=provider, weight_scope=b.weight_scope,
                            temp_start=0 if b.analyse_warmup else cfg.env.learning_starts,
-                           stratified=b.stratified, perci_mix=b.perci_mix)
+                           stratified=b.stratified, perci_mix=b.perci_mix, warmup_weights=warmup)
     buffer = ReplayBuffer(storage, sampler, device)
     total_episodes = n_episodes(cfg)
     starts = cfg.env.learning_starts

@@ -17,7 +17,7 @@ import math
 import os
 import time
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -123,6 +123,9 @@ class CausalProvider:
         if strengths not in STRENGTH_SOURCES:
             raise ValueError(f"invalid config key 'buffer.strengths': must be one of {STRENGTH_SOURCES}, "
                              f"got {strengths!r}")
+        if strengths == "warmup":
+            raise ValueError("buffer.strengths=warmup is the sampler's fixed-weight control: it takes no "
+                             "causal provider (make_sampler(..., warmup_weights=n) builds it)")
         self.config = config
         self.storage = storage
         self.records_path = Path(records_path) if records_path is not None else None
@@ -131,6 +134,11 @@ class CausalProvider:
         self.strengths = strengths
         self.n_calls = 0
         self.last_record: dict[str, Any] | None = None
+        # an analysis whose strengths became weights waits for record_dose (the sampler's
+        # dose after the refresh) before its record is written
+        self._pending: dict[str, Any] | None = None
+        # called with every analysis' record as it is made (the dose is added to it in place)
+        self.on_record: Callable[[dict[str, Any]], None] | None = None
 
     def resume(self, n_calls: int) -> None:
         """Continue after ``n_calls`` analyses: drop records a killed run wrote after its
@@ -140,7 +148,23 @@ class CausalProvider:
             lines = self.records_path.read_text().splitlines(keepends=True)
             self.records_path.write_text("".join(lines[:n_calls]))
 
+    def record_dose(self, dose: dict[str, float]) -> None:
+        """Complete the last analysis' record with the dose its weights give (the sampler's
+        ``causal_tv`` and ``redirected_share`` right after the refresh) and write it."""
+        if self._pending is None:
+            raise RuntimeError("record_dose: no refresh is waiting for its dose")
+        record, self._pending = self._pending, None
+        record.update({f"{k}_after_refresh": float(v) for k, v in dose.items()})
+        self._write(record)
+
+    def flush(self) -> None:
+        """Write a record still waiting for its dose (a sampler that reports none)."""
+        if self._pending is not None:
+            record, self._pending = self._pending, None
+            self._write(record)
+
     def __call__(self, indices: np.ndarray) -> np.ndarray | None:
+        self.flush()
         view = self.storage.view(indices)
         episodes = group_episodes(view.indices, view.episode, view.step, view.actions, view.rewards)
         rng = np.random.default_rng([self.seed, self.n_calls])
@@ -161,9 +185,12 @@ class CausalProvider:
             by_episode = strengths_by_label(z, analysis.tscfs.labels)
         self.n_calls += 1
         self.last_record = record
-        self._write(record)
+        if self.on_record is not None:
+            self.on_record(record)
         if by_episode is None:
+            self._write(record)
             return None
+        self._pending = record
         slots = np.concatenate([e.slots for e in episodes])
         values = np.concatenate(by_episode)
         out = np.empty(len(indices), dtype=np.float64)
@@ -293,10 +320,11 @@ class CausalReplay:
         self.provider = CausalProvider(causal, self.storage, None if records_path is None else Path(records_path),
                                        seed, strength_scale=strength_scale, strengths=strengths)
         self.analyses: list[dict[str, Any]] = []
+        self.provider.on_record = self.analyses.append
         sampler = make_sampler(variant, capacity, alpha=alpha, beta_start=beta_start, beta_end=beta_end,
                                priority_eps=priority_eps, eta=eta, temperature=temperature,
                                temp_capacity=temp_capacity, importance_sampling=importance_sampling,
-                               signed_strength=signed_strength, provider=self._analyse,
+                               signed_strength=signed_strength, provider=self.provider,
                                weight_scope=weight_scope, temp_start=temp_start, stratified=stratified,
                                perci_mix=perci_mix)
         assert isinstance(sampler, ERCISampler | PERCISampler)
@@ -332,13 +360,6 @@ class CausalReplay:
         if key not in self._warned:
             self._warned.add(key)
             warnings.warn(message, stacklevel=3)
-
-    def _analyse(self, indices: np.ndarray) -> np.ndarray | None:
-        """The sampler's strength provider: the causal module, its record kept."""
-        out = self.provider(indices)
-        assert self.provider.last_record is not None
-        self.analyses.append(self.provider.last_record)
-        return out
 
     def __len__(self) -> int:
         return self.storage.size

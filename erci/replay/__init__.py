@@ -29,7 +29,8 @@ def make_sampler(name: str, capacity: int, *, alpha: float = 0.6, beta_start: fl
                  temperature: float = 1.0, temp_capacity: int | None = None,
                  importance_sampling: bool = False, signed_strength: bool = False,
                  provider: StrengthProvider | None = None, weight_scope: str = "slots",
-                 temp_start: int = 0, stratified: bool = True, perci_mix: str = "share") -> Sampler:
+                 temp_start: int = 0, stratified: bool = True, perci_mix: str = "share",
+                 warmup_weights: int | None = None) -> Sampler:
     """Build a sampler by name (the ``buffer.*`` keys of erci/config.py's BufferConfig).
 
     ERCI and PERCI need a strength provider (``erci.causal.provider.CausalProvider``, or
@@ -38,26 +39,31 @@ def make_sampler(name: str, capacity: int, *, alpha: float = 0.6, beta_start: fl
     run (``erci.causal.provider.refresh_capacity`` derives one from the run's length).
     ``weight_scope``, ``temp_start`` (transitions kept out of the temporary buffer, e.g. the
     random warm-up), ``stratified`` and ``perci_mix`` select readings of the paper's open
-    steps (docs/causal.md, "Readings"); the defaults are the committed runs' reading. For
+    steps (docs/causal.md, "Readings"); the defaults are the committed runs' reading.
+    ``warmup_weights=n`` builds the known-harm positive control instead of causal weights
+    (``buffer.strengths=warmup``): the causal half is uniform over the first n transitions,
+    and no provider is taken. For
     your own training loop, ``erci.causal.CausalReplay`` builds all of it (docs/library.md)."""
     if name == "uniform":
         return UniformSampler()
     if name == "per":
         return PERSampler(capacity, alpha, beta_start, beta_end, priority_eps)
-    if name in ("erci", "perci") and provider is None:
-        raise ValueError(f"buffer={name} needs a causal-strength provider")
+    if name in ("erci", "perci") and (provider is None) == (warmup_weights is None):
+        raise ValueError(f"buffer={name} needs a causal-strength provider (or, for the warm-up control, "
+                         "warmup_weights and no provider)")
     if name in ("erci", "perci") and temp_capacity is None:
         raise ValueError(f"buffer.temp_capacity: buffer={name} needs it (transitions per causal analysis; "
                          "the paper's is 100,000)")
     if name == "erci":
-        assert provider is not None and temp_capacity is not None
+        assert temp_capacity is not None
         return ERCISampler(capacity, provider, eta, temperature, temp_capacity, signed_strength,
-                           importance_sampling, beta_start, beta_end, weight_scope, temp_start, stratified)
+                           importance_sampling, beta_start, beta_end, weight_scope, temp_start, stratified,
+                           warmup_weights)
     if name == "perci":
-        assert provider is not None and temp_capacity is not None
+        assert temp_capacity is not None
         return PERCISampler(capacity, provider, eta, temperature, temp_capacity, alpha, beta_start,
                             beta_end, priority_eps, signed_strength, weight_scope, temp_start, stratified,
-                            perci_mix)
+                            perci_mix, warmup_weights)
     raise ValueError(f"buffer.name: unknown sampler {name!r}")
 
 

@@ -291,18 +291,67 @@ class CausalWeights:
             self.origin[:] = state["origin"].numpy()
 
 
+class WarmupWeights(CausalWeights):
+    """The known-harm positive control (``buffer.strengths=warmup``, docs/results-dose.md):
+    the causal half of the mixture is uniform over the first ``n_warmup`` transitions ever
+    stored (the random-action warm-up, ``env.learning_starts``) and zero elsewhere.
+
+    No causal analysis runs; the weights are fixed from the first add on. Its harm is
+    expected before any run: a share mu of every batch is drawn from a few thousand
+    random-policy transitions that never change, so the critic sees less of the data the
+    current policy produces. It is a control of the protocol's sensitivity, never a
+    reading of the paper."""
+
+    def __init__(self, capacity: int, n_warmup: int) -> None:
+        if n_warmup < 1:
+            raise ValueError(f"the warm-up control needs at least one warm-up transition, got {n_warmup} "
+                             "(env.learning_starts)")
+        super().__init__(capacity, temperature=1.0, signed=False)
+        self.n_warmup = int(n_warmup)
+        self.n_seen = 0
+        self.fill = 0.0
+
+    def on_add(self, index: int) -> None:
+        warm = self.n_seen < self.n_warmup
+        self.n_seen += 1
+        # strength 0 marks a weighted slot (causal_fraction counts them); NaN the rest
+        self.strength[index] = 0.0 if warm else np.nan
+        self.origin[index] = -1
+        self.tree.set_one(index, 1.0 if warm else 0.0)
+
+    def refresh(self, indices: np.ndarray, strengths: np.ndarray, size: int) -> None:
+        raise RuntimeError("the warm-up control has fixed weights: it takes no causal refresh")
+
+    def state_dict(self) -> dict:
+        return {**super().state_dict(), "n_seen": self.n_seen}
+
+    def load_state_dict(self, state: dict) -> None:
+        super().load_state_dict(state)
+        self.n_seen = int(state["n_seen"])
+
+
+def total_variation(p: np.ndarray, q: np.ndarray) -> float:
+    """TV(p, q) = 1/2 sum |p_i - q_i| of two distributions over the same slots."""
+    return 0.5 * float(np.abs(p - q).sum())
+
+
 class _CausalMixture:
     """Shared machinery of ERCI and PERCI: causal weights, curriculum mu, IS exponent beta,
     temporary buffer."""
 
     name = "causal"
 
-    def __init__(self, capacity: int, provider: StrengthProvider, eta: float, temperature: float,
+    def __init__(self, capacity: int, provider: StrengthProvider | None, eta: float, temperature: float,
                  temp_capacity: int, signed: bool, beta_start: float, beta_end: float,
-                 weight_scope: str = "slots", temp_start: int = 0, stratified: bool = True) -> None:
+                 weight_scope: str = "slots", temp_start: int = 0, stratified: bool = True,
+                 warmup_weights: int | None = None) -> None:
         if temp_start < 0:
             raise ValueError(f"temp_start must be >= 0, got {temp_start}")
-        self.causal = CausalWeights(capacity, temperature, signed, weight_scope)
+        if (provider is None) == (warmup_weights is None):
+            raise ValueError("a causal sampler takes either a strength provider or warmup_weights "
+                             "(the warm-up control), exactly one of them")
+        self.causal: CausalWeights = (CausalWeights(capacity, temperature, signed, weight_scope)
+                                      if warmup_weights is None else WarmupWeights(capacity, warmup_weights))
         self.temp = TemporaryIndexBuffer(temp_capacity)
         self.provider = provider
         self.eta = eta
@@ -322,13 +371,19 @@ class _CausalMixture:
         """How many times the provider has been called (successful or not)."""
         return self.causal.n_refreshes + self.failed_refreshes
 
-    def needs_data_on_add(self) -> bool:
+    def _temp_fills_next(self) -> bool:
         """True when the next add fills the temporary buffer: the provider then reads it."""
         return self.n_added >= self.temp_start and self.temp.count + 1 == self.temp.capacity
+
+    def needs_data_on_add(self) -> bool:
+        """True when the next add triggers a causal analysis, which reads the stored data."""
+        return self.provider is not None and self._temp_fills_next()
 
     def _on_add_causal(self, index: int, size: int) -> None:
         self.causal.on_add(index)
         self.n_added += 1
+        if self.provider is None:  # the warm-up control: fixed weights, no analysis
+            return
         if self.n_added > self.temp_start and self.temp.push(index):
             indices = self.temp.drain()
             strengths = self.provider(indices)
@@ -336,6 +391,31 @@ class _CausalMixture:
                 self.failed_refreshes += 1
             else:
                 self.causal.refresh(indices, strengths, size)
+                # the refresh's record keeps the dose its weights give (docs/results-dose.md)
+                note = getattr(self.provider, "record_dose", None)
+                if note is not None:
+                    note(self.dose(size))
+
+    def _base_probs(self, size: int) -> np.ndarray:
+        """q: the base sampler's distribution over the live slots (uniform for ERCI)."""
+        return np.full(size, 1.0 / size)
+
+    def _sampling_probs(self, size: int) -> np.ndarray:
+        """p: the distribution the batch elements are drawn from, over the live slots."""
+        w = self.causal.tree.leaves[:size] / self.causal.tree.total
+        return (1.0 - self.mu) * self._base_probs(size) + self.mu * w
+
+    def dose(self, size: int) -> dict[str, float]:
+        """How far the causal part moves the batch off the base sampler q.
+
+        ``causal_tv`` is TV(w, q) of the causal weights w; ``redirected_share`` is TV(p, q)
+        of the sampling distribution p, the share of draws that go elsewhere than q would
+        send them (mu * TV(w, q) for a mixture p = (1 - mu) q + mu w)."""
+        if size < 1 or self.causal.tree.total <= 0:
+            return {"causal_tv": 0.0, "redirected_share": 0.0}
+        q = self._base_probs(size)
+        w = self.causal.tree.leaves[:size] / self.causal.tree.total
+        return {"causal_tv": total_variation(w, q), "redirected_share": total_variation(self._sampling_probs(size), q)}
 
     def _mixture_indices(self, base: Callable[[int], np.ndarray], batch_size: int,
                          rng: np.random.Generator) -> np.ndarray:
@@ -353,7 +433,8 @@ class _CausalMixture:
         self.beta = linear_schedule(self.beta_start, self.beta_end, episode, max_episodes)
 
     def _stats(self, size: int) -> dict[str, float]:
-        return {"mu": self.mu, **self.causal.stats(size), "failed_refreshes": float(self.failed_refreshes)}
+        return {"mu": self.mu, **self.causal.stats(size), "failed_refreshes": float(self.failed_refreshes),
+                **self.dose(size)}
 
     def _state(self) -> dict:
         import torch
@@ -385,12 +466,12 @@ class ERCISampler(_CausalMixture):
 
     name = "erci"
 
-    def __init__(self, capacity: int, provider: StrengthProvider, eta: float, temperature: float,
+    def __init__(self, capacity: int, provider: StrengthProvider | None, eta: float, temperature: float,
                  temp_capacity: int, signed: bool = False, importance_sampling: bool = False,
                  beta_start: float = 0.4, beta_end: float = 1.0, weight_scope: str = "slots",
-                 temp_start: int = 0, stratified: bool = True) -> None:
+                 temp_start: int = 0, stratified: bool = True, warmup_weights: int | None = None) -> None:
         super().__init__(capacity, provider, eta, temperature, temp_capacity, signed, beta_start, beta_end,
-                         weight_scope, temp_start, stratified)
+                         weight_scope, temp_start, stratified, warmup_weights)
         self.importance_sampling = importance_sampling
 
     def on_add(self, index: int, size: int) -> None:
@@ -433,14 +514,14 @@ class PERCISampler(_CausalMixture):
 
     name = "perci"
 
-    def __init__(self, capacity: int, provider: StrengthProvider, eta: float, temperature: float,
+    def __init__(self, capacity: int, provider: StrengthProvider | None, eta: float, temperature: float,
                  temp_capacity: int, alpha: float, beta_start: float, beta_end: float, eps: float,
                  signed: bool = False, weight_scope: str = "slots", temp_start: int = 0,
-                 stratified: bool = True, mix: str = "share") -> None:
+                 stratified: bool = True, mix: str = "share", warmup_weights: int | None = None) -> None:
         if mix not in PERCI_MIXES:
             raise ValueError(f"buffer.perci_mix: must be one of {PERCI_MIXES}, got {mix!r}")
         super().__init__(capacity, provider, eta, temperature, temp_capacity, signed, beta_start, beta_end,
-                         weight_scope, temp_start, stratified)
+                         weight_scope, temp_start, stratified, warmup_weights)
         self.td = TDPriorities(capacity, alpha, eps)
         self.mix = mix
         # dilute: the combined leaves, rewritten whenever a TD priority, a causal weight or mu
@@ -471,6 +552,14 @@ class PERCISampler(_CausalMixture):
         else:
             value = self._combined_values(self.td.tree.get([index]), self.causal.tree.get([index]))
             self.combined.set_one(index, float(value[0]))
+
+    def _base_probs(self, size: int) -> np.ndarray:
+        return self.td.tree.leaves[:size] / self.td.tree.total
+
+    def _sampling_probs(self, size: int) -> np.ndarray:
+        if self.combined is not None:
+            return self.combined.leaves[:size] / self.combined.total
+        return super()._sampling_probs(size)
 
     def probs(self, indices: np.ndarray, size: int) -> np.ndarray:
         if self.combined is not None:

@@ -1,0 +1,126 @@
+"""Run the dose-response study's cells (issue 40, docs/results-dose.md), one stream at a time.
+
+Each stream is an ordered list of paper-protocol cells (1000 episodes, one torch thread);
+a cell already finished under ``--results`` or already committed under
+``results/reference`` is skipped, an interrupted one resumes, so the same command
+continues a stopped stream. Run two streams side by side, from a snapshot of a commit:
+
+    python scripts/dose_study.py --stream reacher --results /path/results
+    python scripts/dose_study.py --stream highway --results /path/results
+
+``--list`` prints a stream's cells and which are done. Each cell's run directory is
+``<results>/<group>/<name>/raw/paper/<env>/<algo>-<buffer>/seed_<n>``; commit a group's
+finished cells with ``python -m erci.analysis.reference --add --runs
+<results>/<group>/<name>/raw/paper --reference results/reference/<group>/<name> --profile paper``
+(the same-CPU baselines: ``<results>/cross_cpu/raw/paper`` into ``results/reference/cross_cpu``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+REFERENCE = Path("results/reference")
+
+# The dose path of ERCI's own mixing (eta 1.0, then sharper softmaxes, then the paper's
+# literal raw-tau weights) and the known-harm positive control, all TD3-ERCI. Fixed here
+# before the cells ran; docs/results-dose.md says why each.
+DOSES = {
+    "warmup": ["buffer=erci", "buffer.strengths=warmup", "buffer.eta=1.0"],
+    "eta1": ["buffer=erci", "buffer.eta=1.0"],
+    "eta1_t0.25": ["buffer=erci", "buffer.eta=1.0", "buffer.temperature=0.25"],
+    "eta1_t0.1": ["buffer=erci", "buffer.eta=1.0", "buffer.temperature=0.1"],
+    "eta1_literal": ["buffer=erci", "buffer.eta=1.0", "buffer.strength_scale=none"],
+}
+# The paper's literal weights at the committed eta (issue 40 item 4): a reading of the study.
+LITERAL = ["buffer=erci", "buffer.strength_scale=none"]
+
+
+@dataclass(frozen=True)
+class Cell:
+    group: str  # dose | readings | cross_cpu
+    name: str  # the dose or reading ("" for a baseline rerun)
+    env: str
+    algo: str
+    seed: int
+    overrides: tuple[str, ...]
+
+    def results_dir(self, root: Path) -> Path:
+        return root / self.group / "raw" if not self.name else root / self.group / self.name / "raw"
+
+    def reference_root(self) -> Path:
+        base = REFERENCE / self.group if not self.name else REFERENCE / self.group / self.name
+        return base / "raw" / "paper" / self.env
+
+    def run_glob(self) -> str:
+        buffer = next(o.split("=", 1)[1] for o in self.overrides if o.startswith("buffer="))
+        suffix = "_warmup" if "buffer.strengths=warmup" in self.overrides else ""
+        return f"{self.algo}-{buffer}{suffix}/seed_{self.seed}"
+
+    def done(self, root: Path) -> str | None:
+        for base in (self.results_dir(root) / "paper" / self.env, self.reference_root()):
+            if (base / self.run_glob() / "summary.json").exists():
+                return str(base / self.run_glob())
+        return None
+
+    def command(self, root: Path) -> list[str]:
+        fast = ["env.fast=true"] if self.env == "highway" else []
+        return [sys.executable, "-m", "erci.train", "profile=paper", "torch_threads=1",
+                "logging.progress_bar=false", f"env={self.env}", f"algo={self.algo}", *self.overrides, *fast,
+                f"seed={self.seed}", f"results_dir={self.results_dir(root)}"]
+
+
+def _doses(env: str, seeds: range, names: list[str]) -> list[Cell]:
+    return [Cell("dose", n, env, "td3", s, tuple(DOSES[n])) for s in seeds for n in names]
+
+
+def _literal(env: str, seeds: range) -> list[Cell]:
+    return [Cell("readings", "strength_scale_none", env, a, s, tuple(LITERAL)) for s in seeds for a in ("td3", "ddpg")]
+
+
+def streams() -> dict[str, list[Cell]]:
+    """The two streams, each in the order its cells run. Reacher's doses use seeds 0-4
+    beside the same-CPU TD3 baseline (seed 0 is in results/reference/cross_cpu, 1-4 run
+    here); Highway's use seeds 5-9, the seeds of its AMD TD3 baseline and flat control
+    (results/reference/extra_seeds). The positive control comes first: it says whether
+    the protocol can see a replay change at all."""
+    baseline = [Cell("cross_cpu", "", "reacher", "td3", s, ("buffer=uniform",)) for s in range(1, 5)]
+    reacher_control = _doses("reacher", range(5), ["warmup"])
+    reacher = [c for pair in zip([None, *baseline], reacher_control, strict=True) for c in pair if c is not None]
+    reacher += _doses("reacher", range(5), ["eta1", "eta1_t0.25"]) + _literal("reacher", range(5))
+    reacher += _literal("humanoid", range(5))
+    highway = _doses("highway", range(5, 10), ["warmup"]) + _doses("highway", range(5, 10), ["eta1", "eta1_t0.25"])
+    highway += _literal("highway", range(5))
+    return {"reacher": reacher, "highway": highway}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python scripts/dose_study.py", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--stream", choices=sorted(streams()), required=True)
+    ap.add_argument("--results", type=Path, default=Path("results"), help="where the runs go (git-ignored)")
+    ap.add_argument("--list", action="store_true", help="print the stream's cells and exit")
+    args = ap.parse_args(argv)
+    cells = streams()[args.stream]
+    for i, cell in enumerate(cells, 1):
+        where = cell.done(args.results)
+        label = f"[{i}/{len(cells)}] {cell.group}/{cell.name or '-'} {cell.env} {cell.algo} seed {cell.seed}"
+        if where is not None:
+            print(f"{label}: done ({where})", flush=True)
+            continue
+        if args.list:
+            print(f"{label}: to run", flush=True)
+            continue
+        print(f"{label}: running", flush=True)
+        rc = subprocess.call(cell.command(args.results))
+        if rc != 0:
+            print(f"{label}: failed with exit code {rc}", flush=True)
+            return rc
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,150 @@
+"""The dose a causal sampler gives (the share of draws it redirects off its base sampler)
+and the known-harm positive control (``buffer.strengths=warmup``), issue 40."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from erci.replay import make_sampler
+from erci.replay.samplers import ERCISampler, PERCISampler, WarmupWeights, curriculum_mu
+from tests.providers import TableProvider
+from tests.test_samplers import assert_matches, fill, fill_more, frequencies, per_probs, softmax
+
+
+def tv(p: np.ndarray, q: np.ndarray) -> float:
+    return 0.5 * float(np.abs(p - q).sum())
+
+
+def test_erci_dose_is_mu_times_tv_to_uniform():
+    rng = np.random.default_rng(11)
+    cap = 40
+    table = rng.normal(0, 2.0, size=cap)
+    s = ERCISampler(cap, TableProvider(table), eta=0.8, temperature=0.5, temp_capacity=20)
+    size = fill(s, 10, cap)
+    d = s.dose(size)
+    assert d["causal_tv"] == 0.0 and d["redirected_share"] == 0.0  # nothing analysed: uniform
+    size = fill_more(s, 10, 40, cap)  # two refreshes: slots 0..19 and 20..39
+    s.set_progress(3, 10)
+    mu = curriculum_mu(0.8, 3, 10)
+    w = softmax(np.abs(table) / 0.5)
+    q = np.full(size, 1 / size)
+    d = s.dose(size)
+    assert d["causal_tv"] == pytest.approx(tv(w, q), rel=1e-9)
+    assert d["redirected_share"] == pytest.approx(mu * tv(w, q), rel=1e-9)
+    # the share is what the draws show: the empirical distribution is off uniform by it
+    counts = frequencies(s, size, rng)
+    assert tv(counts / counts.sum(), q) == pytest.approx(d["redirected_share"], abs=0.02)
+    stats = s.stats(size)
+    assert stats["redirected_share"] == d["redirected_share"] and stats["causal_tv"] == d["causal_tv"]
+
+
+def test_perci_dose_is_measured_against_the_td_priorities():
+    rng = np.random.default_rng(12)
+    cap = 50
+    table = rng.normal(size=cap) * 2
+    s = PERCISampler(cap, TableProvider(table), eta=0.5, temperature=1.0, temp_capacity=25,
+                     alpha=0.6, beta_start=0.4, beta_end=1.0, eps=1e-6)
+    size = fill(s, 50, cap)
+    td = rng.exponential(size=cap)
+    s.update_priorities(np.arange(cap), td)
+    s.set_progress(2, 10)
+    mu = curriculum_mu(0.5, 2, 10)
+    q, w = per_probs(td, 0.6, 1e-6), softmax(np.abs(table))
+    d = s.dose(size)
+    assert d["causal_tv"] == pytest.approx(tv(w, q), rel=1e-9)
+    assert d["redirected_share"] == pytest.approx(mu * tv(w, q), rel=1e-9)
+
+
+def test_perci_dilute_dose_is_tv_of_the_combined_tree():
+    rng = np.random.default_rng(13)
+    cap = 30
+    table = rng.normal(size=cap)
+    s = PERCISampler(cap, TableProvider(table), eta=0.5, temperature=1.0, temp_capacity=15,
+                     alpha=0.6, beta_start=0.4, beta_end=1.0, eps=1e-6, mix="dilute")
+    size = fill(s, 30, cap)
+    td = rng.exponential(size=cap)
+    s.update_priorities(np.arange(cap), td)
+    s.set_progress(1, 10)
+    p = s.probs(np.arange(size), size)
+    q = per_probs(td, 0.6, 1e-6)
+    assert s.dose(size)["redirected_share"] == pytest.approx(tv(p, q), rel=1e-9)
+
+
+def test_provider_records_keep_the_dose_after_each_refresh(tmp_path):
+    """The causal records of a real analysis hold the sampler's dose right after each refresh."""
+    import json
+
+    from erci.causal import CausalReplay
+
+    records = tmp_path / "causal_records.jsonl"
+    episodes, length = 36, 10
+    replay = CausalReplay(3, 1, max_episodes=episodes, temp_capacity=120, capacity=400, seed=2,
+                          records_path=records)
+    data, obs = np.random.default_rng(0), np.zeros(3, dtype=np.float32)
+    for _ in range(episodes):
+        bonus = data.normal()
+        for t in range(length):
+            a = data.uniform(-1, 1, 1).astype(np.float32)
+            replay.add(obs, a, float(bonus + a[0] * (t < 5)), obs, False, t == length - 1)
+    lines = [json.loads(x) for x in records.read_text().splitlines()]
+    assert len(lines) == len(replay.analyses) == replay.n_analyses == 3
+    ok = [r for r in lines if "weight_strength" in r]
+    assert ok, "no analysis of the test run succeeded"
+    for r in ok:
+        assert 0.0 < r["redirected_share_after_refresh"] <= r["causal_tv_after_refresh"] <= 1.0
+    # the last refresh's dose is the sampler's now (no add since, mu of the last episode)
+    dose = replay.sampler.dose(len(replay))
+    assert ok[-1]["causal_tv_after_refresh"] == pytest.approx(dose["causal_tv"])
+    assert replay.analyses[-1]["causal_tv_after_refresh"] == ok[-1]["causal_tv_after_refresh"]
+
+
+def test_warmup_control_puts_the_causal_half_on_the_warmup_only():
+    rng = np.random.default_rng(14)
+    cap, n_warm = 80, 20
+    s = make_sampler("erci", cap, eta=0.6, temp_capacity=10, warmup_weights=n_warm)
+    size = fill(s, 60, cap)
+    s.set_progress(0, 10)  # mu = eta
+    w = np.zeros(size)
+    w[:n_warm] = 1 / n_warm
+    q = np.full(size, 1 / size)
+    assert_matches(frequencies(s, size, rng), 0.4 * q + 0.6 * w)
+    d = s.dose(size)
+    assert d["causal_tv"] == pytest.approx(1 - n_warm / size)
+    assert d["redirected_share"] == pytest.approx(0.6 * (1 - n_warm / size))
+    assert s.stats(size)["causal_fraction"] == pytest.approx(n_warm / size)
+    assert s.n_analyses == 0 and not s.needs_data_on_add()  # no analysis ever runs
+    # after a wrap-around the overwritten warm-up slots lose their weight
+    size = fill_more(s, 60, 90, cap)
+    assert s.causal.tree.get(np.arange(10)).sum() == 0.0
+    assert s.causal.tree.get(np.arange(10, 20)).min() == 1.0
+
+
+def test_warmup_control_survives_a_checkpoint():
+    a = make_sampler("perci", 50, eta=0.5, temp_capacity=10, warmup_weights=5)
+    fill(a, 30, 50)
+    b = make_sampler("perci", 50, eta=0.5, temp_capacity=10, warmup_weights=5)
+    b.load_state_dict(a.state_dict())
+    for i in range(30, 40):
+        a.on_add(i, i + 1)
+        b.on_add(i, i + 1)
+    assert np.array_equal(a.causal.tree.leaves, b.causal.tree.leaves)
+    assert isinstance(b.causal, WarmupWeights) and b.causal.n_seen == 40
+
+
+def test_warmup_control_is_built_without_a_provider_and_refuses_one():
+    with pytest.raises(ValueError, match="warmup_weights"):
+        make_sampler("erci", 50, temp_capacity=10, provider=TableProvider(np.zeros(50)), warmup_weights=5)
+    with pytest.raises(ValueError, match="at least one warm-up"):
+        make_sampler("erci", 50, temp_capacity=10, warmup_weights=0)
+
+
+def test_warmup_control_config_and_run_directory():
+    from erci.config import ConfigError, buffer_label, load_config
+
+    cfg = load_config({"buffer": {"name": "erci", "strengths": "warmup"}})
+    assert buffer_label(cfg) == "erci_warmup"
+    with pytest.raises(ConfigError, match="buffer.strengths"):
+        load_config({"buffer": {"name": "erci", "strengths": "warmup"}, "env": {"learning_starts": 0}})
+    with pytest.raises(ConfigError, match="buffer.strengths"):
+        load_config({"buffer": {"name": "per", "strengths": "warmup"}})
