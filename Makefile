@@ -105,12 +105,14 @@ PAPER_RUNS ?= $(REFERENCE)/raw/paper
 PAPER_TABLE_ENVS ?= reacher,highway,humanoid,intersection
 paper-tables: $(STAMP) ## rebuild the committed paper tables, figures and verdicts into RESULTS
 	rm -rf $(RESULTS)/tables/paper $(RESULTS)/figures/paper
-	$(PY) -m erci.analysis.tables --runs $(PAPER_RUNS) --envs $(PAPER_TABLE_ENVS) --out $(RESULTS)/tables/paper --seeds $(SEEDS_paper)
-	$(PY) -m erci.analysis.plots --runs $(PAPER_RUNS) --envs $(PAPER_TABLE_ENVS) --tables $(RESULTS)/tables/paper --out $(RESULTS)/figures/paper
 	$(PY) -m erci.analysis.verdict --runs $(PAPER_RUNS) --envs $(PAPER_TABLE_ENVS) --out $(RESULTS)/tables/paper/verdict
+	$(PY) -m erci.analysis.tables --runs $(PAPER_RUNS) --envs $(PAPER_TABLE_ENVS) --out $(RESULTS)/tables/paper --seeds $(SEEDS_paper) \
+		--verdict $(RESULTS)/tables/paper/verdict/verdict.csv
+	$(PY) -m erci.analysis.plots --runs $(PAPER_RUNS) --envs $(PAPER_TABLE_ENVS) --tables $(RESULTS)/tables/paper --out $(RESULTS)/figures/paper
 	for env in $$(echo $(PAPER_TABLE_ENVS) | tr , ' '); do \
-		$(PY) -m erci.analysis.tables --runs $(PAPER_RUNS)/$$env --out $(RESULTS)/tables/paper/$$env --seeds $(SEEDS_paper) || exit $$?; \
 		$(PY) -m erci.analysis.verdict --runs $(PAPER_RUNS)/$$env --out $(RESULTS)/tables/paper/$$env/verdict || exit $$?; \
+		$(PY) -m erci.analysis.tables --runs $(PAPER_RUNS)/$$env --out $(RESULTS)/tables/paper/$$env --seeds $(SEEDS_paper) \
+			--verdict $(RESULTS)/tables/paper/$$env/verdict/verdict.csv || exit $$?; \
 	done
 
 paper-reference: paper-tables ## make those the committed ones

@@ -23,6 +23,9 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+import pandas as pd
+
 REFERENCE = Path("results/reference")
 
 # The dose path of ERCI's own mixing (eta 1.0, then sharper softmaxes, then the paper's
@@ -32,11 +35,17 @@ DOSES = {
     "warmup": ["buffer=erci", "buffer.strengths=warmup", "buffer.eta=1.0"],
     "eta1": ["buffer=erci", "buffer.eta=1.0"],
     "eta1_t0.25": ["buffer=erci", "buffer.eta=1.0", "buffer.temperature=0.25"],
-    "eta1_t0.1": ["buffer=erci", "buffer.eta=1.0", "buffer.temperature=0.1"],
-    "eta1_literal": ["buffer=erci", "buffer.eta=1.0", "buffer.strength_scale=none"],
+    "eta1_t0.1": ["buffer=erci", "buffer.eta=1.0", "buffer.temperature=0.1"],  # while eta1_t0.25 < 0.5
+    "eta1_literal": ["buffer=erci", "buffer.eta=1.0", "buffer.strength_scale=none"],  # while eta1_t0.1 < 0.5
 }
 # The paper's literal weights at the committed eta (issue 40 item 4): a reading of the study.
 LITERAL = ["buffer=erci", "buffer.strength_scale=none"]
+
+
+# The dose path goes on past a dose only while its finished cells' median redirected share
+# stays below this (docs/results-dose.md): the later doses run on that condition.
+PATH_TARGET = 0.5
+PATH = ["eta1", "eta1_t0.25", "eta1_t0.1", "eta1_literal"]
 
 
 @dataclass(frozen=True)
@@ -47,6 +56,7 @@ class Cell:
     algo: str
     seed: int
     overrides: tuple[str, ...]
+    after: str = ""  # run only while this earlier dose's median share stays below PATH_TARGET
 
     def results_dir(self, root: Path) -> Path:
         return root / self.group / "raw" if not self.name else root / self.group / self.name / "raw"
@@ -66,6 +76,24 @@ class Cell:
                 return str(base / self.run_glob())
         return None
 
+    def path_ended(self, root: Path) -> str | None:
+        """Why this conditional dose is not run (the path reached its target), else None."""
+        if not self.after:
+            return None
+        shares = []
+        for base in (root / "dose" / self.after / "raw" / "paper" / self.env,
+                     REFERENCE / "dose" / self.after / "raw" / "paper" / self.env):
+            for run in sorted(base.glob(f"{self.algo}-erci/seed_*")):
+                if (run / "summary.json").exists() and run.name not in {Path(p).name for p, _ in shares}:
+                    shares.append((str(run), float(pd.read_csv(run / "episodes.csv")["redirected_share"].median())))
+        if not shares:
+            return None
+        median = float(np.median([v for _, v in shares]))
+        if median >= PATH_TARGET:
+            return (f"the path ended at {self.after} (median share {median:.2f} >= {PATH_TARGET} "
+                    f"over {len(shares)} runs)")
+        return None
+
     def command(self, root: Path) -> list[str]:
         fast = ["env.fast=true"] if self.env == "highway" else []
         return [sys.executable, "-m", "erci.train", "profile=paper", "torch_threads=1",
@@ -74,7 +102,11 @@ class Cell:
 
 
 def _doses(env: str, seeds: range, names: list[str]) -> list[Cell]:
-    return [Cell("dose", n, env, "td3", s, tuple(DOSES[n])) for s in seeds for n in names]
+    """Seed-major cells of ``names``; a dose of the path after its first two depends on the one before."""
+    def after(n: str) -> str:
+        return PATH[PATH.index(n) - 1] if n in PATH[2:] else ""
+
+    return [Cell("dose", n, env, "td3", s, tuple(DOSES[n]), after(n)) for s in seeds for n in names]
 
 
 def _literal(env: str, seeds: range) -> list[Cell]:
@@ -90,9 +122,9 @@ def streams() -> dict[str, list[Cell]]:
     baseline = [Cell("cross_cpu", "", "reacher", "td3", s, ("buffer=uniform",)) for s in range(1, 5)]
     reacher_control = _doses("reacher", range(5), ["warmup"])
     reacher = [c for pair in zip([None, *baseline], reacher_control, strict=True) for c in pair if c is not None]
-    reacher += _doses("reacher", range(5), ["eta1", "eta1_t0.25"]) + _literal("reacher", range(5))
+    reacher += _doses("reacher", range(5), PATH) + _literal("reacher", range(5))
     reacher += _literal("humanoid", range(5))
-    highway = _doses("highway", range(5, 10), ["warmup"]) + _doses("highway", range(5, 10), ["eta1", "eta1_t0.25"])
+    highway = _doses("highway", range(5, 10), ["warmup"]) + _doses("highway", range(5, 10), PATH)
     highway += _literal("highway", range(5))
     return {"reacher": reacher, "highway": highway}
 
@@ -111,8 +143,13 @@ def main(argv: list[str] | None = None) -> int:
         if where is not None:
             print(f"{label}: done ({where})", flush=True)
             continue
+        ended = cell.path_ended(args.results)
+        if ended is not None:
+            print(f"{label}: skipped, {ended}", flush=True)
+            continue
         if args.list:
-            print(f"{label}: to run", flush=True)
+            print(f"{label}: to run" + (f" (while {cell.after}'s median share < {PATH_TARGET})" if cell.after else ""),
+                  flush=True)
             continue
         print(f"{label}: running", flush=True)
         rc = subprocess.call(cell.command(args.results))

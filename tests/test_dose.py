@@ -148,3 +148,43 @@ def test_warmup_control_config_and_run_directory():
         load_config({"buffer": {"name": "erci", "strengths": "warmup"}, "env": {"learning_starts": 0}})
     with pytest.raises(ConfigError, match="buffer.strengths"):
         load_config({"buffer": {"name": "per", "strengths": "warmup"}})
+
+
+def test_the_dose_rebuilt_from_causal_records_equals_the_logged_one(tmp_path):
+    """A real ERCI run with causal refreshes logs its dose; erci.analysis.dose rebuilds the
+    same numbers from its causal records and env_steps alone (how older cells get theirs)."""
+    import pandas as pd
+
+    from erci.analysis.dose import rebuild
+    from tests.conftest import run_cli
+
+    res = run_cli(["profile=smoke", "profile.episodes=12", "env=pendulum", "algo=td3", "buffer=erci",
+                   "buffer.temp_capacity=1000", "buffer.temperature=0.5", "causal.min_episodes=5",
+                   f"results_dir={tmp_path}", "logging.progress_bar=false"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    run = tmp_path / "smoke" / "pendulum" / "td3-erci" / "seed_0"
+    logged = pd.read_csv(run / "episodes.csv")
+    assert logged["causal_refreshes"].max() >= 2 and logged["causal_tv"].max() > 0.05
+    logged.drop(columns=["causal_tv", "redirected_share"]).to_csv(run / "episodes.csv", index=False)
+    rebuilt, how = rebuild(run)
+    assert how == "rebuilt from causal_records.jsonl"
+    assert np.allclose(rebuilt["causal_tv"], logged["causal_tv"], atol=1e-12)
+    assert np.allclose(rebuilt["redirected_share"], logged["redirected_share"], atol=1e-12)
+    assert np.allclose(rebuilt["mu"], logged["mu"], atol=1e-12)
+
+
+def test_committed_cells_get_their_dose_or_the_reason_they_cannot():
+    from pathlib import Path
+
+    from erci.analysis.dose import rebuild
+
+    root = Path(__file__).resolve().parents[1] / "results" / "reference" / "raw" / "paper" / "reacher"
+    dose, how = rebuild(root / "td3-erci" / "seed_0")
+    assert how == "rebuilt from causal_records.jsonl"
+    assert dose["redirected_share"].iloc[0] == 0.0  # before the first refresh the weights are uniform
+    assert 0.0 < dose["redirected_share"].median() < 0.5 and (dose["redirected_share"] <= dose["mu"]).all()
+    flat, _ = rebuild(root.parents[0].parent.parent / "controls" / "raw" / "paper" / "highway" / "td3-erci_flat"
+                      / "seed_0")
+    assert flat is not None and flat["causal_tv"].max() == 0.0  # zero strengths: no reweighting at all
+    none, why = rebuild(root / "td3-perci" / "seed_0")
+    assert none is None and "TD priorities" in why

@@ -512,19 +512,36 @@ TITLE_T2 = "Relative change of X-ERCI over X (Table 2)"
 TITLE_T3 = "Relative change of X-PERCI over X-PER (Table 3)"
 
 
+def verdict_note(verdict: pd.DataFrame | None, pairs: list[tuple[str, str]]) -> str:
+    """The verdict's label of each pair's all-environment AS row (erci.analysis.power), for
+    the note under Table 2 or 3; empty without a verdict that carries labels."""
+    if verdict is None or "label" not in verdict.columns:
+        return ""
+    agg = verdict[verdict["scope"] == "all"].set_index("claim")
+    parts = [f"{m} vs {b}: {agg.loc[f'{m} vs {b}', 'label']}" for b, m in pairs if f"{m} vs {b}" in agg.index]
+    if not parts:
+        return ""
+    return ("Verdict on AS over the same environments (verdict/verdict.csv; what the row could see at the "
+            "paper's own gain): " + "; ".join(parts) + ".")
+
+
 def build_from_table1(t1: pd.DataFrame, out: Path, per_run: pd.DataFrame | None = None,
                       rng: np.random.Generator | None = None, label: str = "ours",
-                      noise_floor: NoiseFloor | None = None, env_note: str = "") -> tuple[pd.DataFrame, pd.DataFrame]:
+                      noise_floor: NoiseFloor | None = None, env_note: str = "",
+                      verdict: pd.DataFrame | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Tables 2 and 3 from a long-form Table 1 (with seed spreads when the runs are given);
-    ``env_note`` (:func:`env_ids_note` of the runs) ends their notes, as under Table 1."""
+    ``env_note`` (:func:`env_ids_note` of the runs) ends their notes, as under Table 1, after
+    the verdict's labels when a ``verdict`` (verdict.csv) is given."""
     rng = rng or np.random.default_rng(0)
     t2, t3 = relative_changes(t1, PAIRS_T2), relative_changes(t1, PAIRS_T3)
     s2 = seed_spread(per_run, PAIRS_T2, rng) if per_run is not None else None
     s3 = seed_spread(per_run, PAIRS_T3, rng) if per_run is not None else None
+    n2 = " ".join(n for n in (verdict_note(verdict, PAIRS_T2), env_note) if n)
+    n3 = " ".join(n for n in (verdict_note(verdict, PAIRS_T3), env_note) if n)
     write_changes(out, "table2", TITLE_T2, t2, PAPER_T2, s2, label, noise_floor, paper_over_our_envs(t1, PAIRS_T2),
-                  env_note)
+                  n2)
     write_changes(out, "table3", TITLE_T3, t3, PAPER_T3, s3, label, noise_floor, paper_over_our_envs(t1, PAIRS_T3),
-                  env_note)
+                  n3)
     return t2, t3
 
 
@@ -548,9 +565,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--paper", type=Path, default=PAPER_TABLE1, help="the paper's Table 1 (long form)")
     ap.add_argument("--seeds", default=None, help="expected seeds, e.g. 0,1 (default: those found)")
     ap.add_argument("--window", type=int, default=10, help="moving-average window of BS/SAS")
+    ap.add_argument("--verdict", type=Path, default=None,
+                    help="verdict.csv of the same runs (python -m erci.analysis.verdict): its labels go into "
+                         "the notes of Tables 2-3")
     add_envs_option(ap)
     args = ap.parse_args(argv)
     rng = np.random.default_rng(0)
+    verdict = None
+    if args.verdict is not None:
+        if not args.verdict.is_file():
+            raise SystemExit(f"error: --verdict {args.verdict}: no such file (run python -m erci.analysis.verdict "
+                             "first)")
+        verdict = pd.read_csv(args.verdict)
     if args.table1 is not None:
         if not args.table1.exists():
             raise SystemExit(f"error: {args.table1}: no such file")
@@ -587,7 +613,8 @@ def main(argv: list[str] | None = None) -> int:
     # Highway's runs are highway-fast-v0, not the paper's highway-v0: every table says so
     env_note = env_ids_note(per_run)
     write_table1(args.out, t1, "ours", args.window, " ".join(n for n in (env_note, cpus_note(per_run)) if n))
-    build_from_table1(t1, args.out, per_run, rng, noise_floor=_noise_floor(per_run), env_note=env_note)
+    build_from_table1(t1, args.out, per_run, rng, noise_floor=_noise_floor(per_run), env_note=env_note,
+                      verdict=verdict)
     print(f"tables written to {args.out}")
     return 0
 

@@ -45,7 +45,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from erci.analysis.markdown import md_table
 from erci.analysis.metrics import HIGHER_IS_BETTER, METRICS
+from erci.analysis.power import PaperGains, annotate, summary
 from erci.analysis.runs import (
     ENVS,
     add_envs_option,
@@ -55,106 +57,23 @@ from erci.analysis.runs import (
     scored_runs,
     warn_absent_envs,
 )
+from erci.analysis.stats import (  # noqa: F401 (the verdict's statistics, importable from here as before)
+    DEFAULT_REPS,
+    LEVEL,
+    OUTCOMES,
+    _interval,
+    iqm,
+    outcome,
+    poi_draws,
+    probability_of_improvement,
+    stratified_iqm,
+    stratified_poi,
+    stratified_relative_change,
+)
+from erci.analysis.tables import load_paper_table1
 from erci.run.layout import is_finished
 
-LEVEL = 0.95
-DEFAULT_REPS = 10_000
 DEFAULT_MIN_SEEDS = 5
-OUTCOMES = ("reproduced", "not reproduced at this scale", "contradicted")
-
-
-# ----------------------------------------------------------------- statistics
-
-
-def probability_of_improvement(a: np.ndarray, b: np.ndarray) -> float:
-    """P(a random element of ``a`` > a random element of ``b``), ties counted 1/2."""
-    x, y = np.asarray(a, dtype=float).ravel(), np.asarray(b, dtype=float).ravel()
-    if x.size == 0 or y.size == 0:
-        raise ValueError("probability_of_improvement needs at least one score per arm")
-    diff = x[:, None] - y[None, :]
-    return float(((diff > 0).sum() + 0.5 * (diff == 0).sum()) / diff.size)
-
-
-def iqm(scores: np.ndarray) -> float:
-    """Interquartile mean: the mean after dropping floor(N/4) scores at each end."""
-    v = np.sort(np.asarray(scores, dtype=float).ravel())
-    if v.size == 0:
-        raise ValueError("iqm of no scores")
-    cut = v.size // 4
-    return float(v[cut:v.size - cut].mean())
-
-
-def _resample(values: np.ndarray, rng: np.random.Generator, reps: int) -> np.ndarray:
-    """``reps`` bootstrap resamples of one arm in one environment, shape (reps, n)."""
-    return values[rng.integers(0, values.size, size=(reps, values.size))]
-
-
-def poi_draws(a: list[np.ndarray], b: list[np.ndarray], rng: np.random.Generator,
-              reps: int = DEFAULT_REPS) -> tuple[float, np.ndarray]:
-    """P(A > B) averaged over environments (``a[j]``, ``b[j]``: the runs' scores in
-    environment j) and its stratified-bootstrap draws: each arm resampled with
-    replacement within each environment, independently of the other arm."""
-    a, b = [np.asarray(x, float) for x in a], [np.asarray(y, float) for y in b]
-    point = float(np.mean([probability_of_improvement(x, y) for x, y in zip(a, b, strict=True)]))
-    draws = np.zeros(reps)
-    for x, y in zip(a, b, strict=True):
-        xs, ys = _resample(x, rng, reps), _resample(y, rng, reps)
-        diff = xs[:, :, None] - ys[:, None, :]
-        draws += ((diff > 0).sum((1, 2)) + 0.5 * (diff == 0).sum((1, 2))) / (x.size * y.size)
-    return point, draws / len(a)
-
-
-def stratified_poi(a: list[np.ndarray], b: list[np.ndarray], rng: np.random.Generator,
-                   reps: int = DEFAULT_REPS) -> tuple[float, float, float]:
-    """P(A > B) averaged over environments and its 95 % stratified-bootstrap interval."""
-    point, draws = poi_draws(a, b, rng, reps)
-    return point, *_interval(draws)
-
-
-def stratified_iqm(groups: list[np.ndarray], rng: np.random.Generator,
-                   reps: int = DEFAULT_REPS) -> tuple[float, np.ndarray]:
-    """IQM of the pooled scores of all environments (``groups[j]``: environment j) and
-    its bootstrap draws (runs resampled within each environment)."""
-    pooled = np.concatenate([_resample(np.asarray(g, float), rng, reps) for g in groups], axis=1)
-    pooled.sort(axis=1)
-    cut = pooled.shape[1] // 4
-    return iqm(np.concatenate(groups)), pooled[:, cut:pooled.shape[1] - cut].mean(axis=1)
-
-
-def stratified_relative_change(a: list[np.ndarray], b: list[np.ndarray], rng: np.random.Generator,
-                               reps: int = DEFAULT_REPS) -> tuple[float, float, float]:
-    """Mean over environments of 100 * (mean A - mean B) / |mean B| and its interval.
-    Environments whose base mean is 0 (in the data or in a resample) are left out of that mean."""
-    def change(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(y != 0, 100.0 * (x - y) / np.abs(y), np.nan)
-
-    point = change(np.array([np.mean(x) for x in a]), np.array([np.mean(y) for y in b]))
-    draws = np.stack([change(_resample(np.asarray(x, float), rng, reps).mean(1),
-                             _resample(np.asarray(y, float), rng, reps).mean(1)) for x, y in zip(a, b, strict=True)])
-    ok = np.isfinite(draws).any(axis=0)
-    est = np.nanmean(draws[:, ok], axis=0) if ok.any() else np.array([np.nan])
-    return (float(np.nanmean(point)) if np.isfinite(point).any() else float("nan")), *_interval(est)
-
-
-def _interval(draws: np.ndarray) -> tuple[float, float]:
-    tail = 100 * (1 - LEVEL) / 2
-    d = np.asarray(draws, float)
-    d = d[np.isfinite(d)]
-    if d.size == 0:
-        return float("nan"), float("nan")
-    return float(np.percentile(d, tail)), float(np.percentile(d, 100 - tail))
-
-
-def outcome(lo: float, hi: float, min_seeds_met: bool) -> str:
-    """The wording rule (module docstring) applied to the CI of P(A > B)."""
-    if not min_seeds_met or not (np.isfinite(lo) and np.isfinite(hi)):
-        return OUTCOMES[1]
-    if lo > 0.5:
-        return OUTCOMES[0]
-    if hi < 0.5:
-        return OUTCOMES[2]
-    return OUTCOMES[1]
 
 
 # ----------------------------------------------------------------- runs on disk
@@ -321,20 +240,20 @@ def sentence(row: pd.Series, figure: str) -> str:
               f"(difference {row['iqm_diff']:+.2f} [{row['iqm_diff_lo']:+.2f}, {row['iqm_diff_hi']:+.2f}])")
     if not row["min_seeds_met"]:
         s += "; fewer seeds than the rule's minimum, so the claim cannot be decided here"
+    if "label" in row and isinstance(row["label"], str):
+        s += f". Label: **{row['label']}**" + _power_clause(row)
     return s + f" (95 % stratified-bootstrap CIs over seeds; learning curves: {figure})."
 
 
-def _md_table(df: pd.DataFrame) -> str:
-    lines = ["| " + " | ".join(map(str, df.columns)) + " |", "|" + "---|" * len(df.columns)]
-    for _, r in df.iterrows():
-        lines.append("| " + " | ".join(_fmt(v) for v in r.tolist()) + " |")
-    return "\n".join(lines)
-
-
-def _fmt(v: object) -> str:
-    if isinstance(v, float):
-        return "—" if not np.isfinite(v) else f"{v:.3g}" if abs(v) < 1000 else f"{v:,.0f}"
-    return str(v)
+def _power_clause(row: pd.Series) -> str:
+    """What the row could see: the paper's gain, our interval, the power, the seeds for 80 %."""
+    if not np.isfinite(row.get("paper_gain_pct", np.nan)):
+        return " (the paper reports no such comparison, so there is no gain to power against)"
+    n80 = row.get("seeds_80")
+    seeds = f"{int(n80)} seeds per arm would give 80 %" if np.isfinite(n80) else "no seed count gives 80 %"
+    return (f" (paper's gain {row['paper_gain_pct']:+.1f} %, ours {row['change_pct']:+.1f} % "
+            f"[{row['change_lo']:+.1f}, {row['change_hi']:+.1f}]; power of the rule at the paper's gain "
+            f"{row['power_rule']:.2f}, {seeds} (Welch); the rule's null rate here {row['null_rate']:.3f})")
 
 
 def write_report(out: Path, verdict: pd.DataFrame, impr: pd.DataFrame, norms: pd.DataFrame,
@@ -348,22 +267,43 @@ def write_report(out: Path, verdict: pd.DataFrame, impr: pd.DataFrame, norms: pd
     sentences = [sentence(r, figures) for _, r in agg.iterrows()]
     view = verdict[["claim", "scope", "seeds_A", "seeds_B", "poi", "poi_lo", "poi_hi", "iqm_A", "iqm_B",
                     "iqm_diff", "iqm_diff_lo", "iqm_diff_hi", "outcome"]] if not verdict.empty else verdict
+    power = (verdict[["claim", "scope", "paper_gain_pct", "paper_gain_outside", "change_pct", "change_lo",
+                      "change_hi", "welch_diff", "welch_lo", "welch_hi", "power_welch", "power_rule",
+                      "seeds_80", "null_rate", "label"]]
+             if "label" in verdict.columns else None)
     md = ["# Verdict per claim", "",
           f"Score: {verdict['metric'].iloc[0] if not verdict.empty else 'AS'} per run. "
           f"95 % percentile stratified-bootstrap CIs over seeds ({reps} resamples). Rule: reproduced when "
           "the CI of P(A > B) lies above 0.5, contradicted when below, otherwise not reproduced at this "
           f"scale; always the latter with fewer than {min_seeds} seeds per arm in an environment.", "",
-          *[f"- {s}" for s in sentences], "", "## Per environment and aggregated", "", _md_table(view), "",
+          *[f"- {s}" for s in sentences], "", "## Per environment and aggregated", "", md_table(view), "",
+          *(_power_section(power) if power is not None else []),
           "## Relative improvements (Tables 2-3 and ERCI over placebo), percent", "",
           "100 * (mean A - mean B) / |mean B| per environment, averaged over environments; for SAS "
           "lower is better.", ""]
     if not impr.empty:
         cols = ["claim", "n_envs"] + [c for m in METRICS for c in (m, f"{m}_lo", f"{m}_hi")]
-        md.append(_md_table(impr[cols]))
+        md.append(md_table(impr[cols]))
     md += ["", "## Normalisation", "", "(score - random) / (best - random) per environment.", "",
-           _md_table(norms) if not norms.empty else "", ""]
+           md_table(norms) if not norms.empty else "", ""]
     (out / "verdict.md").write_text("\n".join(md))
     return sentences
+
+
+def _power_section(power: pd.DataFrame) -> list[str]:
+    """The verdict.md section of erci.analysis.power's columns."""
+    return ["## How much each row could see", "",
+            "The paper's gain: its relative AS change in Table 1 (mean over the environments of the scope). "
+            "change: ours, 100 * (mean A - mean B) / |mean B|, with its 95 % stratified-bootstrap interval. "
+            "welch: mean A - mean B and its 95 % Welch interval (AS units; one environment only). "
+            "power_welch: a two-sided Welch t-test's power at alpha 0.05 to see the paper's gain with our "
+            "per-seed spread (z-test of the mean relative change over several environments); power_rule: the "
+            "rule's own power there, simulated; seeds_80: seeds per arm for 80 % Welch power; null_rate: how "
+            "often the rule calls a claim reproduced when the arms are one process, at these seed counts. "
+            "Label: reproduced or contradicted by the rule; else *the paper's gain excluded* when the "
+            "paper's gain lies outside our interval; else *undecided (power p)*. erci/analysis/power.py "
+            "has the method.", "",
+            summary(power), "", md_table(power), ""]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -378,6 +318,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="fewest seeds per arm and environment for a decided verdict")
     ap.add_argument("--window", type=int, default=10, help="moving-average window of BS/SAS and the curves")
     ap.add_argument("--no-figures", action="store_true")
+    ap.add_argument("--power-sims", type=int, default=1000,
+                    help="simulated claims per row for the rule's power at the paper's gain (0: no power columns)")
     add_envs_option(ap)
     args = ap.parse_args(argv)
     if not args.runs.is_dir():
@@ -396,12 +338,17 @@ def main(argv: list[str] | None = None) -> int:
                                        + of_envs(args.envs), target="verdict"))
     cl = claims(args.placebo)
     verdict = evaluate(runs, norms, cl, args.metric, args.reps, args.min_seeds)
+    if not verdict.empty and args.power_sims > 0:
+        verdict = annotate(verdict, runs, PaperGains(load_paper_table1()), args.metric, sims=args.power_sims)
     impr = improvements(runs, cl, args.reps)
     figures = "verdict_curves_<env>.png"
     if not args.no_figures:
+        from erci.analysis.poi_plot import plot_poi
         from erci.analysis.verdict_plots import plot_curves
 
         plot_curves(args.runs, args.out, args.window, args.placebo, min_seeds=args.min_seeds, envs=args.envs)
+        if not verdict.empty:
+            plot_poi(verdict, args.out)
     for s in write_report(args.out, verdict, impr, norms, args.reps, args.min_seeds, figures):
         print(s)
     found = set(verdict["claim"]) if not verdict.empty else set()

@@ -1,0 +1,253 @@
+"""Numbers in prose, generated from the committed files they come from.
+
+A Markdown file holds a generated block between two markers,
+
+    <!-- generated:NAME -->
+    ...
+    <!-- /generated:NAME -->
+
+and NAME is one of :data:`BLOCKS`, a function from the committed results to the block's
+text. ``--write`` rewrites every block of the given files, ``--check`` (what the tests
+run) fails naming the file and block whose text differs from what the files give:
+
+    python -m erci.analysis.snippets --write README.md docs/results-paper.md
+    python -m erci.analysis.snippets --check README.md docs/results-paper.md
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from erci.analysis.power import LABELS, summary
+
+REFERENCE = Path("results/reference")
+PAPER_VERDICT = REFERENCE / "tables" / "paper" / "verdict" / "verdict.csv"
+ENV_ORDER = ("reacher", "highway", "humanoid", "intersection")
+ENV_TITLES = {"reacher": "Reacher", "highway": "Highway (fast-v0)", "humanoid": "Humanoid",
+              "intersection": "Intersection", "all": "all four"}
+CLAIM_ORDER = ("DDPG-ERCI vs DDPG", "TD3-ERCI vs TD3", "DDPG-PERCI vs DDPG-PER", "TD3-PERCI vs TD3-PER",
+               "DDPG-ERCI vs DDPG-ERCI placebo", "TD3-ERCI vs TD3-ERCI placebo")
+_MARK = re.compile(r"(<!-- generated:(?P<name>[a-z0-9_]+) -->\n)(?P<body>.*?)(<!-- /generated:(?P=name) -->)", re.S)
+
+
+def _num(x: float, digits: int = 2) -> str:
+    """A number as the tables print it, with a real minus sign."""
+    return f"{x:.{digits}f}".replace("-", "−")
+
+
+def _sig(x: float) -> str:
+    """Three significant digits, a real minus sign."""
+    return f"{x:.3g}".replace("-", "−")
+
+
+def _pct(x: float) -> str:
+    return f"{x:+.1f} %".replace("-", "−")
+
+
+def short_label(label: str) -> str:
+    """A verdict row's label as the README's table shows it."""
+    if label in LABELS[:2]:
+        return f"**{label}**"
+    if label == LABELS[2]:
+        return "gain excluded"
+    m = re.search(r"power (\d\.\d\d)", label)
+    return f"undecided, power {m.group(1)}" if m else "undecided"
+
+
+def verdict_table(root: Path = REFERENCE) -> str:
+    """The README's answer table: per claim and environment, P(A > B) [CI]; our AS change
+    (the paper's); the row's label."""
+    v = pd.read_csv(root / PAPER_VERDICT.relative_to(REFERENCE))
+    scopes = [e for e in ENV_ORDER if e in set(v["scope"])] + ["all"]
+    lines = ["| claim | " + " | ".join(ENV_TITLES.get(s, s) for s in scopes) + " |",
+             "|---|" + "---|" * len(scopes)]
+    for claim in CLAIM_ORDER:
+        rows = v[v["claim"] == claim].set_index("scope")
+        if rows.empty:
+            continue
+        cells = []
+        for s in scopes:
+            if s not in rows.index:
+                cells.append("—")
+                continue
+            r = rows.loc[s]
+            cell = f"{_num(r['poi'])} [{_num(r['poi_lo'])}, {_num(r['poi_hi'])}]"
+            if np.isfinite(r.get("paper_gain_pct", np.nan)):
+                cell += f"; {_pct(r['change_pct'])} ({_pct(r['paper_gain_pct'])}); {short_label(r['label'])}"
+            cells.append(cell)
+        name = claim.replace("-ERCI placebo", " placebo").replace(" vs DDPG placebo", " vs placebo")
+        name = name.replace(" vs TD3 placebo", " vs placebo")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def verdict_power_sentence(root: Path = REFERENCE) -> str:
+    """How many of the paper verdict's rows could see the paper's gain, and which exclude it."""
+    v = pd.read_csv(root / PAPER_VERDICT.relative_to(REFERENCE))
+    out = v[(v["scope"] != "all") & v["paper_gain_outside"].astype(bool)]
+    by_env = []
+    for env in ENV_ORDER:
+        claims = [c.split(" vs ")[0] for c in CLAIM_ORDER if c in set(out[out["scope"] == env]["claim"])]
+        if claims:
+            by_env.append(f"{', '.join(claims)} on {ENV_TITLES[env].split(' (')[0]}")
+    text = summary(v)
+    if by_env:
+        text += f" The paper's gain lies outside our interval for {'; '.join(by_env)}."
+    return text + "\n"
+
+
+def verdict_power_table(root: Path = REFERENCE) -> str:
+    """Per claim row with a paper gain: what the row could see (docs/results-paper.md)."""
+    v = pd.read_csv(root / PAPER_VERDICT.relative_to(REFERENCE))
+    v = v[np.isfinite(v["paper_gain_pct"].astype(float))]
+    order = {s: i for i, s in enumerate([*ENV_ORDER, "all"])}
+    v = v.assign(_c=v["claim"].map({c: i for i, c in enumerate(CLAIM_ORDER)}), _s=v["scope"].map(order))
+    lines = ["| claim | env | P(A > B) | AS change | paper | Welch Δ AS | power (rule / Welch) | seeds for 80 % "
+             "| null rate | label |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for _, r in v.sort_values(["_c", "_s"]).iterrows():
+        welch = (f"{_sig(r['welch_diff'])} [{_sig(r['welch_lo'])}, {_sig(r['welch_hi'])}]"
+                 if np.isfinite(r["welch_lo"]) else "—")
+        n80 = f"{int(r['seeds_80']):,}" if np.isfinite(r["seeds_80"]) else "none"
+        lines.append(f"| {r['claim']} | {ENV_TITLES.get(r['scope'], r['scope'])} | {_num(r['poi'])} "
+                     f"[{_num(r['poi_lo'])}, {_num(r['poi_hi'])}] | {_pct(r['change_pct'])} "
+                     f"[{_pct(r['change_lo'])[:-2]}, {_pct(r['change_hi'])[:-2]}] | {_pct(r['paper_gain_pct'])} "
+                     f"| {welch} | {_num(r['power_rule'])} / {_num(r['power_welch'])} | {n80} "
+                     f"| {r['null_rate']:.3f} | {r['label']} |")
+    return "\n".join(lines) + "\n"
+
+
+DOSE_SUMMARY = REFERENCE / "tables" / "dose" / "summary.csv"
+DOSE_ORDER = ("baseline", "flat", "committed", "eta1", "eta1_t0.25", "eta1_t0.1", "eta1_literal", "literal", "warmup")
+
+
+def _change(r: pd.Series) -> str:
+    """An arm's AS change against TD3 with its interval (none below the verdict's 5 seeds)."""
+    if not np.isfinite(r.get("change_pct", np.nan)):
+        return "—"
+    if not np.isfinite(r["change_lo"]):
+        return f"{_pct(r['change_pct'])} (too few seeds for an interval)"
+    return f"{_pct(r['change_pct'])} [{_pct(r['change_lo'])[:-2]}, {_pct(r['change_hi'])[:-2]}]"
+
+
+def dose_table(root: Path = REFERENCE) -> str:
+    """docs/results-dose.md's table: per environment and arm, seeds, AS, its change against
+    TD3 (uniform) with a 95 % bootstrap interval, P(arm > TD3) and the median dose."""
+    v = pd.read_csv(root / DOSE_SUMMARY.relative_to(REFERENCE))
+    v = v.assign(_e=v["env"].map({e: i for i, e in enumerate(ENV_ORDER)}),
+                 _a=v["arm"].map({a: i for i, a in enumerate(DOSE_ORDER)}))
+    lines = ["| env | arm | seeds | AS | change vs TD3 | P(arm > TD3) | median redirected share | CPU |",
+             "|---|---|---|---|---|---|---|---|"]
+    for _, r in v.sort_values(["_e", "_a"]).iterrows():
+        arm = f"**{r['arm']}** (control)" if bool(r["control"]) else r["arm"]
+        change, poi = _change(r), "—"
+        if np.isfinite(r.get("poi", np.nan)):
+            poi = _num(r["poi"]) + (f" [{_num(r['poi_lo'])}, {_num(r['poi_hi'])}]" if np.isfinite(r["poi_lo"]) else "")
+        lines.append(f"| {ENV_TITLES.get(r['env'], r['env'])} | {arm} | {int(r['seeds'])} | {_sig(r['AS'])} "
+                     f"| {change} | {poi} | {_num(r['median_share'])} | {r['cpus']} |")
+    return "\n".join(lines) + "\n"
+
+
+def dose_answer(root: Path = REFERENCE) -> str:
+    """What the dose study shows so far, per environment, in one sentence each."""
+    v = pd.read_csv(root / DOSE_SUMMARY.relative_to(REFERENCE))
+    out = []
+    for env in [e for e in ENV_ORDER if e in set(v["env"])]:
+        cell = v[(v["env"] == env) & (v["arm"] != "baseline")]
+        base = v[(v["env"] == env) & (v["arm"] == "baseline")]
+        parts = []
+        for _, r in cell.sort_values("median_share").iterrows():
+            if not np.isfinite(r.get("change_pct", np.nan)):
+                continue
+            what = "the known-harm control" if bool(r["control"]) else r["arm"]
+            verdict = "" if not np.isfinite(r["poi_lo"]) else f", {r['outcome']}"
+            parts.append(f"{what} (median share {_num(r['median_share'])}, {int(r['seeds'])} seeds) "
+                         f"{_change(r)}{verdict}")
+        if parts:
+            n = int(base["seeds"].iloc[0]) if len(base) else 0
+            out.append(f"- **{ENV_TITLES[env].split(' (')[0]}** (against TD3, {n} seeds): " + "; ".join(parts) + ".")
+    return "\n".join(out) + "\n"
+
+
+def dose_control(root: Path = REFERENCE) -> str:
+    """The README's sentence on the positive control and the largest ERCI dose run so far."""
+    v = pd.read_csv(root / DOSE_SUMMARY.relative_to(REFERENCE))
+    parts = []
+    for env in [e for e in ENV_ORDER if e in set(v["env"])]:
+        c = v[(v["env"] == env) & v["control"].astype(bool)]
+        doses = v[(v["env"] == env) & ~v["control"].astype(bool) & ~v["arm"].isin(["baseline", "flat"])]
+        if c.empty:
+            continue
+        r = c.iloc[0]
+        text = (f"on {ENV_TITLES[env].split(' (')[0]} it redirects a median {_num(r['median_share'])} of the draws "
+                f"and changes AS by {_change(r)} ({int(r['seeds'])} seeds; {r.get('outcome', '—')})")
+        if len(doses):
+            d = doses.sort_values("median_share").iloc[-1]
+            text += (f", while ERCI's largest dose run so far ({d['arm']}, median share {_num(d['median_share'])}, "
+                     f"{int(d['seeds'])} seeds) changes it by {_change(d)}")
+        parts.append(text)
+    if not parts:
+        return "No positive-control cell is committed yet.\n"
+    return "The known-harm positive control (the causal half of the batch on the random warm-up only): " + \
+        "; ".join(parts) + ".\n"
+
+
+BLOCKS: dict[str, Callable[[Path], str]] = {
+    "dose_control": dose_control,
+    "dose_answer": dose_answer,
+    "dose_table": dose_table,
+    "verdict_power_table": verdict_power_table,
+    "verdict_table": verdict_table,
+    "verdict_power": verdict_power_sentence,
+}
+
+
+def render(text: str, root: Path = REFERENCE, path: str = "") -> str:
+    """``text`` with every generated block rewritten from the files under ``root``."""
+    def sub(m: re.Match[str]) -> str:
+        name = m.group("name")
+        if name not in BLOCKS:
+            raise ValueError(f"{path}: unknown generated block {name!r} (known: {', '.join(BLOCKS)})")
+        return m.group(1) + BLOCKS[name](root) + m.group(4)
+
+    return _MARK.sub(sub, text)
+
+
+def stale(path: Path, root: Path = REFERENCE) -> list[str]:
+    """The names of ``path``'s generated blocks whose text differs from the files."""
+    text = path.read_text()
+    fresh = render(text, root, str(path))
+    old = {m.group("name"): m.group("body") for m in _MARK.finditer(text)}
+    new = {m.group("name"): m.group("body") for m in _MARK.finditer(fresh)}
+    return [n for n in old if old[n] != new[n]]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m erci.analysis.snippets", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("files", type=Path, nargs="+")
+    mode = ap.add_mutually_exclusive_group(required=True)
+    mode.add_argument("--write", action="store_true", help="rewrite the generated blocks")
+    mode.add_argument("--check", action="store_true", help="fail if a generated block is out of date")
+    ap.add_argument("--reference", type=Path, default=REFERENCE)
+    args = ap.parse_args(argv)
+    bad = 0
+    for f in args.files:
+        if args.write:
+            f.write_text(render(f.read_text(), args.reference, str(f)))
+            continue
+        for name in stale(f, args.reference):
+            print(f"{f}: generated block {name!r} differs from the committed files "
+                  f"(python -m erci.analysis.snippets --write {f})", file=sys.stderr)
+            bad += 1
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
