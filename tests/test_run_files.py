@@ -87,3 +87,38 @@ def test_cuda_generator_is_restored():
     torch.cuda.manual_seed_all(2)
     ckpt.restore_rng(rng, state)
     assert torch.equal(torch.randn(4, device="cuda"), first)
+
+
+def test_a_damaged_row_the_checkpoint_covers_is_refused_on_resume_and_by_the_reader(tmp_path):
+    """The fault probe of issue 42: a disk that filled cut the end off a row the
+    checkpoint already covers. Resume refuses it naming the file and line (it used to keep
+    the row with its last columns empty), and so does the analysis' reader."""
+    from erci.analysis.runs import load_episodes
+
+    path = tmp_path / "episodes.csv"
+    log = EpisodeLog(path, keep_rows=0)
+    for ep in range(6):
+        log.append({"episode": ep, "env_steps": 50 * ep, "return": -1.0 / (ep + 1), "length": 50,
+                    "wall_time": 0.5 * ep, "mu": 0.5 - 0.01 * ep, "causal_weight_entropy": 0.9876543210123,
+                    "failed_refreshes": 0.0})
+    log.close()
+    lines = path.read_text().splitlines(keepends=True)
+    lines[3] = lines[3][:-21] + "\n"  # episode 2's row, 20 bytes short: its last columns are gone
+    path.write_text("".join(lines))
+    with pytest.raises(RuntimeError, match=r"episodes\.csv: line 4 \(episode 2\), covered by the checkpoint, is "
+                                           r"damaged \(\d+ fields where the header has 10"):
+        EpisodeLog(path, keep_rows=5)
+    assert "".join(lines) == path.read_text()  # refused before anything was rewritten
+    with pytest.raises(ValueError, match=r"episodes\.csv: line 4 \(episode 2\) is damaged"):
+        load_episodes(tmp_path)
+    # the same cut after the checkpoint's rows is a kill mid-write: dropped, written again
+    EpisodeLog(path, keep_rows=2).close()
+    assert len(read_rows(path)[1]) == 2
+
+
+def test_rows_out_of_sequence_or_not_numbers_are_damaged():
+    header = ["episode", "env_steps", "return", "length"]
+    assert results.damaged_row(header, [["0", "1", "2.0", "1"], ["1", "2", "1.5", "1"]]) is None
+    assert results.damaged_row(header, [["0", "1", "2.0", "1"], ["2", "2", "1.5", "1"]])[0] == 1
+    assert "not a number" in results.damaged_row(header, [["0", "1", "2.0x", "1"]])[1]
+    assert "empty" in results.damaged_row(header, [["0", "1", "", "1"]])[1]

@@ -11,6 +11,7 @@ import pandas as pd
 import yaml
 
 from erci.analysis.metrics import RunMetrics, compute
+from erci.run.episodes import check_rows, read_rows
 from erci.run.layout import CONFIG, EPISODES, find_runs, is_finished, parse_run_dir
 
 MODEL_NAMES = {("ddpg", "uniform"): "DDPG", ("ddpg", "erci"): "DDPG-ERCI", ("td3", "uniform"): "TD3",
@@ -116,14 +117,18 @@ def no_runs_error(runs: Path, problem: str, option: str = "--runs", target: str 
 
 
 def load_episodes(run_dir: Path) -> pd.DataFrame:
+    """A run's episodes.csv, every row checked whole (erci.run.episodes.check_rows): a
+    damaged row is a ValueError naming the file and line, never a row of NaNs."""
     path = run_dir / EPISODES
     try:
+        header, rows = read_rows(path)
         df = pd.read_csv(path)
     except Exception as exc:
         raise ValueError(f"{path}: unreadable ({exc})") from exc
     missing = {"episode", "env_steps", "return"} - set(df.columns)
     if missing:
         raise ValueError(f"{path}: missing column(s) {sorted(missing)}")
+    check_rows(path, header, rows)
     return df
 
 

@@ -9,12 +9,52 @@ from pathlib import Path
 BASE_COLUMNS = ["episode", "env_steps", "return", "length", "wall_time", "critic_loss", "actor_loss"]
 
 
+# Columns every row must fill; the losses stay empty before learning starts.
+REQUIRED = ("episode", "env_steps", "return", "length")
+
+
 def read_rows(path: Path) -> tuple[list[str], list[list[str]]]:
+    """The header and rows of an episodes.csv as written, unchecked (see :func:`damaged_row`)."""
     if not path.exists() or path.stat().st_size == 0:
         return [], []
     with open(path, newline="") as f:
         rows = list(csv.reader(f))
     return (rows[0], rows[1:]) if rows else ([], [])
+
+
+def damaged_row(header: list[str], rows: list[list[str]]) -> tuple[int, str] | None:
+    """(index, what is wrong) of the first row that is not a whole row of this file: a
+    field count other than the header's (a row cut short, or two run together), an
+    episode number out of sequence, a required column empty, or a field that is not a
+    number. None when every row is whole."""
+    index = {c: i for i, c in enumerate(header)}
+    if "episode" not in index:
+        return -1, "the header has no 'episode' column"
+    required = [c for c in REQUIRED if c in index]
+    for n, row in enumerate(rows):
+        if len(row) != len(header):
+            return n, f"{len(row)} fields where the header has {len(header)} (a row cut short or run together)"
+        if row[index["episode"]] != str(n):
+            return n, f"episode {row[index['episode']]!r} where episode {n} belongs"
+        for c in required:
+            if not row[index[c]]:
+                return n, f"column {c!r} is empty"
+        for c, v in zip(header, row, strict=True):
+            if v:
+                try:
+                    float(v)
+                except ValueError:
+                    return n, f"column {c!r} holds {v!r}, not a number"
+    return None
+
+
+def check_rows(path: Path, header: list[str], rows: list[list[str]]) -> None:
+    """Raise ValueError naming ``path`` and the line of the first damaged row."""
+    bad = damaged_row(header, rows)
+    if bad is not None:
+        n, why = bad
+        where = "its header" if n < 0 else f"line {n + 2} (episode {n})"
+        raise ValueError(f"{path}: {where} is damaged: {why}")
 
 
 class EpisodeLog:
@@ -31,6 +71,14 @@ class EpisodeLog:
         if len(rows) < keep_rows:
             raise RuntimeError(f"{path} has {len(rows)} episodes but the checkpoint has {keep_rows}: "
                                "the results file was edited or truncated; delete the run directory to restart")
+        # The rows the checkpoint covers are kept, so each must be whole; a damaged row after
+        # them (a kill mid-write) is dropped with the rest and written again.
+        bad = damaged_row(header, rows[:keep_rows]) if header else None
+        if bad is not None:
+            n, why = bad
+            where = "its header" if n < 0 else f"line {n + 2} (episode {n})"
+            raise RuntimeError(f"{path}: {where}, covered by the checkpoint, is damaged ({why}): the results file "
+                               "was edited or the disk failed; delete the run directory to restart")
         self.columns: list[str] | None = header or None
         # Rewritten beside and renamed over it: a kill during the rewrite leaves the old file
         # whole (a truncated one would make the run refuse to resume).
