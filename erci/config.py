@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 import importlib.util
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
@@ -381,3 +381,80 @@ def register_schemas() -> None:
 
 
 register_schemas()
+
+
+# ----------------------------------------------------------------- command-line keys
+
+
+def known_keys() -> list[str]:
+    """Every settable key of the schema, dotted (``algo.actor_lr``, ``seed``, ...)."""
+    out = []
+    for f in fields(RunConfig):
+        if f.name in _GROUP_TYPES:
+            out += [f"{f.name}.{g.name}" for g in fields(_GROUP_TYPES[f.name])]
+        out.append(f.name)
+    return out
+
+
+_GROUP_TYPES: dict[str, type] = {"algo": AlgoConfig, "buffer": BufferConfig, "env": EnvConfig,
+                                 "profile": ProfileConfig, "logging": LoggingConfig, "causal": CausalConfig}
+# fields that hold a free mapping: any key below them is the environment's business
+_MAPPINGS = {("env", "kwargs"), ("env", "highway_config")}
+
+
+def _similarity(a: str, b: str) -> float:
+    """How alike two keys are, also with their words reordered (lr_actor / actor_lr)."""
+    import difflib
+
+    def words(s: str) -> str:
+        return "_".join(sorted(s.split("_")))
+
+    return max(difflib.SequenceMatcher(None, a, b).ratio(), difflib.SequenceMatcher(None, words(a), words(b)).ratio())
+
+
+def closest_key(key: str) -> str | None:
+    """The valid key most like ``key`` (within its group first), or None if none is close."""
+    group, _, name = key.rpartition(".")
+    pool = [k for k in known_keys() if k.rpartition(".")[0] == group] or known_keys()
+    scored = sorted(((_similarity(name, k.rpartition(".")[2]) if group else _similarity(key, k), k) for k in pool),
+                    reverse=True)
+    return scored[0][1] if scored and scored[0][0] >= 0.6 else None
+
+
+def unknown_override(overrides: list[str]) -> str | None:
+    """The first command-line override that names no key of the schema, as the message
+    to print (with the closest valid key), or None. Group selections (``algo=td3``),
+    Hydra's own keys, appends (``+key=``), deletions and keys under a free mapping
+    (``env.kwargs.*``) are left to Hydra."""
+    keys = set(known_keys())
+    for text in overrides:
+        if "=" not in text or text.startswith(("+", "~", "-", "hydra")):
+            continue
+        key = text.split("=", 1)[0]
+        if "/" in key or key in keys:
+            continue
+        parts = key.split(".")
+        if len(parts) > 2 and (parts[0], parts[1]) in _MAPPINGS:
+            continue
+        hint = closest_key(key)
+        return (f"invalid config key '{key}': no such key" + (f"; did you mean '{hint}'?" if hint else "")
+                + " (python -m erci.train --help lists every key)")
+    return None
+
+
+def unused_keys(c: RunConfig, overrides: list[str]) -> list[str]:
+    """The command-line keys the selected options ignore (PER's keys with a non-PER
+    sampler, ERCI's with uniform or PER, causal.* without a causal sampler), as warnings."""
+    out = []
+    causal = c.buffer.name in ("erci", "perci")
+    per = c.buffer.name in ("per", "perci")
+    for text in overrides:
+        key = text.lstrip("+").split("=", 1)[0]
+        group, _, name = key.partition(".")
+        if group == "buffer" and name in _CAUSAL_ONLY and not causal:
+            out.append(f"{key} has no effect with buffer={c.buffer.name} (a key of ERCI/PERCI's causal mixture)")
+        elif group == "buffer" and name in _PER_ONLY and not per:
+            out.append(f"{key} has no effect with buffer={c.buffer.name} (a key of PER's priorities)")
+        elif group == "causal" and not causal:
+            out.append(f"{key} has no effect with buffer={c.buffer.name} (the causal module runs for ERCI/PERCI only)")
+    return out

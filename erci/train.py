@@ -37,6 +37,8 @@ from erci.config import (
     load_config,
     n_episodes,
     semantic_dict,
+    unknown_override,
+    unused_keys,
 )
 from erci.envs import SubprocessEnv, env_spec, episode_seed, make_env
 from erci.replay import ReplayBuffer, StrengthProvider, TransitionStorage, make_sampler
@@ -195,6 +197,7 @@ def _train(cfg: RunConfig, run_dir: Path, provider_factory: ProviderFactory | No
 
     env = make_env(cfg.env)
     env_id = env.spec.id if env.spec is not None else cfg.env.id
+    episode_limit = cfg.env.max_episode_steps or (env.spec.max_episode_steps if env.spec is not None else None)
     spec = env_spec(env, env_id)
     stepper: SubprocessEnv | None = None
     if cfg.env.async_step:
@@ -217,6 +220,8 @@ def _train(cfg: RunConfig, run_dir: Path, provider_factory: ProviderFactory | No
     buffer = ReplayBuffer(storage, sampler, device)
     total_episodes = n_episodes(cfg)
     starts = cfg.env.learning_starts
+    if provider is not None:
+        _warn_if_temp_never_fills(cfg, episode_limit, total_episodes)
     semantic = semantic_dict(cfg)
     counters = _restore(run_dir, semantic, agent, buffer, rng)
     if provider is not None and hasattr(provider, "resume"):
@@ -317,6 +322,20 @@ def _train(cfg: RunConfig, run_dir: Path, provider_factory: ProviderFactory | No
     (run_dir / CHECKPOINT).unlink(missing_ok=True)
     log.info("finished %s: %s", run_dir, summary)
     return run_dir
+
+
+def _warn_if_temp_never_fills(cfg: RunConfig, limit: int | None, episodes: int) -> None:
+    """Warn when the temporary buffer cannot fill within the run: no causal analysis would
+    run and ERCI/PERCI would train as uniform replay / PER with a curriculum."""
+    if not limit:
+        return  # no episode-length limit known: the number of transitions is not bounded
+    skipped = 0 if cfg.buffer.analyse_warmup else cfg.env.learning_starts
+    most = episodes * int(limit) - skipped
+    if cfg.buffer.temp_capacity > most:
+        log.warning("buffer.temp_capacity=%d can never fill: the run collects at most %d transitions "
+                    "(%d episodes of at most %d steps%s), so no causal analysis will run and the replay stays "
+                    "uniform", cfg.buffer.temp_capacity, most, episodes, int(limit),
+                    f", less the {skipped} warm-up transitions" if skipped else "")
 
 
 def _finish_step(stepper: SubprocessEnv, buffer: ReplayBuffer, obs: np.ndarray, action: np.ndarray,
@@ -785,6 +804,10 @@ def _hydra_main() -> None:
         except ConfigError as exc:
             _leave_nothing()
             raise _refusal(exc) from None
+        from hydra.core.hydra_config import HydraConfig
+
+        for warning in unused_keys(cfg, list(HydraConfig.get().overrides.task)):
+            log.warning("%s: ignored", warning)
         run_dir = run_directory(cfg)
         if not run_dir.is_absolute():
             run_dir = Path(get_original_cwd()) / run_dir
@@ -814,6 +837,10 @@ def _hydra_main() -> None:
             raise
         print(f"results: {out / 'episodes.csv'}")
 
+    bad = unknown_override(sys.argv[1:])
+    if bad is not None:  # before Hydra: its advice to append with + would hide the typo
+        print(f"error: {bad}", file=sys.stderr)
+        raise SystemExit(2)
     try:
         main()
     except TreeChanged:

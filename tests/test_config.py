@@ -149,3 +149,49 @@ def test_cli_refuses_the_env_schema(tmp_path):
     proc = run_cli(["env=base_env", "profile=smoke", f"results_dir={tmp_path}"], timeout=120)
     assert proc.returncode != 0 and "env/base_env" in proc.stderr
     assert not tmp_path.exists() or not any(tmp_path.rglob("episodes.csv"))
+
+
+def test_a_misspelled_key_names_the_closest_valid_one_and_leaves_nothing(tmp_path):
+    proc = run_cli(["algo.lr_actorr=1e-3", "profile=smoke", f"results_dir={tmp_path}"], cwd=tmp_path, timeout=120)
+    assert proc.returncode == 2
+    assert "invalid config key 'algo.lr_actorr': no such key; did you mean 'algo.actor_lr'?" in proc.stderr
+    assert "To append to your config use +" not in proc.stderr  # Hydra never got to it
+    assert list(tmp_path.iterdir()) == []  # no run directory, no Hydra outputs
+
+
+@pytest.mark.parametrize("typo,hint", [("sed=3", "seed"), ("buffer.tmp_capacity=5", "buffer.temp_capacity"),
+                                       ("profile.episode=3", "profile.episodes"), ("causal.ticc_cluster=3",
+                                                                                   "causal.ticc_clusters")])
+def test_closest_key(typo, hint):
+    from erci.config import unknown_override
+
+    assert f"did you mean '{hint}'?" in unknown_override([typo])
+
+
+def test_every_key_the_configs_set_is_known():
+    """No config file of conf/ sets a key the check would call misspelled."""
+    import yaml
+
+    from erci.config import unknown_override
+
+    for path in (ROOT / "conf").rglob("*.yaml"):
+        data = yaml.safe_load(path.read_text()) or {}
+        group = path.parent.name if path.parent.name in ("algo", "buffer", "env", "profile", "causal") else None
+        data = {group: data} if group and "# @package _global_" not in path.read_text() else data
+        for top, value in data.items():
+            if top in ("defaults", "hydra") or not isinstance(value, dict):
+                continue
+            for key in value:
+                if key != "defaults":
+                    assert unknown_override([f"{top}.{key}=1"]) is None, (path, f"{top}.{key}")
+    assert unknown_override(["algo=td3", "env.kwargs.frame_skip=2", "+experiment=table1", "hydra/launcher=joblib",
+                             "seed=0,1", "env.highway_config.lanes_count=3"]) is None
+
+
+def test_keys_the_selected_option_ignores_are_warned_about():
+    from erci.config import unused_keys
+
+    cfg = compose_cfg(["buffer=uniform"])
+    warned = unused_keys(cfg, ["buffer.alpha=0.7", "buffer.eta=0.9", "causal.ticc_clusters=4", "algo.tau=0.01"])
+    assert [w.split()[0] for w in warned] == ["buffer.alpha", "buffer.eta", "causal.ticc_clusters"]
+    assert unused_keys(compose_cfg(["buffer=perci"]), ["buffer.alpha=0.7", "buffer.eta=0.9"]) == []
