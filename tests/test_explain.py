@@ -48,7 +48,8 @@ def test_report_for_an_erci_run(erci_run, tmp_path):
     md = (tmp_path / "explain.md").read_text()
     assert "How to read this page" in md and "## Refresh 0:" in md and "## Refresh 1:" in md
     records, _ = load_records(erci_run)
-    figs = ["strengths.png", "timings.png"]
+    figs = ["strengths.png", "timings.png", "training.png"]  # a run: its return and mu curves too
+    assert "## Training" in md and "numba's one-off compilation" in md
     for r in records:
         if r["fallback"] is None:  # every complete refresh draws its PAG beside its DAG
             figs.append(f"refresh_{r['refresh']}_graphs.png")
@@ -136,7 +137,28 @@ def test_uniform_run_has_no_causal_records(tmp_path):
 def test_not_a_run_directory(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "erci.explain", str(tmp_path)], cwd=ROOT, capture_output=True,
                           text=True, timeout=120)
-    assert proc.returncode == 2 and "is not a run directory" in proc.stderr
+    assert proc.returncode == 2 and "holds neither causal records" in proc.stderr
+
+
+def test_a_directory_of_records_only_is_explained(tmp_path):
+    """What an own training loop (CausalReplay(records_path=...)) or the SB3 buffer leaves:
+    causal records and nothing else. The report has real titles, no placeholders."""
+    from erci.causal import CausalReplay
+
+    replay = CausalReplay(3, 1, max_episodes=36, temp_capacity=120, capacity=400, seed=2,
+                          records_path=tmp_path / "causal_records.jsonl")
+    data, obs = np.random.default_rng(0), np.zeros(3, dtype=np.float32)
+    for _ in range(36):
+        bonus = data.normal()
+        for t in range(10):
+            a = data.uniform(-1, 1, 1).astype(np.float32)
+            replay.add(obs, a, float(bonus + a[0] * (t < 5)), obs, False, t == 9)
+    proc = _explain(str(tmp_path), "--out", str(tmp_path / "report"))
+    assert proc.returncode == 0, proc.stderr
+    md = (tmp_path / "report" / "explain.md").read_text()
+    assert "Causal records without a training run's config.yaml" in md and "## Refresh 2:" in md
+    assert "?" not in md.split("\n", 3)[2]  # the opening line names what it knows, no "? with ? replay"
+    assert (tmp_path / "report" / "timings.png").exists() and not (tmp_path / "report" / "training.png").exists()
 
 
 def test_damaged_record_names_file_and_line(erci_run, tmp_path):

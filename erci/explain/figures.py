@@ -163,12 +163,13 @@ def _readings(ax, pos: dict[str, np.ndarray], readings: dict[str, str] | None,
 
 
 def _notes(ax, pos: dict[str, np.ndarray], notes: dict[str, str] | None) -> None:
-    """A short text under a node (e.g. why a factor has no edge)."""
-    for n, text in (notes or {}).items():
-        if n in pos:
-            p = pos[n]
-            ax.text(p[0], p[1] - NODE_R - 0.03, text, ha="center", va="top", fontsize=7, color="#333333",
-                    style="italic", zorder=4)
+    """Why a factor has no edge, as footnotes under the graph: written beside a node they
+    ran over edges and edge labels."""
+    lines = [f"{n}: {' '.join(text.split())}" for n, text in (notes or {}).items() if n in pos]
+    if lines:
+        # under the PAG's legend of marks (at y = -0.78), inside the limits _finish sets
+        ax.text(0.0, -0.84, "\n".join(lines), ha="center", va="top", fontsize=7, color="#333333",
+                style="italic", clip_on=False)
 
 
 def _finish(ax, title: str, wide: bool = False, reach: float = 1.0) -> None:

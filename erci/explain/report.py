@@ -63,11 +63,14 @@ def load_records(run_dir: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """The run's causal records (one per refresh, in order) and its recorded config;
     ExplainError names what is missing or corrupt."""
     run_dir = Path(run_dir)
-    if not run_dir.is_dir() or not (run_dir / EPISODES).exists():
-        raise ExplainError(f"{run_dir} is not a run directory (no episodes.csv)")
+    if not run_dir.is_dir():
+        raise ExplainError(f"{run_dir}: no such directory")
     config: dict[str, Any] = recorded_config(run_dir)
     path = run_dir / CAUSAL_RECORDS
     if not path.exists():
+        if not (run_dir / EPISODES).exists():
+            raise ExplainError(f"{run_dir} holds neither causal records ({CAUSAL_RECORDS}, what a training run, "
+                               "CausalReplay(records_path=...) or the SB3 buffer writes) nor a run's episodes.csv")
         buffer = config.get("buffer", {}).get("name", "?")
         raise ExplainError(f"{run_dir} has no causal records ({CAUSAL_RECORDS}): it uses buffer={buffer}; "
                            "only ERCI and PERCI runs run the causal module")
@@ -232,7 +235,9 @@ def factor_notes(rec: dict[str, Any]) -> dict[str, str]:
         out[name] = ("in every episode:\nno information" if r >= 1 else "in no episode" if r <= 0
                      else "too rare or too common:\nno strength")
     for name, (other, sign) in (rec.get("aliased_tscfs") or {}).items():
-        out[name] = f"{'copy' if sign > 0 else 'complement' if sign < 0 else 'alias'} of {other}"
+        out[name] = (f"in the same episodes\nas {other}: one factor" if sign > 0 else
+                     f"in exactly the episodes\n{other} is not: its mirror" if sign < 0 else
+                     f"not told apart\nfrom {other}")
     return out
 
 
@@ -300,9 +305,16 @@ def _intro(records: list[dict[str, Any]], config: dict[str, Any], run_dir: Path)
             "that lowers it less" if signed else
             "|z| (buffer.signed_strength=false): a factor that lowers the return is replayed more, as one "
             "that raises it by as much")
+    if config:
+        what = f"{model} on {env_id}"
+        t_text = f"T = {temperature:g}"
+    else:  # records only: an own training loop or the SB3 buffer wrote them
+        what = ("Causal records without a training run's config.yaml (an own training loop's or the "
+                "stable-baselines3 buffer's; model, environment and buffer keys are not recorded here)")
+        t_text = "T the buffer's temperature (not recorded; 1 unless set)"
     return [
         f"# Why `{run_dir}` weighted what it weighted", "",
-        f"{model} on {env_id}: {len(records)} causal refreshes, "
+        f"{what}: {len(records)} causal refreshes, "
         f"{len(ok)} complete, {len(records) - len(ok)} fell back.{control}", "",
         f"Action dimensions: {_dimensions(records, config)}.", "",
         "**How to read this page.** At each refresh the causal module takes the episodes in the temporary "
@@ -316,7 +328,7 @@ def _intro(records: list[dict[str, Any]], config: dict[str, Any], run_dir: Path)
         "episode's return R, the PAG is resolved into a DAG, and τ(F → R), the total effect of F on R along "
         "the DAG's directed paths, is in return units: episodes with F score τ more, other factors as the "
         "DAG has them. The replay weights use the **weight strength** z = τ / sd(R) of the refresh: each "
-        f"transition of F gets weight ∝ exp(s / T), T = {temperature:g}, with s = {sign}. A TSCF with no "
+        f"transition of F gets weight ∝ exp(s / T), {t_text}, with s = {sign}. A TSCF with no "
         "directed path to R has z = 0. These weights draw the causal share μ of each batch (μ = η at the first "
         "episode, falling to 0 at the last); the rest is drawn "
         + ("by PER's TD priorities." if str(buffer.get("name", "")).startswith("perci") else "uniformly."), ""]
@@ -442,9 +454,9 @@ def track_series(records: list[dict[str, Any]], config: dict[str, Any], temperat
 
 
 def _figures(records: list[dict[str, Any]], out: Path, temperature: float, signed: bool,
-             config: dict[str, Any]) -> list[str]:
-    """strengths.png (z per track and each track's share of the weight) and timings.png;
-    returns their file names."""
+             config: dict[str, Any], run_dir: Path | None = None) -> list[str]:
+    """strengths.png (z per track and each track's share of the weight), timings.png and,
+    where ``run_dir`` has an episodes.csv, training.png; returns their file names."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -496,7 +508,49 @@ def _figures(records: list[dict[str, Any]], out: Path, temperature: float, signe
     fig.tight_layout()
     save_figure(fig, out, "timings", dpi=120)
     made.append("timings.png")
+    if run_dir is not None and (Path(run_dir) / EPISODES).exists():
+        made += _training_figure(Path(run_dir), records, out)
     return made
+
+
+def _has_dose(run_dir: Path) -> bool:
+    path = Path(run_dir) / EPISODES
+    return path.exists() and "redirected_share" in path.read_text().split("\n", 1)[0].split(",")
+
+
+def _training_figure(run_dir: Path, records: list[dict[str, Any]], out: Path) -> list[str]:
+    """training.png: the return (10-episode moving average) and mu (and the dose, where
+    logged) per episode, the refreshes marked; [] when episodes.csv has no return."""
+    import matplotlib.pyplot as plt
+    import pandas as pd
+
+    from erci.analysis.metrics import moving_average
+    from erci.analysis.plots import save_figure
+
+    df = pd.read_csv(run_dir / EPISODES)
+    if "return" not in df or df.empty:
+        return []
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
+    axes[0].plot(df["episode"], df["return"], color="#bbbbbb", lw=0.6, label="return")
+    ma = moving_average(df["return"].to_numpy(float), 10)  # trailing: from the 10th episode on
+    axes[0].plot(df["episode"].to_numpy()[len(df) - len(ma):], ma, color="#0072B2", lw=1.4,
+                 label="moving average (10)")
+    axes[0].set(xlabel="episode", ylabel="return", title="Return per episode")
+    if "mu" in df:
+        axes[1].plot(df["episode"], df["mu"], color="#009E73", label="μ (causal share of a batch)")
+    if "redirected_share" in df:
+        axes[1].plot(df["episode"], df["redirected_share"], color="#D55E00", label="share redirected, μ·TV(w, q)")
+    axes[1].set(xlabel="episode", ylabel="share of draws", ylim=(0, 1), title="Mixing weight and dose")
+    for rec in records:
+        ep = (rec.get("episode_ids") or [None, None])[1]
+        for ax in axes if ep is not None else []:
+            ax.axvline(ep, color="black", lw=0.5, ls=":")
+    for ax in axes:
+        ax.legend(fontsize=7)
+        ax.title.set_fontsize(9)
+    fig.tight_layout()
+    save_figure(fig, out, "training", dpi=120)
+    return ["training.png"]
 
 
 def graph_figure(rec: dict[str, Any], out: Path, config: dict[str, Any], track: dict[str, int] | None = None,
@@ -566,7 +620,7 @@ def write_report(run_dir: Path, out: Path | None = None) -> Path:
     buffer = config.get("buffer", {}) if isinstance(config.get("buffer"), dict) else {}
     temperature = float(buffer.get("temperature", 1.0))
     signed = bool(buffer.get("signed_strength", False))
-    figs = _figures(records, out, temperature, signed, config)
+    figs = _figures(records, out, temperature, signed, config, Path(run_dir))
     tracks = track_tscfs(records)
     n_tracks = 1 + max((t for m in tracks for t in m.values()), default=-1)
     md = _intro(records, config, Path(run_dir))
@@ -576,7 +630,14 @@ def write_report(run_dir: Path, out: Path | None = None) -> Path:
                "Left: each TSCF's weight strength z at each refresh, a line joining the refreshes where the same "
                "factor (by its centroid) appears. Right: the share of the causal replay weight each received.", "",
                "![weight strength and share of weight per TSCF](strengths.png)", ""]
-    md += ["![time per stage of each refresh](timings.png)", ""]
+    if "training.png" in figs:
+        md += ["## Training", "", "The run's return per episode (its 10-episode moving average), and μ, the share of "
+               "each batch drawn from the causal weights (paper Eq. 6)" + (", with the share of draws they move off "
+               "the base sampler (μ·TV(w, q))" if _has_dose(Path(run_dir)) else "")
+               + "; dotted lines: the refreshes.", "", "![return and mu over training](training.png)", ""]
+    md += ["![time per stage of each refresh](timings.png)", "",
+           "The first refresh's time includes numba's one-off compilation of the TICC and DTW kernels in this "
+           "process (a few seconds); the later refreshes show the steady cost.", ""]
     for rec, track in zip(records, tracks, strict=True):
         figure = graph_figure(rec, out, config, track, n_tracks)
         md += _refresh_section(rec, config, temperature, signed, figure)
