@@ -188,3 +188,20 @@ def test_committed_cells_get_their_dose_or_the_reason_they_cannot():
     assert flat is not None and flat["causal_tv"].max() == 0.0  # zero strengths: no reweighting at all
     none, why = rebuild(root / "td3-perci" / "seed_0")
     assert none is None and "TD priorities" in why
+
+
+def test_the_public_replay_exposes_its_probabilities_and_causal_weights():
+    from erci.causal import CausalReplay
+
+    for variant in ("erci", "perci"):
+        replay = CausalReplay(3, 1, max_episodes=36, temp_capacity=120, capacity=400, seed=2, variant=variant)
+        data, obs = np.random.default_rng(0), np.zeros(3, dtype=np.float32)
+        for _ in range(20):
+            bonus = data.normal()
+            for t in range(10):
+                a = data.uniform(-1, 1, 1).astype(np.float32)
+                replay.add(obs, a, float(bonus + a[0] * (t < 5)), obs, False, t == 9)
+        p, w = replay.probabilities(), replay.causal_weights()
+        assert p.shape == w.shape == (len(replay),) and p.sum() == pytest.approx(1) and w.sum() == pytest.approx(1)
+        assert np.allclose(p, replay.sampler.probs(np.arange(len(replay)), len(replay)))  # what sample draws from
+        assert replay.n_refreshes >= 1 and w.std() > 0  # a refresh made the weights non-uniform

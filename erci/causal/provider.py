@@ -474,6 +474,22 @@ class CausalReplay:
         """Analyses that fell back (the transitions kept the mean weight; the record says why)."""
         return self.sampler.failed_refreshes
 
+    def probabilities(self) -> np.ndarray:
+        """p_i, the probability that one batch element is slot i, for every stored slot
+        (length ``len(self)``, sums to 1): (1 - mu) q_i + mu w_i, q uniform for ERCI and PER's
+        normalised priorities for PERCI (paper Eq. 6)."""
+        if len(self) == 0:
+            return np.zeros(0)
+        return self.sampler.sampling_probs(len(self))
+
+    def causal_weights(self) -> np.ndarray:
+        """w_i, the causal replay weights over the stored slots (length ``len(self)``, sum
+        1): softmax of the strengths of the analysed slots, the mean weight for the rest."""
+        if len(self) == 0:
+            return np.zeros(0)
+        leaves = self.sampler.causal.tree.leaves[:len(self)]
+        return leaves / leaves.sum()
+
     def stats(self) -> dict[str, float]:
         """The sampler's statistics, as in episodes.csv: mu, causal_ess (effective sample
         size of the causal weights / pool), causal_refreshes, failed_refreshes, ..."""

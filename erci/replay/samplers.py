@@ -396,14 +396,14 @@ class _CausalMixture:
                 if note is not None:
                     note(self.dose(size))
 
-    def _base_probs(self, size: int) -> np.ndarray:
+    def base_probs(self, size: int) -> np.ndarray:
         """q: the base sampler's distribution over the live slots (uniform for ERCI)."""
         return np.full(size, 1.0 / size)
 
-    def _sampling_probs(self, size: int) -> np.ndarray:
+    def sampling_probs(self, size: int) -> np.ndarray:
         """p: the distribution the batch elements are drawn from, over the live slots."""
         w = self.causal.tree.leaves[:size] / self.causal.tree.total
-        return (1.0 - self.mu) * self._base_probs(size) + self.mu * w
+        return (1.0 - self.mu) * self.base_probs(size) + self.mu * w
 
     def dose(self, size: int) -> dict[str, float]:
         """How far the causal part moves the batch off the base sampler q.
@@ -413,9 +413,9 @@ class _CausalMixture:
         send them (mu * TV(w, q) for a mixture p = (1 - mu) q + mu w)."""
         if size < 1 or self.causal.tree.total <= 0:
             return {"causal_tv": 0.0, "redirected_share": 0.0}
-        q = self._base_probs(size)
+        q = self.base_probs(size)
         w = self.causal.tree.leaves[:size] / self.causal.tree.total
-        return {"causal_tv": total_variation(w, q), "redirected_share": total_variation(self._sampling_probs(size), q)}
+        return {"causal_tv": total_variation(w, q), "redirected_share": total_variation(self.sampling_probs(size), q)}
 
     def _mixture_indices(self, base: Callable[[int], np.ndarray], batch_size: int,
                          rng: np.random.Generator) -> np.ndarray:
@@ -553,13 +553,13 @@ class PERCISampler(_CausalMixture):
             value = self._combined_values(self.td.tree.get([index]), self.causal.tree.get([index]))
             self.combined.set_one(index, float(value[0]))
 
-    def _base_probs(self, size: int) -> np.ndarray:
+    def base_probs(self, size: int) -> np.ndarray:
         return self.td.tree.leaves[:size] / self.td.tree.total
 
-    def _sampling_probs(self, size: int) -> np.ndarray:
+    def sampling_probs(self, size: int) -> np.ndarray:
         if self.combined is not None:
             return self.combined.leaves[:size] / self.combined.total
-        return super()._sampling_probs(size)
+        return super().sampling_probs(size)
 
     def probs(self, indices: np.ndarray, size: int) -> np.ndarray:
         if self.combined is not None:

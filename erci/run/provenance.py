@@ -168,8 +168,20 @@ def fast_paths(cfg: Any) -> dict[str, Any]:
 CODE_PATHS = ("erci", "conf", "hydra_plugins", "pyproject.toml", "requirements.lock")
 
 
+def package_version() -> str | None:
+    """The installed erci distribution's version (pyproject.toml's), None when erci runs from
+    a tree that was never installed."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("erci")
+    except PackageNotFoundError:
+        return None
+
+
 def code_version(root: Path | None = None) -> dict[str, Any]:
-    """The project's git commit and whether its code differs from it (``dirty``: a tracked
+    """The installed package's version, the project's git commit and whether its code
+    differs from it (``dirty``: a tracked
     code file changed or an untracked one not ignored), for the source tree this process
     imported ``erci`` from; ``None`` for both when that tree is not the top of a git
     checkout (an exported snapshot, a wheel, a copy inside another repository) or without
@@ -178,7 +190,7 @@ def code_version(root: Path | None = None) -> dict[str, Any]:
     # the checkout holding the erci package (erci/__init__.py's grandparent), wherever this
     # module sits inside the package
     root = (root or Path(erci.__file__).resolve().parents[1]).resolve()
-    out: dict[str, Any] = {"commit": None, "dirty": None}
+    out: dict[str, Any] = {"commit": None, "dirty": None, "version": package_version()}
 
     def git(*args: str) -> str:
         # --no-optional-locks: never take the index lock a developer's git command may need
