@@ -11,7 +11,7 @@ import pytest
 from erci.analysis import snippets
 
 ROOT = Path(__file__).resolve().parents[1]
-DOCS = [ROOT / "README.md", ROOT / "docs" / "results-paper.md"]
+DOCS = [ROOT / "README.md", ROOT / "docs" / "results-paper.md", ROOT / "docs" / "causal.md"]
 
 
 @pytest.mark.parametrize("path", DOCS, ids=lambda p: p.name)

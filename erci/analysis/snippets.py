@@ -198,7 +198,19 @@ def dose_control(root: Path = REFERENCE) -> str:
         "; ".join(parts) + ".\n"
 
 
+def record_schema(root: Path = REFERENCE) -> str:
+    """docs/causal.md's table of the causal record's keys (erci.causal.records.SCHEMA)."""
+    from erci.causal.records import SCHEMA
+
+    lines = ["| key | type | in | meaning |", "|---|---|---|---|"]
+    for key, spec in SCHEMA.items():
+        kind = {"fallback": "every record", "tscfs": "records with TSCFs", "ok": "complete analyses"}[spec.kind]
+        lines.append(f"| `{key}` | {spec.type} | {kind}{' (optional)' if spec.optional else ''} | {spec.meaning} |")
+    return "\n".join(lines) + "\n"
+
+
 BLOCKS: dict[str, Callable[[Path], str]] = {
+    "record_schema": record_schema,
     "dose_control": dose_control,
     "dose_answer": dose_answer,
     "dose_table": dose_table,

@@ -164,6 +164,7 @@ def analyse_episodes(episodes: list[Episode], params: CausalConfig | Mapping[str
     counts = x.sum(0)
     informative = [i for i in range(tscfs.n_tscf) if floor <= counts[i] <= len(episodes) - floor]
     record["excluded_tscfs"] = [tscf_name(i) for i in range(tscfs.n_tscf) if i not in informative]
+    record["aliased_tscfs"] = {}  # every record with TSCFs has the key, also one that falls back next
     if floor > 1:  # only then, so records of the default reading stay as they were
         record["min_presence_episodes"] = floor
     if not informative:
