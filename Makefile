@@ -72,7 +72,7 @@ demo: $(STAMP) ## a small ERCI run with real causal refreshes, then its explain 
 	@echo "  make tables plots RUNS=$(REFERENCE)/raw/quick    Tables 1-3 and figures of the committed quick runs (seconds)"
 	@echo "  make reproduce-table1    the paper's Table 1 grid at the quick profile (80 runs), tables and figures"
 
-## The paper's Table 1 grid at PROFILE (quick: ~1 h on 2 cores; paper: a cluster's job),
+## The paper's Table 1 grid at PROFILE (quick: the README's table says how long; paper: a cluster's job),
 ## JOBS parallel workers, into $(RESULTS)/raw/$(PROFILE) (git-ignored); finished cells are
 ## skipped, interrupted ones resume. Then tables + plots of these runs, then how they compare
 ## with the committed reference ($(REFERENCE)/raw/$(PROFILE)).

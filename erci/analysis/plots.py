@@ -550,8 +550,10 @@ def plot_aggregate(runs: pd.DataFrame, norms: pd.DataFrame, out: Path, reps: int
                         transform=ax.get_yaxis_transform(), fontsize=5.5, va="center", color="#666666")
                 continue
             fewest = min(fewest, r["n_seeds"])
+            control = MODEL_KEYS[model][1] in CONTROL_VARIANTS
+            # the hatch is drawn in the edge colour: a dark one, or the controls' hatching is invisible
             ax.barh(y[k], r["iqm"], color=COLORS[model], alpha=0.85, height=0.7,
-                    hatch="////" if MODEL_KEYS[model][1] in CONTROL_VARIANTS else None, edgecolor="white", lw=0)
+                    hatch="////" if control else None, edgecolor="#333333" if control else "white", lw=0)
             ax.errorbar(r["iqm"], y[k], xerr=[[r["iqm"] - r["lo"]], [r["hi"] - r["iqm"]]], fmt="none",
                         ecolor="black", capsize=2, elinewidth=0.8)
         for v in (0.0, 1.0):
@@ -570,7 +572,8 @@ def plot_aggregate(runs: pd.DataFrame, norms: pd.DataFrame, out: Path, reps: int
                "per environment, random = the mean return of the random-action warm-up episodes of its runs "
                "(those ending by learning_starts steps),",
                "best = its best run's AS (as erci.analysis.verdict): 1 = the best run, 0 = random play, "
-               "below 0 = worse than random; hatched: controls",
+               "below 0 = worse than random" + ("; hatched: controls" if any(
+                   MODEL_KEYS[m][1] in CONTROL_VARIANTS for m in models) else ""),
                *["; ".join(per_env[i:i + 2]) for i in range(0, len(per_env), 2)]]
     fig.tight_layout(w_pad=0.4)
     fig.text(0.5, axes[0, 0].get_position().y0 - 0.09, caption[0], ha="center", va="top", fontsize=7)

@@ -1,4 +1,4 @@
-"""PAG -> DAG resolution (paper Fig. 3, DESIGN §4.5).
+"""PAG -> DAG resolution (paper Fig. 3, DESIGN §4, step 5).
 
 - ``A o-> B`` (uncertain direct causality) is taken as ``A -> B``;
 - ``A o-o B`` and ``A --- B`` (temporal uncertainty) are oriented by temporal order: the
