@@ -353,7 +353,9 @@ def test_sb3_td3_trains_through_the_erci_buffer(tmp_path):
         model, summary = ex.train("erci", episodes=20, episode_length=100, refreshes=2, learning_starts=1500,
                                   batch_size=64, hidden=32, seed=0, out=tmp_path)
     buf = model.replay_buffer
-    assert isinstance(buf, ex.ERCIReplayBuffer)
+    from erci.integrations.sb3 import ERCIReplayBuffer
+
+    assert isinstance(buf, ERCIReplayBuffer) and ex.ERCIReplayBuffer is ERCIReplayBuffer  # the package's class
     assert (summary["temp_capacity"], summary["analyses"], summary["refreshes"]) == (1000, 2, 2)
     assert summary["fallbacks"] == [None, None]
     assert [json.loads(line)["n_episodes"] for line in (tmp_path / "causal_records.jsonl").read_text().splitlines()] \
@@ -369,12 +371,17 @@ def test_sb3_td3_trains_through_the_erci_buffer(tmp_path):
     model.save_replay_buffer(tmp_path / "buffer.pkl")
     loaded = load_from_pkl(tmp_path / "buffer.pkl")
     assert np.array_equal(loaded.replay.draw(64)[0], buf.replay.draw(64)[0])
+    # the records the SB3 run left are explained as they are (no run directory around them)
+    from erci.explain.report import write_report
+
+    md = write_report(tmp_path, tmp_path / "explain").read_text()
+    assert "## Refresh 1:" in md and "without a training run's config.yaml" in md
 
 
 def test_sb3_buffer_refuses_what_sb3_cannot_feed():
     from gymnasium import spaces
 
-    ex = example("sb3_erci")
+    from erci.integrations import sb3 as ex
     box = spaces.Box(-1.0, 1.0, (3,), np.float32)
     act = spaces.Box(-1.0, 1.0, (1,), np.float32)
     with pytest.raises(ValueError, match="variant: SB3's TD3/DDPG neither weight"):
