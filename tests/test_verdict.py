@@ -20,6 +20,9 @@ ROOT = Path(__file__).resolve().parents[1]
 # ---------------------------------------------------------------- P(A > B)
 
 
+# the bootstrap and the power simulation at sizes that keep these tests quick
+FAST = ["--reps", "500", "--power-sims", "100"]
+
 def test_poi_hand_computed():
     # pairs (a, b): 1<2 twice (0), 2=2 twice (1/2 each), 3>2 twice (1 each): (0 + 1 + 2) / 6
     assert V.probability_of_improvement(np.array([1, 2, 3]), np.array([2, 2])) == pytest.approx(0.5)
@@ -170,7 +173,7 @@ def _synthetic(root: Path) -> None:
 def test_cli_verdicts_on_written_runs(tmp_path, capsys):
     _synthetic(tmp_path)
     out = tmp_path / "out"
-    assert V.main(["--runs", str(tmp_path / "paper"), "--out", str(out), "--reps", "2000"]) == 0
+    assert V.main(["--runs", str(tmp_path / "paper"), "--out", str(out), "--reps", "2000", "--power-sims", "100"]) == 0
     v = pd.read_csv(out / "verdict.csv")
     agg = v[v["scope"] == "all"].set_index("claim")
     assert agg.loc["TD3-ERCI vs TD3", "outcome"] == "reproduced"
@@ -207,7 +210,7 @@ def test_cli_min_seeds_blocks_a_verdict(tmp_path, capsys):
     (tmp_path / "paper" / "notes" / "episodes.csv").write_text("episode,env_steps,return\n0,1,1.0\n")
     (tmp_path / "paper" / "notes" / "summary.json").write_text("{}")
     out = tmp_path / "out"
-    V.main(["--runs", str(tmp_path / "paper"), "--out", str(out), "--reps", "500", "--min-seeds", "6", "--no-figures"])
+    V.main(["--runs", str(tmp_path / "paper"), "--out", str(out), *FAST, "--min-seeds", "6", "--no-figures"])
     v = pd.read_csv(out / "verdict.csv")
     assert set(v["outcome"]) == {"not reproduced at this scale"}
     assert not list(out.glob("*.png"))
@@ -219,7 +222,7 @@ def test_cli_placebo_name_is_a_parameter(tmp_path):
     src = tmp_path / "paper" / "reacher" / "td3-erci_placebo"
     src.rename(src.with_name("td3-erci_flat"))  # the flat control in the placebo's place
     out = tmp_path / "out"
-    V.main(["--runs", str(tmp_path / "paper"), "--out", str(out), "--reps", "500", "--placebo", "erci_flat",
+    V.main(["--runs", str(tmp_path / "paper"), "--out", str(out), *FAST, "--placebo", "erci_flat",
             "--no-figures"])
     v = pd.read_csv(out / "verdict.csv")
     rows = v[v["claim"] == "TD3-ERCI vs TD3-ERCI flat"]  # the claim is named after the control
@@ -244,12 +247,17 @@ def test_cli_on_the_committed_quick_runs(tmp_path):
     if not runs.is_dir():
         pytest.skip("no committed quick runs")
     out = tmp_path / "out"
-    V.main(["--runs", str(runs), "--out", str(out), "--reps", "500", "--no-figures"])
+    V.main(["--runs", str(runs), "--out", str(out), *FAST, "--no-figures"])
     v = pd.read_csv(out / "verdict.csv")
     agg = v[v["scope"] == "all"]
     assert len(agg) == 4 and (agg["n_envs"] == 5).all() and (agg["seeds_A"] == 2).all()
     assert set(v["outcome"]) == {"not reproduced at this scale"}
     assert v["poi"].between(0, 1).all() and (v["poi_lo"] <= v["poi"]).all() and (v["poi"] <= v["poi_hi"]).all()
+    # every row with a paper gain says how much 2 seeds could see; the placebo rows have none
+    claimed = v[v["paper_gain_pct"].notna()]
+    labels = r"undecided \(power [01]\.\d\d\)|the paper's gain excluded"
+    assert len(claimed) and claimed["label"].str.match(labels).all()
+    assert (claimed["null_rate"] < 0.05).all() and claimed["power_rule"].between(0, 1).all()
 
 
 def test_curve_band_is_the_range_below_the_minimum_seed_count():
@@ -272,7 +280,7 @@ def test_cli_envs_option_leaves_out_an_unfinished_environment(tmp_path, capsys):
             tmp_path / "paper" / "humanoid" / "td3-erci" / f"old_{s}")
     _write_run(tmp_path, "humanoid", "td3-erci", 0, [0.0, 0.0] + [-50.0] * 18, 20)
     out = tmp_path / "out"
-    assert V.main(["--runs", str(tmp_path / "paper"), "--out", str(out), "--reps", "500",
+    assert V.main(["--runs", str(tmp_path / "paper"), "--out", str(out), *FAST,
                    "--envs", "reacher"]) == 0
     v = pd.read_csv(out / "verdict.csv")
     assert set(v["scope"]) == {"reacher", "all"}
@@ -286,12 +294,12 @@ def test_cli_envs_option_leaves_out_an_unfinished_environment(tmp_path, capsys):
     alone.mkdir()
     (tmp_path / "paper").rename(alone / "paper")
     (alone / "paper" / "humanoid").rename(tmp_path / "humanoid_elsewhere")
-    assert V.main(["--runs", str(alone / "paper"), "--out", str(tmp_path / "out2"), "--reps", "500",
+    assert V.main(["--runs", str(alone / "paper"), "--out", str(tmp_path / "out2"), *FAST,
                    "--no-figures"]) == 0
     assert (out / "verdict.csv").read_text() == (tmp_path / "out2" / "verdict.csv").read_text()
     # without --envs the half-done humanoid would enter the aggregate
     (tmp_path / "humanoid_elsewhere").rename(alone / "paper" / "humanoid")
-    V.main(["--runs", str(alone / "paper"), "--out", str(tmp_path / "out3"), "--reps", "500", "--no-figures"])
+    V.main(["--runs", str(alone / "paper"), "--out", str(tmp_path / "out3"), *FAST, "--no-figures"])
     assert "humanoid" in set(pd.read_csv(tmp_path / "out3" / "verdict.csv")["scope"])
     with pytest.raises(SystemExit):
         V.main(["--runs", str(alone / "paper"), "--out", str(tmp_path / "o4"), "--envs", "hopper"])
