@@ -7,6 +7,7 @@ import os
 import platform
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -106,19 +107,21 @@ def test_code_version_names_the_commit_and_whether_the_code_differs(tmp_path, tm
     git("-c", "user.email=t@t", "-c", "user.name=t", "add", "erci")
     git("-c", "user.email=t@t", "-c", "user.name=t", "commit", "-q", "-m", "c")
     head = git("rev-parse", "HEAD")
-    assert provenance.code_version(tmp_path) == {"commit": head, "dirty": False}
+    version = provenance.package_version()  # the installed erci's, pyproject.toml's version
+    assert version == tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
+    assert provenance.code_version(tmp_path) == {"commit": head, "dirty": False, "version": version}
     (tmp_path / "results.csv").write_text("not code\n")
     assert provenance.code_version(tmp_path)["dirty"] is False
     (tmp_path / "erci" / "new.py").write_text("y = 1\n")  # untracked code counts
     assert provenance.code_version(tmp_path)["dirty"] is True
     (tmp_path / "erci" / "new.py").unlink()
     (tmp_path / "erci" / "a.py").write_text("x = 2\n")
-    assert provenance.code_version(tmp_path) == {"commit": head, "dirty": True}
+    assert provenance.code_version(tmp_path) == {"commit": head, "dirty": True, "version": version}
     inner = tmp_path / "vendored"  # a tree inside another repository is not that repository's commit
     inner.mkdir()
     assert provenance.code_version(inner)["commit"] is None
     snapshot = tmp_path_factory.mktemp("snapshot")  # an exported tree: no git repository above it
-    assert provenance.code_version(snapshot) == {"commit": None, "dirty": None}
+    assert provenance.code_version(snapshot) == {"commit": None, "dirty": None, "version": version}
 
 
 def test_code_version_finds_the_checkout_the_package_was_imported_from():

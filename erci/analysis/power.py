@@ -24,6 +24,8 @@ the paper's gain is the mean of the per-environment g, as in Tables 2-3.
   every rank interleaving for one environment where there are few enough (the verdict's
   10,000 resamples each), else Monte Carlo (2,000 draws of 2,000 resamples; P(A > B)
   depends on ranks only, so the null is distribution-free).
+  Below the rule's minimum seed count (``min_seeds_met`` false) the rule decides nothing:
+  its power and null rate are 0 there.
 - ``label``: *reproduced* / *contradicted* (the rule), else *the paper's gain excluded*
   when the paper's relative gain lies outside our 95 % AS-change interval, else
   *undecided (power p)* with p = ``power_rule``.
@@ -251,8 +253,11 @@ def annotate(verdict: pd.DataFrame, runs: pd.DataFrame, gains: PaperGains, metri
                             seed)
         else:
             pw, pr, n80 = float("nan"), float("nan"), None
+        null = null_rate(int(row["seeds_A"]), int(row["seeds_B"]), len(envs))
+        if not bool(row.get("min_seeds_met", True)):  # below the rule's minimum it decides nothing
+            pr, null = (0.0 if np.isfinite(pr) else pr), 0.0
         extra.update({"power_welch": pw, "power_rule": pr, "seeds_80": n80 if n80 is not None else np.nan,
-                      "null_rate": null_rate(int(row["seeds_A"]), int(row["seeds_B"]), len(envs))})
+                      "null_rate": null})
         extra["label"] = label(row["outcome"], bool(extra["paper_gain_outside"]), pr)
         out.append({**row.to_dict(), **extra})
     return pd.DataFrame(out)
