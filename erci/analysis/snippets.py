@@ -209,7 +209,40 @@ def record_schema(root: Path = REFERENCE) -> str:
     return "\n".join(lines) + "\n"
 
 
+PAPER_RUNS_CSV = REFERENCE / "tables" / "paper" / "runs.csv"
+PLAN_SEEDS = (10, 20, 40)
+
+
+def seed_plan(root: Path = REFERENCE) -> str:
+    """docs/results-paper.md's table for fixing seed counts in advance (issue 41): per
+    per-environment claim row, the Welch power at the paper's gain with more seeds per
+    arm, from the committed per-seed spreads (runs.csv) and erci/data/paper_table1.csv."""
+    from erci.analysis.power import PaperGains, welch_power
+    from erci.analysis.tables import load_paper_table1
+
+    runs = pd.read_csv(root / PAPER_RUNS_CSV.relative_to(REFERENCE))
+    runs = runs.assign(arm=runs["algo"] + "-" + runs["buffer"])
+    v = pd.read_csv(root / PAPER_VERDICT.relative_to(REFERENCE))
+    v = v[(v["scope"] != "all") & np.isfinite(v["paper_gain_pct"].astype(float))]
+    gains = PaperGains(load_paper_table1())
+    head = " | ".join(f"power at {n}" for n in PLAN_SEEDS)
+    lines = [f"| claim | env | seeds now | {head} | seeds for 80 % |",
+             "|---|---|---|" + "---|" * len(PLAN_SEEDS) + "---|"]
+    order = {c: i for i, c in enumerate(CLAIM_ORDER)}
+    for _, r in v.assign(_c=v["claim"].map(order), _e=v["scope"].map({e: i for i, e in enumerate(ENV_ORDER)})) \
+            .sort_values(["_c", "_e"]).iterrows():
+        a = runs[(runs["env"] == r["scope"]) & (runs["arm"] == r["A"])]["AS"].to_numpy(float)
+        b = runs[(runs["env"] == r["scope"]) & (runs["arm"] == r["B"])]["AS"].to_numpy(float)
+        delta = gains.gain(r["A"], r["B"], r["scope"]) * abs(b.mean())
+        powers = " | ".join(_num(welch_power(delta, a.std(ddof=1), b.std(ddof=1), n, n)) for n in PLAN_SEEDS)
+        n80 = f"{int(r['seeds_80']):,}" if np.isfinite(r["seeds_80"]) else "none"
+        lines.append(f"| {r['claim']} | {ENV_TITLES.get(r['scope'], r['scope'])} | {int(r['seeds_A'])} | {powers} "
+                     f"| {n80} |")
+    return "\n".join(lines) + "\n"
+
+
 BLOCKS: dict[str, Callable[[Path], str]] = {
+    "seed_plan": seed_plan,
     "record_schema": record_schema,
     "dose_control": dose_control,
     "dose_answer": dose_answer,
