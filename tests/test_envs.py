@@ -257,3 +257,24 @@ def test_racetrack_paper_profile_has_no_episode_cap():
     assert env.spec is not None and env.spec.max_episode_steps is None
     env.close()
     assert compose_cfg(["profile=quick", "env=racetrack"]).env.max_episode_steps == 100
+
+
+def test_racetrack_v0_is_accepted_as_the_paper_eras_id_and_drives_as_v1():
+    """The one out-of-date id accepted on purpose (highway-env 1.8-1.10 ship only v0): with
+    the same actions from the same seed it gives v1's observations and rewards bit for bit
+    (docs/protocol.md, "Racetrack: v0 or v1"), exact speed-ups installed on both."""
+    trajectories = []
+    for env_id in ("racetrack-v0", "racetrack-v1"):
+        cfg = compose_cfg(["profile=smoke", "env=racetrack", f"env.id={env_id}"])
+        env = make_env(cfg.env)
+        obs, _ = env.reset(seed=3)
+        rng = np.random.default_rng(0)
+        steps = [obs.tobytes()]
+        for _ in range(40):
+            obs, r, terminated, truncated, _ = env.step(rng.uniform(-0.2, 0.2, 1).astype(np.float32))
+            steps.append(obs.tobytes() + np.float64(r).tobytes())
+            if terminated or truncated:
+                break
+        env.close()
+        trajectories.append(steps)
+    assert len(trajectories[0]) > 5 and trajectories[0] == trajectories[1]

@@ -30,6 +30,12 @@ class EnvSpec:
     max_episode_steps: int | None
 
 
+# Out-of-date ids accepted on purpose: the only version of the paper's time (highway-env
+# 1.8-1.10 ship racetrack-v0 alone), for measuring it beside today's (docs/protocol.md,
+# "Racetrack: v0 or v1"). Every other out-of-date id is refused.
+PAPER_ERA_IDS = frozenset({"racetrack-v0"})
+
+
 def make_env(cfg: EnvConfig, exact_speedups: bool = True) -> gym.Env:
     """Create the environment described by ``cfg``.
 
@@ -63,7 +69,7 @@ def make_env(cfg: EnvConfig, exact_speedups: bool = True) -> gym.Env:
 
     ns, name, version = parse_env_id(env_id)
     latest = find_highest_version(ns, name)
-    if version is not None and latest is not None and latest > version:
+    if version is not None and latest is not None and latest > version and env_id not in PAPER_ERA_IDS:
         raise ConfigError(f"invalid config key 'env.id': {env_id} is deprecated by its library: the environment "
                           f"{env_id} is out of date; its latest version is v{latest}")
     env = gym.make(env_id, **kwargs)
