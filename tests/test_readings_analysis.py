@@ -205,12 +205,13 @@ def test_the_committed_readings_tables_rebuild_byte_for_byte(tmp_path):
 
 def test_the_same_cpu_readings_tables_swap_whole_rerun_arms_and_rebuild_byte_for_byte(tmp_path):
     # make readings-same-cpu: the cross-CPU reruns replace a baseline arm only where they rerun
-    # every seed of it (Humanoid DDPG-PER and DDPG-PERCI, Reacher DDPG-PER and TD3-ERCI, all AMD;
-    # Reacher's TD3-uniform and other arms are rerun in part and stay), and what it writes is
+    # every seed of it (Humanoid DDPG-PER and DDPG-PERCI, Reacher DDPG-PER, TD3-ERCI and, since
+    # issue 40, TD3-uniform, all AMD; arms rerun in part stay), and what it writes is
     # what is committed
     proc = make_target("readings-same-cpu", tmp_path)
     swapped = [ln.split()[1] for ln in proc.stdout.splitlines() if ln.startswith("readings-same-cpu: ")]
-    assert swapped == ["humanoid/ddpg-per", "humanoid/ddpg-perci", "reacher/ddpg-per", "reacher/td3-erci"]
+    assert swapped == ["humanoid/ddpg-per", "humanoid/ddpg-perci", "reacher/ddpg-per", "reacher/td3-erci",
+                       "reacher/td3-uniform"]
     out = tmp_path / "mine" / "tables" / "readings_same_cpu"
     assert not (tmp_path / "mine" / "readings_overlay").exists()
     causal = pd.read_csv(out / "causal.csv")
