@@ -11,7 +11,8 @@ import pytest
 from erci.analysis import snippets
 
 ROOT = Path(__file__).resolve().parents[1]
-DOCS = [ROOT / "README.md", ROOT / "docs" / "results-paper.md", ROOT / "docs" / "causal.md"]
+DOCS = [ROOT / "README.md", ROOT / "docs" / "results-paper.md", ROOT / "docs" / "causal.md",
+        ROOT / "docs" / "results-dose.md"]
 
 
 @pytest.mark.parametrize("path", DOCS, ids=lambda p: p.name)
@@ -22,9 +23,10 @@ def test_generated_blocks_equal_the_committed_files(path):
 
 def test_a_number_that_differs_from_its_file_is_caught(tmp_path):
     ref = tmp_path / "reference"
+    for f in (snippets.PAPER_VERDICT, snippets.DOSE_SUMMARY):  # the files the README's blocks read
+        (ref / f.relative_to(snippets.REFERENCE)).parent.mkdir(parents=True)
+        shutil.copy(ROOT / f, ref / f.relative_to(snippets.REFERENCE))
     verdict = ref / snippets.PAPER_VERDICT.relative_to(snippets.REFERENCE)
-    verdict.parent.mkdir(parents=True)
-    shutil.copy(ROOT / "results" / "reference" / snippets.PAPER_VERDICT.relative_to(snippets.REFERENCE), verdict)
     readme = ROOT / "README.md"
     assert snippets.stale(readme, ref) == []
     v = pd.read_csv(verdict)

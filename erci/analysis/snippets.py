@@ -149,7 +149,7 @@ def dose_table(root: Path = REFERENCE) -> str:
         change, poi = _change(r), "—"
         if np.isfinite(r.get("poi", np.nan)):
             poi = _num(r["poi"]) + (f" [{_num(r['poi_lo'])}, {_num(r['poi_hi'])}]" if np.isfinite(r["poi_lo"]) else "")
-        lines.append(f"| {ENV_TITLES.get(r['env'], r['env'])} | {arm} | {int(r['seeds'])} | {_sig(r['AS'])} "
+        lines.append(f"| {ENV_TITLES.get(r['env'], r['env'])} | {arm} | {int(r['seeds'])} | {_num(r['AS'])} "
                      f"| {change} | {poi} | {_num(r['median_share'])} | {r['cpus']} |")
     return "\n".join(lines) + "\n"
 
