@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -156,11 +157,12 @@ def summary(runs: pd.DataFrame, min_seeds: int = MIN_SEEDS, reps: int = 10_000) 
     statistics (relative AS change and P(arm > TD3) with 95 % stratified-bootstrap
     intervals, the rule's outcome; intervals only where both arms have ``min_seeds``),
     and the arm's median dose."""
-    rng = np.random.default_rng(0)
     rows = []
     for env, cell in runs.groupby("env", sort=False):
         base = cell[cell["arm"] == "baseline"]["AS"].to_numpy()
         for arm, g in cell.groupby("arm", sort=False):
+            # each arm's bootstrap has its own stream: an arm added later moves no other's interval
+            rng = np.random.default_rng([0, zlib.crc32(f"{env}/{arm}".encode())])
             a = g["AS"].to_numpy()
             row: dict[str, object] = {"env": env, "arm": arm, "control": bool(g["control"].iloc[0]), "seeds": len(a),
                                       "AS": float(a.mean()), "median_share": float(g["median_share"].median()),

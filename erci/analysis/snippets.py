@@ -127,6 +127,11 @@ DOSE_SUMMARY = REFERENCE / "tables" / "dose" / "summary.csv"
 DOSE_ORDER = ("baseline", "flat", "committed", "eta1", "eta1_t0.25", "eta1_t0.1", "eta1_literal", "literal", "warmup")
 
 
+def _seeds(r: pd.Series) -> str:
+    n = int(r["seeds"])
+    return f"{n} seed" + ("" if n == 1 else "s")
+
+
 def _change(r: pd.Series) -> str:
     """An arm's AS change against TD3 with its interval (none below the verdict's 5 seeds)."""
     if not np.isfinite(r.get("change_pct", np.nan)):
@@ -167,7 +172,7 @@ def dose_answer(root: Path = REFERENCE) -> str:
                 continue
             what = "the known-harm control" if bool(r["control"]) else r["arm"]
             verdict = "" if not np.isfinite(r["poi_lo"]) else f", {r['outcome']}"
-            parts.append(f"{what} (median share {_num(r['median_share'])}, {int(r['seeds'])} seeds) "
+            parts.append(f"{what} (median share {_num(r['median_share'])}, {_seeds(r)}) "
                          f"{_change(r)}{verdict}")
         if parts:
             n = int(base["seeds"].iloc[0]) if len(base) else 0
@@ -186,11 +191,11 @@ def dose_control(root: Path = REFERENCE) -> str:
             continue
         r = c.iloc[0]
         text = (f"on {ENV_TITLES[env].split(' (')[0]} it redirects a median {_num(r['median_share'])} of the draws "
-                f"and changes AS by {_change(r)} ({int(r['seeds'])} seeds; {r.get('outcome', '—')})")
+                f"and changes AS by {_change(r)} ({_seeds(r)}; {r.get('outcome', '—')})")
         if len(doses):
             d = doses.sort_values("median_share").iloc[-1]
             text += (f", while ERCI's largest dose run so far ({d['arm']}, median share {_num(d['median_share'])}, "
-                     f"{int(d['seeds'])} seeds) changes it by {_change(d)}")
+                     f"{_seeds(d)}) changes it by {_change(d)}")
         parts.append(text)
     if not parts:
         return "No positive-control cell is committed yet.\n"
