@@ -8,7 +8,7 @@ import pytest
 
 from erci.replay import make_sampler
 from erci.replay.samplers import ERCISampler, PERCISampler, WarmupWeights, curriculum_mu
-from tests.providers import TableProvider
+from tests.providers import TableProvider, feed_episodes
 from tests.test_samplers import assert_matches, fill, fill_more, frequencies, per_probs, softmax
 
 
@@ -78,15 +78,8 @@ def test_provider_records_keep_the_dose_after_each_refresh(tmp_path):
     from erci.causal import CausalReplay
 
     records = tmp_path / "causal_records.jsonl"
-    episodes, length = 36, 10
-    replay = CausalReplay(3, 1, max_episodes=episodes, temp_capacity=120, capacity=400, seed=2,
-                          records_path=records)
-    data, obs = np.random.default_rng(0), np.zeros(3, dtype=np.float32)
-    for _ in range(episodes):
-        bonus = data.normal()
-        for t in range(length):
-            a = data.uniform(-1, 1, 1).astype(np.float32)
-            replay.add(obs, a, float(bonus + a[0] * (t < 5)), obs, False, t == length - 1)
+    replay = CausalReplay(3, 1, max_episodes=36, temp_capacity=120, capacity=400, seed=2, records_path=records)
+    feed_episodes(replay, 36)
     lines = [json.loads(x) for x in records.read_text().splitlines()]
     assert len(lines) == len(replay.analyses) == replay.n_analyses == 3
     ok = [r for r in lines if "weight_strength" in r]
@@ -195,12 +188,7 @@ def test_the_public_replay_exposes_its_probabilities_and_causal_weights():
 
     for variant in ("erci", "perci"):
         replay = CausalReplay(3, 1, max_episodes=36, temp_capacity=120, capacity=400, seed=2, variant=variant)
-        data, obs = np.random.default_rng(0), np.zeros(3, dtype=np.float32)
-        for _ in range(20):
-            bonus = data.normal()
-            for t in range(10):
-                a = data.uniform(-1, 1, 1).astype(np.float32)
-                replay.add(obs, a, float(bonus + a[0] * (t < 5)), obs, False, t == 9)
+        feed_episodes(replay, 20)
         p, w = replay.probabilities(), replay.causal_weights()
         assert p.shape == w.shape == (len(replay),) and p.sum() == pytest.approx(1) and w.sum() == pytest.approx(1)
         assert np.allclose(p, replay.sampler.probs(np.arange(len(replay)), len(replay)))  # what sample draws from

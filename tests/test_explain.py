@@ -29,6 +29,7 @@ from erci.explain.report import main as report_main
 from erci.explain.tracks import track_tscfs
 from erci.train import train
 from tests.conftest import ROOT, smoke_cfg
+from tests.providers import feed_episodes
 
 
 def _explain(*args: str) -> subprocess.CompletedProcess:
@@ -147,12 +148,7 @@ def test_a_directory_of_records_only_is_explained(tmp_path):
 
     replay = CausalReplay(3, 1, max_episodes=36, temp_capacity=120, capacity=400, seed=2,
                           records_path=tmp_path / "causal_records.jsonl")
-    data, obs = np.random.default_rng(0), np.zeros(3, dtype=np.float32)
-    for _ in range(36):
-        bonus = data.normal()
-        for t in range(10):
-            a = data.uniform(-1, 1, 1).astype(np.float32)
-            replay.add(obs, a, float(bonus + a[0] * (t < 5)), obs, False, t == 9)
+    feed_episodes(replay, 36)
     proc = _explain(str(tmp_path), "--out", str(tmp_path / "report"))
     assert proc.returncode == 0, proc.stderr
     md = (tmp_path / "report" / "explain.md").read_text()

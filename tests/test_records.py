@@ -5,11 +5,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
-
 from erci.causal import CausalReplay
 from erci.causal.records import SCHEMA, check_record, kind_of
 from erci.config import CausalConfig
+from tests.providers import feed_episodes
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -19,12 +18,7 @@ def _run(tmp_path: Path, episodes: int, causal: CausalConfig | None = None) -> l
     path = tmp_path / "causal_records.jsonl"
     replay = CausalReplay(3, 1, max_episodes=episodes, temp_capacity=10 * episodes // 3, capacity=400, seed=2,
                           records_path=path, causal=causal)
-    data, obs = np.random.default_rng(0), np.zeros(3, dtype=np.float32)
-    for _ in range(episodes):
-        bonus = data.normal()
-        for t in range(10):
-            a = data.uniform(-1, 1, 1).astype(np.float32)
-            replay.add(obs, a, float(bonus + a[0] * (t < 5)), obs, False, t == 9)
+    feed_episodes(replay, episodes)
     return [json.loads(line) for line in path.read_text().splitlines()]
 
 

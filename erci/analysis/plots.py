@@ -65,6 +65,8 @@ from erci.analysis.runs import (
     parse_run_dir,
     warn_absent_envs,
 )
+from erci.analysis.scores import load_runs, normalise
+from erci.analysis.stats import LEVEL, stratified_iqm
 from erci.analysis.tables import (
     MIN_SEEDS_CI,
     PAIRS_T2,
@@ -74,7 +76,6 @@ from erci.analysis.tables import (
     load_paper_table1,
     relative_changes,
 )
-from erci.analysis.verdict import LEVEL, load_runs, normalise, stratified_iqm
 
 ALGOS = {"ddpg": "DDPG", "td3": "TD3"}
 # The replay variants in drawing order: the paper's four, then the controls. One colour
