@@ -487,8 +487,7 @@ class CausalReplay:
         1): softmax of the strengths of the analysed slots, the mean weight for the rest."""
         if len(self) == 0:
             return np.zeros(0)
-        leaves = self.sampler.causal.tree.leaves[:len(self)]
-        return leaves / leaves.sum()
+        return self.sampler.causal_probs(len(self))
 
     def stats(self) -> dict[str, float]:
         """The sampler's statistics, as in episodes.csv: mu, causal_ess (effective sample

@@ -400,10 +400,17 @@ class _CausalMixture:
         """q: the base sampler's distribution over the live slots (uniform for ERCI)."""
         return np.full(size, 1.0 / size)
 
+    def causal_probs(self, size: int) -> np.ndarray:
+        """w: the causal weights as a distribution over the live slots."""
+        return self.causal.tree.leaves[:size] / self.causal.tree.total
+
+    def _mix(self, q: np.ndarray, w: np.ndarray, size: int) -> np.ndarray:
+        """p from its parts, (1 - mu) q + mu w (PERCI's dilute mix has a tree of its own)."""
+        return (1.0 - self.mu) * q + self.mu * w
+
     def sampling_probs(self, size: int) -> np.ndarray:
         """p: the distribution the batch elements are drawn from, over the live slots."""
-        w = self.causal.tree.leaves[:size] / self.causal.tree.total
-        return (1.0 - self.mu) * self.base_probs(size) + self.mu * w
+        return self._mix(self.base_probs(size), self.causal_probs(size), size)
 
     def dose(self, size: int) -> dict[str, float]:
         """How far the causal part moves the batch off the base sampler q.
@@ -413,9 +420,8 @@ class _CausalMixture:
         send them (mu * TV(w, q) for a mixture p = (1 - mu) q + mu w)."""
         if size < 1 or self.causal.tree.total <= 0:
             return {"causal_tv": 0.0, "redirected_share": 0.0}
-        q = self.base_probs(size)
-        w = self.causal.tree.leaves[:size] / self.causal.tree.total
-        return {"causal_tv": total_variation(w, q), "redirected_share": total_variation(self.sampling_probs(size), q)}
+        q, w = self.base_probs(size), self.causal_probs(size)
+        return {"causal_tv": total_variation(w, q), "redirected_share": total_variation(self._mix(q, w, size), q)}
 
     def _mixture_indices(self, base: Callable[[int], np.ndarray], batch_size: int,
                          rng: np.random.Generator) -> np.ndarray:
@@ -556,10 +562,10 @@ class PERCISampler(_CausalMixture):
     def base_probs(self, size: int) -> np.ndarray:
         return self.td.tree.leaves[:size] / self.td.tree.total
 
-    def sampling_probs(self, size: int) -> np.ndarray:
+    def _mix(self, q: np.ndarray, w: np.ndarray, size: int) -> np.ndarray:
         if self.combined is not None:
             return self.combined.leaves[:size] / self.combined.total
-        return super().sampling_probs(size)
+        return super()._mix(q, w, size)
 
     def probs(self, indices: np.ndarray, size: int) -> np.ndarray:
         if self.combined is not None:
