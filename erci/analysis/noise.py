@@ -19,15 +19,13 @@ means nothing at these seeds. No significance is claimed from it.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Callable
 
 import numpy as np
 import pandas as pd
 
 from erci.analysis.metrics import METRICS
-from erci.analysis.tables import PAIRS_T2, PAIRS_T3, relative_changes, table1_from_runs
+from erci.analysis.table1 import PAIRS_T2, PAIRS_T3, NoiseFloor, relative_changes, table1_from_runs
 
-NoiseFloor = Callable[[str, str], float | None]
 PAIRS = PAIRS_T2 + PAIRS_T3
 
 
