@@ -21,7 +21,7 @@ OVERRIDES ?=
 # PDFs carry no build date (matplotlib honours SOURCE_DATE_EPOCH): rebuilt figures are byte-equal.
 export SOURCE_DATE_EPOCH ?= 0
 
-.PHONY: help install test test-slow test-slurm lint demo bench reproduce-table1 paper-protocol paper-tables paper-reference compare update-reference add-reference verdict tables plots figure4 clean-venv
+.PHONY: help install wheel test test-slow test-slurm lint demo bench reproduce-table1 paper-protocol paper-tables paper-reference compare update-reference add-reference verdict tables plots figure4 clean-venv
 
 $(STAMP): pyproject.toml requirements.lock
 	python3.11 -m venv .venv || python3 -m venv .venv
@@ -29,18 +29,18 @@ $(STAMP): pyproject.toml requirements.lock
 	$(PIP) install -q -c requirements.lock -e ".[dev]"
 	touch $(STAMP)
 
-
-## This list (each target's `## ...` note on its rule line).
-help: ## this list
+help: ## this list (each target's `## ...` note on its rule line)
 	@awk -F':.*## ' '/^[a-z][a-z0-9-]*:.*## / {printf "  make %-18s %s\n", $$1, $$2}' $(MAKEFILE_LIST)
 
 install: $(STAMP) ## build .venv from pyproject.toml + requirements.lock
 
+wheel: $(STAMP) ## erci's wheel in dist/, from a copy of the tree (pip install dist/erci-*.whl -c requirements.lock)
+	$(PY) scripts/build_wheel.py --out dist
+
 ## The tests (default suite; slow tests are behind the `slow` marker).
 # pytest-xdist workers: one per core (TEST_JOBS=0: one process); a file stays on one worker.
 TEST_JOBS ?= auto
-test: $(STAMP) ## ruff + the default test suite (over every core: TEST_JOBS=auto)
-	$(PY) -m ruff check erci tests scripts hydra_plugins
+test: $(STAMP) lint ## ruff + the default test suite (over every core: TEST_JOBS=auto)
 	$(PY) -m pytest -q -n $(TEST_JOBS) --dist loadfile
 
 test-slow: $(STAMP) ## the tests behind the slow marker

@@ -47,9 +47,9 @@ hydra:
   output_subdir: .
   callbacks:
     # first: notes what exists where Hydra writes, before it writes, so that a refused command
-    # removes what it created (erci.train.HydraFilesBefore; docs/runs.md)
+    # removes what it created (erci.sweep.hydra_job.HydraFilesBefore; docs/runs.md)
     hydra_files_before:
-      _target_: erci.train.HydraFilesBefore
+      _target_: erci.sweep.hydra_job.HydraFilesBefore
     # a sweep logs cells finished / total, running and an ETA at each cell's end (erci/sweep/progress.py)
     sweep_progress:
       _target_: erci.sweep.progress.SweepProgress

@@ -174,6 +174,7 @@ _SCHEMAS: dict[str, type] = {"AlgoConfig": AlgoConfig, "BufferConfig": BufferCon
 
 ALGOS = ("ddpg", "td3")
 BUFFERS = ("uniform", "per", "erci", "perci")
+CAUSAL_BUFFERS = ("erci", "perci")  # the samplers that take causal weights
 ENV_FAMILIES = ("gym", "highway")
 STRENGTH_SCALES = ("outcome_sd", "none")
 STRENGTH_SOURCES = ("causal", "shuffled", "zero", "warmup")
@@ -238,9 +239,36 @@ def _check(ok: bool, key: str, message: str) -> None:
         raise ConfigError(f"invalid config key '{key}': {message}")
 
 
+def check_choice(key: str, value: str, choices: tuple[str, ...]) -> None:
+    """Refuse ``value`` unless it is one of ``choices``, naming ``key`` (the one message every
+    caller gives: the CLI's validation, the causal provider, the public replay)."""
+    _check(value in choices, key, f"must be one of {choices}, got {value!r}")
+
+
 def validate(c: RunConfig) -> None:
     """Check ranges and cross-field constraints; raise ConfigError naming the key."""
-    a, b, e, p = c.algo, c.buffer, c.env, c.profile
+    validate_algo(c.algo)
+    validate_buffer(c.buffer, c.env.learning_starts)
+    _check(c.algo.batch_size <= c.buffer.capacity, "algo.batch_size",
+           f"batch size {c.algo.batch_size} is larger than buffer.capacity {c.buffer.capacity}")
+    validate_env(c.env)
+    p = c.profile
+    _check(p.episodes > 0, "profile.episodes", f"must be > 0, got {p.episodes}")
+    _check(p.checkpoint_every > 0, "profile.checkpoint_every", f"must be > 0, got {p.checkpoint_every}")
+    validate_causal(c.causal)
+    _check(c.seed >= 0, "seed", f"must be >= 0, got {c.seed}")
+    _check(c.device in ("auto", "cpu", "cuda") or c.device.startswith("cuda:"), "device",
+           f"must be auto, cpu or cuda[:N], got {c.device!r}")
+    _check(c.torch_threads >= 0, "torch_threads", f"must be >= 0 (0 = torch default), got {c.torch_threads}")
+    _check(c.logging.wandb_mode in ("online", "offline", "disabled"), "logging.wandb_mode",
+           f"must be online, offline or disabled, got {c.logging.wandb_mode!r}")
+    # checked here, not at wandb.init, so that the command is refused before any run file exists
+    _check(not c.logging.wandb or importlib.util.find_spec("wandb") is not None, "logging.wandb",
+           "wandb is not installed (pip install -e '.[wandb]')")
+
+
+def validate_algo(a: AlgoConfig) -> None:
+    """The ``algo.*`` keys' ranges."""
     _check(a.name in ALGOS, "algo.name", f"must be one of {ALGOS}, got {a.name!r}")
     _check(len(a.hidden_sizes) >= 1 and all(h > 0 for h in a.hidden_sizes), "algo.hidden_sizes",
            f"needs at least one positive layer size, got {a.hidden_sizes}")
@@ -260,46 +288,49 @@ def validate(c: RunConfig) -> None:
            "the hand-derived backward is written for the stacked critics: set algo.batched_critics=true, "
            "or algo.manual_backward=false for autograd")
 
-    _check(b.name in BUFFERS, "buffer.name", f"must be one of {BUFFERS}, got {b.name!r}")
+
+def validate_buffer(b: BufferConfig, learning_starts: int = 0) -> None:
+    """The ``buffer.*`` keys' ranges and combinations: the replay's one validation, used by
+    :func:`validate` and by the public replay (erci.api). ``learning_starts`` is the random
+    warm-up's length (``env.learning_starts``), which the warm-up control weights."""
+    check_choice("buffer.name", b.name, BUFFERS)
     _check(b.capacity > 0, "buffer.capacity", f"must be > 0, got {b.capacity}")
-    _check(a.batch_size <= b.capacity, "algo.batch_size",
-           f"batch size {a.batch_size} is larger than buffer.capacity {b.capacity}")
     _check(b.alpha >= 0, "buffer.alpha", f"must be >= 0, got {b.alpha}")
     _check(0 <= b.beta_start <= 1, "buffer.beta_start", f"must lie in [0, 1], got {b.beta_start}")
     _check(0 <= b.beta_end <= 1, "buffer.beta_end", f"must lie in [0, 1], got {b.beta_end}")
     _check(b.priority_eps > 0, "buffer.priority_eps", f"must be > 0, got {b.priority_eps}")
     _check(0 <= b.eta <= 1, "buffer.eta", f"must lie in [0, 1] (it is the largest mixing weight), got {b.eta}")
     _check(b.temperature > 0, "buffer.temperature", f"must be > 0, got {b.temperature}")
-    _check(b.strength_scale in STRENGTH_SCALES, "buffer.strength_scale",
-           f"must be one of {STRENGTH_SCALES}, got {b.strength_scale!r}")
-    _check(b.strengths in STRENGTH_SOURCES, "buffer.strengths",
-           f"must be one of {STRENGTH_SOURCES}, got {b.strengths!r}")
-    _check(b.strengths == "causal" or b.name in ("erci", "perci"), "buffer.strengths",
+    check_choice("buffer.strength_scale", b.strength_scale, STRENGTH_SCALES)
+    check_choice("buffer.strengths", b.strengths, STRENGTH_SOURCES)
+    _check(b.strengths == "causal" or b.name in CAUSAL_BUFFERS, "buffer.strengths",
            f"a control ({b.strengths!r}) needs buffer=erci or buffer=perci, got buffer={b.name}")
-    _check(b.strengths != "warmup" or e.learning_starts >= 1, "buffer.strengths",
+    _check(b.strengths != "warmup" or learning_starts >= 1, "buffer.strengths",
            "the warm-up control weights the env.learning_starts random transitions: it needs "
-           f"env.learning_starts >= 1, got {e.learning_starts}")
-    _check(b.weight_scope in WEIGHT_SCOPES, "buffer.weight_scope",
-           f"must be one of {WEIGHT_SCOPES}, got {b.weight_scope!r}")
-    _check(b.perci_mix in PERCI_MIXES, "buffer.perci_mix", f"must be one of {PERCI_MIXES}, got {b.perci_mix!r}")
+           f"env.learning_starts >= 1, got {learning_starts}")
+    check_choice("buffer.weight_scope", b.weight_scope, WEIGHT_SCOPES)
+    check_choice("buffer.perci_mix", b.perci_mix, PERCI_MIXES)
     _check(b.perci_mix == "share" or b.name == "perci", "buffer.perci_mix",
            f"perci_mix={b.perci_mix!r} reads PERCI's mixing and needs buffer=perci, got buffer={b.name}")
     temp = b.temp_capacity
     _check(temp > 0, "buffer.temp_capacity", f"must be > 0, got {temp}")
-    if b.name in ("erci", "perci"):
+    if b.name in CAUSAL_BUFFERS:
         _check(temp <= b.capacity, "buffer.temp_capacity",
                f"temporary buffer ({temp}) cannot exceed buffer.capacity ({b.capacity}): "
                "transitions would be overwritten before they are analysed")
 
+
+def validate_env(e: EnvConfig) -> None:
+    """The ``env.*`` keys' ranges."""
     _check(e.family in ENV_FAMILIES, "env.family", f"must be one of {ENV_FAMILIES}, got {e.family!r}")
     _check(bool(e.id), "env.id", "must be a gymnasium environment id")
     _check(e.learning_starts >= 0, "env.learning_starts", f"must be >= 0, got {e.learning_starts}")
     _check(e.max_episode_steps is None or e.max_episode_steps > 0, "env.max_episode_steps",
            f"must be > 0 or null, got {e.max_episode_steps}")
 
-    _check(p.episodes > 0, "profile.episodes", f"must be > 0, got {p.episodes}")
-    _check(p.checkpoint_every > 0, "profile.checkpoint_every", f"must be > 0, got {p.checkpoint_every}")
-    k = c.causal
+
+def validate_causal(k: CausalConfig) -> None:
+    """The causal module's ``causal.*`` keys' ranges (used by :func:`validate` and erci.api)."""
     _check(k.ticc_window >= 1, "causal.ticc_window", f"must be >= 1, got {k.ticc_window}")
     _check(k.ticc_clusters >= 2, "causal.ticc_clusters", f"must be >= 2, got {k.ticc_clusters}")
     _check(k.ticc_sparsity >= 0, "causal.ticc_sparsity", f"must be >= 0, got {k.ticc_sparsity}")
@@ -318,15 +349,6 @@ def validate(c: RunConfig) -> None:
     _check(k.min_episodes >= 3, "causal.min_episodes", f"must be >= 3, got {k.min_episodes}")
     _check(0.0 <= k.min_presence < 0.5, "causal.min_presence",
            f"must lie in [0, 0.5) (a fraction of a refresh's episodes), got {k.min_presence}")
-    _check(c.seed >= 0, "seed", f"must be >= 0, got {c.seed}")
-    _check(c.device in ("auto", "cpu", "cuda") or c.device.startswith("cuda:"), "device",
-           f"must be auto, cpu or cuda[:N], got {c.device!r}")
-    _check(c.torch_threads >= 0, "torch_threads", f"must be >= 0 (0 = torch default), got {c.torch_threads}")
-    _check(c.logging.wandb_mode in ("online", "offline", "disabled"), "logging.wandb_mode",
-           f"must be online, offline or disabled, got {c.logging.wandb_mode!r}")
-    # checked here, not at wandb.init, so that the command is refused before any run file exists
-    _check(not c.logging.wandb or importlib.util.find_spec("wandb") is not None, "logging.wandb",
-           "wandb is not installed (pip install -e '.[wandb]')")
 
 
 def n_episodes(c: RunConfig) -> int:

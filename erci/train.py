@@ -9,10 +9,9 @@ again resumes it from its last checkpoint, or does nothing if it is finished.
 from __future__ import annotations
 
 import contextlib
-import fcntl
+import functools
 import json
 import logging
-import os
 import platform
 import random
 import shutil
@@ -23,14 +22,13 @@ from collections import deque
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import torch
-from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
 from erci.agents import TD3Agent
+from erci.api.replay import build_replay, never_fills
 from erci.config import (
     ConfigError,
     RunConfig,
@@ -41,11 +39,12 @@ from erci.config import (
     unused_keys,
 )
 from erci.envs import SubprocessEnv, env_spec, episode_seed, make_env
-from erci.replay import ReplayBuffer, StrengthProvider, TransitionStorage, make_sampler
+from erci.replay import ReplayBuffer, StrengthProvider
 from erci.run import checkpoint as ckpt
 from erci.run import numerics, preemption, provenance
 from erci.run.episodes import EpisodeLog, read_rows
 from erci.run.layout import (
+    CAUSAL_RECORDS,
     CHECKPOINT,
     CONFIG,
     EPISODES,
@@ -60,11 +59,13 @@ from erci.run.layout import (
     run_directory,
 )
 from erci.run.lock import LOCK, RunLocked, run_lock
+from erci.sweep import hydra_job
 
 log = logging.getLogger("erci.train")
 
 RETRAIN_HINT = "Retrain it with overwrite=true (deletes its results), or use another results_dir."
-ProviderFactory = Callable[[RunConfig, TransitionStorage, Path], StrengthProvider]
+# (config, storage, run_dir=) -> the run's strength provider, in place of the causal module (tests)
+ProviderFactory = Callable[..., StrengthProvider]
 LOCKED_EXIT = 75  # EX_TEMPFAIL: another process trains the run; the same command works later
 
 
@@ -101,16 +102,6 @@ def resolve_device(name: str) -> torch.device:
     return torch.device(name)
 
 
-def default_provider_factory(cfg: RunConfig, storage: TransitionStorage, run_dir: Path) -> StrengthProvider:
-    """The causal module as ERCI/PERCI's strength provider."""
-    try:
-        from erci.causal.provider import make_provider
-    except ImportError as exc:
-        raise ConfigError(f"invalid config key 'buffer': buffer={cfg.buffer.name} needs the causal module "
-                          f"(erci.causal), which could not be imported: {exc}") from exc
-    return make_provider(cfg, storage, run_dir)
-
-
 def _versions(env_id: str) -> dict[str, str]:
     import gymnasium
 
@@ -130,7 +121,7 @@ def train(cfg: RunConfig, run_dir: Path | None = None,
     trains it). Results made with a different config, finished or not, are refused naming
     the keys that differ, unless ``cfg.overwrite`` asks to delete them and retrain."""
     run_dir = Path(run_dir) if run_dir is not None else run_directory(cfg)
-    created = _first_missing(run_dir)
+    created = hydra_job.first_missing(run_dir)
     with run_lock(run_dir):
         semantic = semantic_dict(cfg)
         if cfg.overwrite:
@@ -142,16 +133,6 @@ def train(cfg: RunConfig, run_dir: Path | None = None,
             return run_dir
         with _run_log(run_dir):
             return _train(cfg, run_dir, provider_factory, created)
-
-
-def _first_missing(path: Path) -> Path | None:
-    """The outermost directory of ``path`` (itself included) that does not exist yet."""
-    missing = None
-    for p in (path, *path.parents):
-        if p.exists():
-            break
-        missing = p
-    return missing
 
 
 def _clear_run(run_dir: Path) -> None:
@@ -204,24 +185,18 @@ def _train(cfg: RunConfig, run_dir: Path, provider_factory: ProviderFactory | No
         env.close()
         env = stepper = SubprocessEnv(cfg.env)
     agent = TD3Agent(spec.obs_dim, spec.act_dim, cfg.algo, device)
-    storage = TransitionStorage(cfg.buffer.capacity, spec.obs_dim, spec.act_dim)
-    provider = None
     b = cfg.buffer
-    # the warm-up control has fixed weights: no causal analysis runs
-    warmup = cfg.env.learning_starts if b.strengths == "warmup" else None
-    if b.name in ("erci", "perci") and warmup is None:
-        provider = (provider_factory or default_provider_factory)(cfg, storage, run_dir)
-    sampler = make_sampler(b.name, b.capacity, alpha=b.alpha, beta_start=b.beta_start, beta_end=b.beta_end,
-                           priority_eps=b.priority_eps, eta=b.eta, temperature=b.temperature,
-                           temp_capacity=b.temp_capacity, importance_sampling=b.importance_sampling,
-                           signed_strength=b.signed_strength, provider=provider, weight_scope=b.weight_scope,
-                           temp_start=0 if b.analyse_warmup else cfg.env.learning_starts,
-                           stratified=b.stratified, perci_mix=b.perci_mix, warmup_weights=warmup)
-    buffer = ReplayBuffer(storage, sampler, device)
+    factory = None if provider_factory is None else functools.partial(provider_factory, cfg, run_dir=run_dir)
+    replay = build_replay(b, cfg.causal, spec.obs_dim, spec.act_dim, learning_starts=cfg.env.learning_starts,
+                          seed=cfg.seed, records_path=run_dir / CAUSAL_RECORDS, device=device,
+                          provider_factory=factory)
+    storage, sampler, buffer, provider = replay.storage, replay.sampler, replay.buffer, replay.provider
     total_episodes = n_episodes(cfg)
     starts = cfg.env.learning_starts
-    if provider is not None:
-        _warn_if_temp_never_fills(cfg, episode_limit, total_episodes)
+    if provider is not None and episode_limit:  # no limit known: the run's length is not bounded
+        message = never_fills(b.temp_capacity, total_episodes, int(episode_limit), 0 if b.analyse_warmup else starts)
+        if message is not None:
+            log.warning("buffer.%s", message)
     semantic = semantic_dict(cfg)
     counters = _restore(run_dir, semantic, agent, buffer, rng)
     if provider is not None and hasattr(provider, "resume"):
@@ -324,20 +299,6 @@ def _train(cfg: RunConfig, run_dir: Path, provider_factory: ProviderFactory | No
     return run_dir
 
 
-def _warn_if_temp_never_fills(cfg: RunConfig, limit: int | None, episodes: int) -> None:
-    """Warn when the temporary buffer cannot fill within the run: no causal analysis would
-    run and ERCI/PERCI would train as uniform replay / PER with a curriculum."""
-    if not limit:
-        return  # no episode-length limit known: the number of transitions is not bounded
-    skipped = 0 if cfg.buffer.analyse_warmup else cfg.env.learning_starts
-    most = episodes * int(limit) - skipped
-    if cfg.buffer.temp_capacity > most:
-        log.warning("buffer.temp_capacity=%d can never fill: the run collects at most %d transitions "
-                    "(%d episodes of at most %d steps%s), so no causal analysis will run and the replay stays "
-                    "uniform", cfg.buffer.temp_capacity, most, episodes, int(limit),
-                    f", less the {skipped} warm-up transitions" if skipped else "")
-
-
 def _finish_step(stepper: SubprocessEnv, buffer: ReplayBuffer, obs: np.ndarray, action: np.ndarray,
                  ep: int, ep_len: int) -> tuple:
     """Wait for the worker's step and store it in the slot announced for it."""
@@ -438,58 +399,6 @@ def _wandb(cfg: RunConfig, run_dir: Path, semantic: dict, created: Path | None):
                           f"({type(exc).__name__}: {exc})") from exc
 
 
-def _in_multirun() -> bool:
-    """Whether this process runs one job of a Hydra sweep (``-m``)."""
-    from hydra.core.hydra_config import HydraConfig
-    from hydra.types import RunMode
-
-    return HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN
-
-
-class CellRefused(Exception):
-    """A sweep cell that ``erci.train`` refused before training it: an invalid config, or a run
-    directory holding results of another config. Raised instead of the single run's exit
-    status 2, so that the sweep goes on with its other cells and names this one at its end."""
-
-    sweep_outcome = "refused"  # how the sweep's summary names it (erci.sweep.progress)
-
-
-def _refusal(exc: Exception) -> BaseException:
-    """Say why a job's command is refused and return what ends it: exit status 2, or in a
-    sweep a :class:`CellRefused` that ends only its cell."""
-    print(f"error: {exc}", file=sys.stderr)
-    if _in_multirun():
-        # A SystemExit would abort the whole sweep (Hydra records only Exceptions as a failed
-        # job; joblib kills the cells running beside it): this cell fails, the others train.
-        return CellRefused(str(exc))
-    return SystemExit(2)
-
-
-def _end_of_sweep() -> bool:
-    """Print the summary of the sweep this process launched if some of its cells did not
-    complete (and the files changed under it, if any); whether it did."""
-    from erci.sweep.progress import sweep_report
-
-    report = sweep_report()
-    if report is not None:
-        print(report, file=sys.stderr, flush=True)
-    return report is not None
-
-
-# A refused command leaves nothing behind (issue 28). Hydra creates its output directory
-# (<results_dir>/.hydra/<cell>/), opens the job's log there and writes its files before any of
-# erci.train's code runs, and train() creates the run directory and its lock before some of
-# its refusals. After a refusal the job removes what the command created, and only that.
-
-HYDRA_FILES = ("config.yaml", "hydra.yaml", "overrides.yaml")  # what Hydra writes in output_subdir
-SWEEP_DIRS_VAR = "ERCI_SWEEP_DIRS"  # the directories under the sweep's dir when it started
-_SWEEP_DIRS_MAX = 64 * 1024  # characters; an environment variable must stay well under 128 KiB
-# This process's job, as HydraFilesBefore saw it: its Hydra output directory ("out"), a shared
-# flock on it ("fd"), its log files and their sizes at the job's start ("logs"); a single run's
-# output directory before Hydra wrote into it ("created", "files", "yamls").
-_JOB: dict[str, Any] = {}
-
-
 def config_dir() -> Path:
     """The project's Hydra config directory, for ``hydra.main``: ``conf/`` beside the package in
     a source tree (a checkout, an editable install, a copy run with ``python -m``), else
@@ -514,279 +423,6 @@ def _check_device(name: str) -> None:
                           f"{torch.cuda.device_count()} GPU(s)")
 
 
-def _dirs_under(root: Path) -> list[str] | None:
-    """Every directory under ``root`` (relative, POSIX), not descending into submitit's job
-    folders; None when they would not fit in :data:`SWEEP_DIRS_VAR`."""
-    out: list[str] = []
-    size = 0
-    for top, dirs, _ in os.walk(root):
-        dirs[:] = sorted(d for d in dirs if d != ".submitit")
-        for d in dirs:
-            out.append((Path(top) / d).relative_to(root).as_posix())
-            size += len(out[-1]) + 4
-            if size > _SWEEP_DIRS_MAX:
-                return None
-    return out
-
-
-class HydraFilesBefore(Callback):
-    """Hydra callback (conf/config.yaml, listed first): notes what exists where Hydra is about
-    to write a command's files, so that a refused command removes what it created and puts
-    back what it overwrote (:func:`_leave_nothing`). A single run: the bytes of Hydra's files
-    and which directories exist; a sweep (in the launching process): the directories under
-    the sweep's directory, handed to its jobs in ``ERCI_SWEEP_DIRS``. Every job holds a shared
-    flock on its output directory while it runs: a refused job clears it only when no other
-    job uses it (two cells of a sweep that differ only in keys outside the directory's name)."""
-
-    def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
-        from hydra.core.hydra_config import HydraConfig
-
-        _release_job_dir()
-        _JOB.clear()
-        HydraConfig.instance().set_config(config)  # as run_job does: run.dir reads hydra:runtime.choices
-        out = Path(str(OmegaConf.select(config, "hydra.run.dir"))).absolute()
-        sub = config.hydra.output_subdir
-        yamls = [] if sub is None else [out / str(sub) / name for name in HYDRA_FILES]
-        _JOB.update(run_out=out, created=_first_missing(out),
-                    files=set(out.iterdir()) if out.is_dir() else set(),
-                    yamls={p: p.read_bytes() if p.is_file() else None for p in yamls})
-
-    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
-        os.environ.pop(SWEEP_DIRS_VAR, None)
-        root = Path(str(OmegaConf.select(config, "hydra.sweep.dir"))).absolute()
-        dirs = _dirs_under(root) if root.is_dir() else []
-        if dirs is not None:  # else unknown (too many): a refused cell leaves Hydra's files
-            # set before any job exists, so that every job inherits it
-            os.environ[SWEEP_DIRS_VAR] = json.dumps({"root": str(root), "existed": root.is_dir(), "dirs": dirs})
-
-    def on_job_start(self, config: DictConfig, **kwargs: Any) -> None:
-        _release_job_dir()
-        out = Path(str(config.hydra.runtime.output_dir)).absolute()
-        fd = _share_job_dir(out)
-        if fd is not None:
-            _JOB["fd"] = fd
-            # Hydra opened this job's log and wrote its files before this callback: a refused
-            # job of the same directory that cleared it meanwhile removed them.
-            _reopen_removed_logs(out)
-            _rewrite_removed_hydra_files(config, out)
-        _JOB.update(out=out, logs=_job_logs(out))
-
-    def on_job_end(self, config: DictConfig, job_return: Any, **kwargs: Any) -> None:
-        _release_job_dir()
-
-
-def _share_job_dir(out: Path) -> int | None:
-    """A shared flock on the job's output directory, held until the job ends; it waits while a
-    refused job of the same directory clears it, and retakes the directory if that job removed
-    it. None on a filesystem without flock on directories (a refused job then keeps its files)."""
-    while True:
-        out.mkdir(parents=True, exist_ok=True)
-        try:
-            fd = os.open(out, os.O_RDONLY | os.O_DIRECTORY)
-        except FileNotFoundError:  # removed between mkdir and open
-            continue
-        try:
-            fcntl.flock(fd, fcntl.LOCK_SH)
-        except OSError:
-            os.close(fd)
-            return None
-        try:
-            same = os.path.samestat(os.fstat(fd), os.stat(out))
-        except FileNotFoundError:
-            same = False
-        if same:
-            return fd
-        os.close(fd)  # the refused job removed the directory while this one waited
-
-
-def _reopen_removed_logs(out: Path) -> None:
-    """Close this job's log handlers under ``out`` whose file was removed or replaced since
-    Hydra opened it; a closed FileHandler opens its file again at its next record."""
-    for h in _job_log_handlers(out):
-        if h.stream is None:
-            continue
-        try:
-            kept = os.path.samestat(os.fstat(h.stream.fileno()), os.stat(h.baseFilename))
-        except FileNotFoundError:
-            kept = False
-        if not kept:
-            h.close()
-
-
-def _rewrite_removed_hydra_files(config: DictConfig, out: Path) -> None:
-    """Write again those of Hydra's files for this job (``output_subdir``) that are gone, as
-    Hydra's run_job writes them: the task config, the Hydra config, the task's overrides."""
-    import copy
-
-    from hydra.core.hydra_config import HydraConfig
-    from hydra.core.utils import _save_config
-    from omegaconf import open_dict, read_write
-
-    sub = config.hydra.output_subdir
-    if sub is None:
-        return
-    first = out / str(sub)
-    missing = [name for name in HYDRA_FILES if not (first / name).is_file()]
-    if not missing:
-        return
-    task_cfg = copy.deepcopy(config)
-    with read_write(task_cfg), open_dict(task_cfg):
-        del task_cfg["hydra"]
-    contents = {"config.yaml": task_cfg, "hydra.yaml": copy.deepcopy(HydraConfig.instance().cfg),
-                "overrides.yaml": config.hydra.overrides.task}
-    for name in missing:
-        _save_config(contents[name], name, first)
-
-
-def _release_job_dir() -> None:
-    """Close this process's flock on its last job's output directory."""
-    fd = _JOB.pop("fd", None)
-    if fd is not None:
-        os.close(fd)
-
-
-def _job_logs(out: Path) -> dict[Path, int]:
-    """The log files Hydra opened for this job under its output directory, and their sizes."""
-    logs = {}
-    for h in _job_log_handlers(out):
-        path = Path(h.baseFilename)
-        logs[path] = path.stat().st_size if path.exists() else 0
-    return logs
-
-
-def _job_log_handlers(out: Path) -> list[logging.FileHandler]:
-    """The root logger's file handlers that write under ``out`` (Hydra's job log)."""
-    return [h for h in logging.getLogger().handlers
-            if isinstance(h, logging.FileHandler) and Path(h.baseFilename).is_relative_to(out)]
-
-
-def _close_job_logs(logs: dict[Path, int]) -> None:
-    """Detach and close this job's log handlers (a closed FileHandler reopens its file at the
-    next record), so that their files can be removed."""
-    root = logging.getLogger()
-    for h in list(root.handlers):
-        if isinstance(h, logging.FileHandler) and Path(h.baseFilename) in logs:
-            root.removeHandler(h)
-            h.close()
-
-
-def _remove_empty_dirs(path: Path, created: Path) -> None:
-    """Remove ``path`` and its parents up to ``created`` (included) while they are empty."""
-    for d in (path, *path.parents):
-        if not d.is_relative_to(created):
-            break
-        try:
-            d.rmdir()
-        except OSError:  # not empty (another cell's files), or gone already
-            break
-
-
-def _sole_user() -> bool:
-    """Whether no other job uses this job's output directory (an exclusive flock on it)."""
-    try:
-        fcntl.flock(_JOB["fd"], fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except (KeyError, OSError):  # held by another job (BlockingIOError), or no flock here
-        return False
-    return True
-
-
-def _leave_nothing() -> None:
-    """After a refusal, undo what Hydra wrote for this command: a single run puts back the
-    bytes of Hydra's files it overwrote and removes the files and directories it created; a
-    sweep's cell removes its Hydra directory if the sweep created it. Either only while no
-    other job uses the directory; a directory that existed before the sweep is left as it is
-    (with this sweep's Hydra files in it)."""
-    from hydra.core.hydra_config import HydraConfig
-
-    if "out" not in _JOB or not HydraConfig.initialized():
-        return  # HydraFilesBefore is not configured: nothing is known of what was there
-    hc = HydraConfig.get()
-    out: Path = _JOB["out"]
-    logs: dict[Path, int] = _JOB["logs"]
-    first = out / str(hc.output_subdir) if hc.output_subdir is not None else out
-    if not _in_multirun():
-        if _JOB.get("run_out") != out:
-            return
-        for path, data in _JOB["yamls"].items():  # the previous command's files, byte for byte
-            if data is not None and (not path.is_file() or path.read_bytes() != data):
-                path.write_bytes(data)
-        if not _sole_user():
-            return
-        _close_job_logs(logs)
-        for path in [*logs, *_JOB["yamls"]]:
-            if path not in _JOB["files"] and _JOB["yamls"].get(path) is None:
-                path.unlink(missing_ok=True)
-        if _JOB["created"] is not None:
-            _remove_empty_dirs(first, _JOB["created"])
-        return
-    created = _created_in_sweep(out)
-    if created is None or not _sole_user():
-        return
-    # Hydra's files only if they are this cell's (the overrides Hydra wrote for it), its log
-    # only if the job found it empty (an earlier cell of this sweep in this directory logged).
-    overrides = first / "overrides.yaml"
-    if overrides.is_file() and overrides.read_text() == OmegaConf.to_yaml(hc.overrides.task):
-        for name in HYDRA_FILES:
-            (first / name).unlink(missing_ok=True)
-    _close_job_logs(logs)
-    for path, size in logs.items():
-        if size == 0:
-            path.unlink(missing_ok=True)
-    _remove_empty_dirs(first, created)
-
-
-def _created_in_sweep(out: Path) -> Path | None:
-    """The outermost directory of this job's output directory that did not exist when its
-    sweep started (from ``ERCI_SWEEP_DIRS``); None if it existed or nothing is known."""
-    try:
-        record = json.loads(os.environ[SWEEP_DIRS_VAR])
-        root = Path(record["root"])
-        rel = out.relative_to(root)
-    except (KeyError, ValueError, TypeError):
-        return None
-    if not record["existed"]:
-        return root
-    dirs = set(record["dirs"])
-    for i in range(1, len(rel.parts) + 1):
-        if Path(*rel.parts[:i]).as_posix() not in dirs:
-            return root.joinpath(*rel.parts[:i])
-    return None
-
-
-def _run_dir_before(run_dir: Path) -> tuple[Path | None, set[str] | None]:
-    """What a refusal inside :func:`train` may have to undo: the outermost directory of the run
-    directory that does not exist yet, and the names in the run directory if it exists."""
-    created = _first_missing(run_dir)
-    return created, set(os.listdir(run_dir)) if created is None and run_dir.is_dir() else None
-
-
-def _undo_run_dir(run_dir: Path, created: Path | None, names: set[str] | None) -> None:
-    """Remove what a refused :func:`train` created: the lock (and log) it left in a run
-    directory that existed (a committed one has no .lock), or the run directory it created.
-    Under the run's lock; left alone if another process holds it by then."""
-    if not run_dir.is_dir() or (created is None and names is None):
-        return
-    new = [n for n in os.listdir(run_dir) if names is None or n not in names]
-    if not new:
-        return
-    try:
-        with run_lock(run_dir):
-            for name in new:
-                path = run_dir / name
-                if name == LOCK:
-                    continue
-                if path.is_dir() and not path.is_symlink():
-                    shutil.rmtree(path, ignore_errors=True)
-                else:
-                    path.unlink(missing_ok=True)
-            if LOCK in new:  # held by this process: nobody else trains the run meanwhile
-                (run_dir / LOCK).unlink(missing_ok=True)
-    except RunLocked:
-        return
-    if created is not None:
-        _remove_empty_dirs(run_dir, created)
-
-
 def _hydra_main() -> None:
     """``python -m erci.train`` and ``erci-train``: Hydra's command line around :func:`train`;
     a refusal exits with status 2 (a sweep's cell: that cell fails) and leaves nothing behind."""
@@ -802,8 +438,8 @@ def _hydra_main() -> None:
             cfg = load_config(raw)
             _check_device(cfg.device)
         except ConfigError as exc:
-            _leave_nothing()
-            raise _refusal(exc) from None
+            hydra_job.JOB.undo()
+            raise hydra_job.refusal(exc) from None
         from hydra.core.hydra_config import HydraConfig
 
         for warning in unused_keys(cfg, list(HydraConfig.get().overrides.task)):
@@ -811,17 +447,17 @@ def _hydra_main() -> None:
         run_dir = run_directory(cfg)
         if not run_dir.is_absolute():
             run_dir = Path(get_original_cwd()) / run_dir
-        before = _run_dir_before(run_dir)
+        before = hydra_job.run_dir_before(run_dir)
         try:
             out = train(cfg, run_dir)
         except (ConfigError, ckpt.CheckpointError) as exc:
-            _undo_run_dir(run_dir, *before)
-            _leave_nothing()
-            raise _refusal(exc) from None
+            hydra_job.undo_run_dir(run_dir, *before)
+            hydra_job.JOB.undo()
+            raise hydra_job.refusal(exc) from None
         except RunLocked as exc:
-            _leave_nothing()
+            hydra_job.JOB.undo()
             print(f"error: {exc}", file=sys.stderr)
-            if _in_multirun():
+            if hydra_job.in_multirun():
                 # As for a refused cell: this one is left to the process that holds it, the
                 # others still train, and the sweep names it at its end.
                 raise RunLocked(f"cell left to the process that trains it: {exc}") from None
@@ -830,7 +466,7 @@ def _hydra_main() -> None:
             saved = "checkpoint saved in" if (run_dir / CHECKPOINT).exists() else "nothing to save yet in"
             preemption.stop(exc.signum, f"{exc}: {saved} {run_dir}")
         except Exception:
-            if _in_multirun():
+            if hydra_job.in_multirun():
                 # Hydra re-raises only the sweep's first failed cell at its end: every failed
                 # cell's traceback goes to its own log (<results_dir>/.hydra/<cell>/train.log).
                 log.exception("cell %s failed", run_dir)
@@ -845,12 +481,12 @@ def _hydra_main() -> None:
         main()
     except TreeChanged:
         # the job that saw the change said so; the summary names the files once more
-        _end_of_sweep()
+        hydra_job.end_of_sweep()
         raise SystemExit(1) from None
     except BaseException:
-        _end_of_sweep()
+        hydra_job.end_of_sweep()
         raise
-    if _end_of_sweep():  # a launcher that returned without raising for its failed cells
+    if hydra_job.end_of_sweep():  # a launcher that returned without raising for its failed cells
         raise SystemExit(1)
 
 
@@ -860,8 +496,8 @@ def cli() -> None:
 
 
 if __name__ == "__main__":
-    # One module object for `python -m erci.train` and `erci-train`: Hydra imports the callback
-    # above as erci.train.HydraFilesBefore, and the job must read the state it wrote there.
+    # One module object for `python -m erci.train` and `erci-train` (the task function Hydra's
+    # launchers pickle is erci.train's, never __main__'s).
     from erci.train import cli as _cli
 
     _cli()

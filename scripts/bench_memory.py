@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from erci.config import BufferConfig
 from erci.replay import make_sampler
 from erci.replay.storage import TransitionStorage
 
@@ -37,7 +38,7 @@ def main() -> None:
     obs_dim, act_dim, n = 348, 17, args.n
     before, _ = rss_mb()
     storage = TransitionStorage(n, obs_dim, act_dim)
-    sampler = make_sampler(args.buffer, n, temp_capacity=min(100_000, n), provider=lambda idx: np.zeros(len(idx)))
+    sampler = make_sampler(BufferConfig(args.buffer, n, temp_capacity=min(100_000, n)), lambda idx: np.zeros(len(idx)))
     allocated, _ = rss_mb()
     rng = np.random.default_rng(0)
     pool = rng.standard_normal((args.episode_len + 1, obs_dim), dtype=np.float32)

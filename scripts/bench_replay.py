@@ -3,7 +3,15 @@
 1. Batch sample + priority update of 256 items at capacity 10^6: our sum tree (compiled
    level-by-level walks) against a per-item Python segment tree in the style of
    openai/baselines (written here, one Python loop iteration per tree level per item). Prints both times and the ratio.
-2. Per-update cost of each sampler relative to uniform inside the training loop: the time
+2. Our prioritized sampler against what a user would pick instead, side by side in one
+   run: cpprb's ``PrioritizedReplayBuffer`` (C++/Cython; ``pip install cpprb``, in the
+   ``bench`` extra) at capacity 10^6, full, batch 256, one sample + one priority update
+   per step, alpha 0.6, beta 0.4. cpprb is given one scalar field per transition, so its
+   time is the prioritized sampling and not a gather of observations. Prints
+   ``ratio ours / cpprb = R``, the speed ratio: cpprb's time over ours (> 1: ours is
+   faster). TorchRL's sampler is left out: torchrl 0.14.1 does not import with the pinned
+   torch 2.13 (docs/library.md).
+3. Per-update cost of each sampler relative to uniform inside the training loop: the time
    of `sample` + `update_priorities` per gradient step on a full buffer, and the wall time
    of a short Reacher training run per sampler. ERCI/PERCI get a provider that returns
    random strengths, so this measures the sampler alone (bench_causal.py measures the
@@ -15,11 +23,13 @@
 from __future__ import annotations
 
 import argparse
+import importlib.metadata
 import statistics
 import time
 
 import numpy as np
 
+from erci.config import BufferConfig
 from erci.replay import make_sampler
 from erci.replay.sum_tree import SumTree
 
@@ -88,6 +98,46 @@ def bench_tree(reps: int) -> None:
     print(f"  speed-up                    {mr / mo:8.1f}x")
 
 
+def bench_cpprb(reps: int) -> float | None:
+    """Our PER sampler and cpprb's, both full at capacity 10^6 with the same priorities;
+    returns cpprb's median time over ours (None when cpprb is not installed)."""
+    try:
+        import cpprb
+    except ImportError:
+        print("\ncpprb is not installed (pip install -c requirements.lock cpprb, or the bench extra): skipped")
+        return None
+    cap, batch, alpha, beta = 1_000_000, 256, 0.6, 0.4
+    rng = np.random.default_rng(2)
+    prio = rng.exponential(size=cap)
+    ours = make_sampler(BufferConfig("per", cap, alpha=alpha, beta_start=beta))
+    for i in range(cap):
+        ours.on_add(i, i + 1)
+    ours.update_priorities(np.arange(cap), prio)
+    theirs = cpprb.PrioritizedReplayBuffer(cap, {"rew": {}}, alpha=alpha, eps=1e-6)
+    theirs.add(rew=np.zeros(cap))
+    theirs.update_priorities(np.arange(cap), prio + 1e-6)
+
+    def run_ours() -> None:
+        idx, _ = ours.sample(batch, cap, rng)
+        ours.update_priorities(idx, rng.exponential(size=batch))
+
+    def run_theirs() -> None:
+        out = theirs.sample(batch, beta=beta)
+        theirs.update_priorities(out["indexes"], rng.exponential(size=batch) + 1e-6)
+
+    t_ours, t_theirs = [], []
+    for _ in range(reps):
+        t_ours.append(_time(run_ours, 200))
+        t_theirs.append(_time(run_theirs, 200))
+    mo, mt = statistics.median(t_ours), statistics.median(t_theirs)
+    print(f"\nprioritized replay, capacity 1e6 full, sample + priority update of 256 (median of {reps}):")
+    print(f"  ours (erci.replay PERSampler)          {mo * 1e3:8.3f} ms")
+    version = importlib.metadata.version("cpprb")
+    print(f"  cpprb {version} PrioritizedReplayBuffer {mt * 1e3:8.3f} ms")
+    print(f"  ratio ours / cpprb = {mt / mo:.2f}  (cpprb's time over ours; > 1: ours is faster)")
+    return mt / mo
+
+
 def _time(fn, n: int) -> float:
     t = time.perf_counter()
     for _ in range(n):
@@ -102,7 +152,7 @@ def bench_samplers(reps: int) -> None:
     per_step: dict[str, float] = {}
     per_add: dict[str, float] = {}
     for name in ("uniform", "per", "erci", "perci"):
-        s = make_sampler(name, cap, temp_capacity=size, provider=lambda idx: table[idx])
+        s = make_sampler(BufferConfig(name, cap, temp_capacity=size), lambda idx: table[idx])
         t0 = time.perf_counter()
         for i in range(size - 1):  # every env step adds one transition
             s.on_add(i, i + 1)
@@ -129,6 +179,7 @@ def main() -> None:
     ap.add_argument("--reps", type=int, default=5)
     args = ap.parse_args()
     bench_tree(args.reps)
+    bench_cpprb(args.reps)
     bench_samplers(args.reps)
 
 

@@ -12,7 +12,7 @@ from omegaconf import DictConfig
 
 
 class WaitForSiblingsClear(Callback):
-    """Listed before erci.train.HydraFilesBefore: a job whose ``device`` is ``wait_device``
+    """Listed before erci.sweep.hydra_job.HydraFilesBefore: a job whose ``device`` is ``wait_device``
     waits, after Hydra opened its log and wrote its files, until a refused job of the same
     output directory has removed that log (or ``timeout`` seconds pass), so that
     HydraFilesBefore.on_job_start runs after the refused job cleared the directory."""

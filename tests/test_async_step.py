@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import torch
 
+from erci.config import BufferConfig
 from erci.replay import ReplayBuffer, make_sampler
 from erci.replay.storage import TransitionStorage
 from erci.train import train
@@ -51,7 +52,7 @@ def test_async_step_run_equals_sequential_run(tmp_path, env: str, buffer: str):
 
 def test_announced_slot_cannot_be_batched_before_its_data():
     storage = TransitionStorage(8, 2, 1)
-    buffer = ReplayBuffer(storage, make_sampler("uniform", 8), torch.device("cpu"))
+    buffer = ReplayBuffer(storage, make_sampler(BufferConfig("uniform", 8)), torch.device("cpu"))
     for t in range(3):
         buffer.add(np.full(2, t, np.float32), np.zeros(1, np.float32), 0.0, np.full(2, t + 1, np.float32), False, 0, t)
     slot = buffer.begin_add()
@@ -62,7 +63,7 @@ def test_announced_slot_cannot_be_batched_before_its_data():
     buffer.finish_add(np.full(2, 3, np.float32), np.zeros(1, np.float32), 1.0, np.full(2, 4, np.float32), False, 0, 3)
     assert buffer.batch(np.array([3]), np.ones(1)).rewards.tolist() == [1.0]
     # a causal sampler whose temporary buffer is one short of full needs the data at once
-    causal = make_sampler("erci", 8, temp_capacity=5, provider=lambda idx: np.zeros(len(idx)))
+    causal = make_sampler(BufferConfig("erci", 8, temp_capacity=5), lambda idx: np.zeros(len(idx)))
     buffer = ReplayBuffer(TransitionStorage(8, 2, 1), causal, torch.device("cpu"))
     for t in range(4):
         buffer.add(np.zeros(2, np.float32), np.zeros(1, np.float32), 0.0, np.zeros(2, np.float32), False, 0, t)

@@ -7,9 +7,9 @@ from __future__ import annotations
 
 import importlib
 import importlib.metadata
+import json
 import os
 import re
-import shutil
 import subprocess
 import sys
 import tomllib
@@ -217,7 +217,7 @@ def test_a_cell_whose_files_a_refused_cell_cleared_before_it_started_writes_them
     callbacks = ["~hydra.callbacks.hydra_files_before", "~hydra.callbacks.sweep_progress",
                  "+hydra.callbacks.wait._target_=tests.callbacks.WaitForSiblingsClear",
                  "+hydra.callbacks.wait.wait_device=cpu",
-                 "+hydra.callbacks.hydra_files_before._target_=erci.train.HydraFilesBefore",
+                 "+hydra.callbacks.hydra_files_before._target_=erci.sweep.hydra_job.HydraFilesBefore",
                  "+hydra.callbacks.sweep_progress._target_=erci.sweep.progress.SweepProgress"]
     proc = run_cli(["-m", *CELL, "profile.episodes=4", f"device=cpu,{NO_DEVICE}", f"results_dir={out}",
                     "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", *callbacks], timeout=400)
@@ -278,27 +278,14 @@ def test_stable_baselines3_is_in_dev_while_a_test_imports_it():
     assert any(d.startswith("stable-baselines3") for d in extras["dev"]) == imported
 
 
-def build_wheel(dst: Path) -> Path:
-    """erci's wheel, built from a copy of what it is made of (the tree is shared: no build/
-    or egg-info in it), with this environment's setuptools."""
-    src = dst / "src"
-    for name in ("erci", "hydra_plugins", "conf"):
-        shutil.copytree(ROOT / name, src / name, ignore=shutil.ignore_patterns("__pycache__"))
-    for name in ("pyproject.toml", "README.md"):
-        shutil.copy(ROOT / name, src / name)
-    proc = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation",
-                           "-w", str(dst / "dist"), str(src)], capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    (wheel,) = (dst / "dist").glob("erci-*.whl")
-    return wheel
-
-
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    from scripts.build_wheel import build_wheel
+
     setuptools = tuple(int(x) for x in importlib.metadata.version("setuptools").split(".")[:2])
     if setuptools < (77, 0):
         pytest.skip(f"pyproject.toml's build needs setuptools>=77, this environment has {setuptools}")
-    return build_wheel(tmp_path_factory.mktemp("wheel"))
+    return build_wheel(tmp_path_factory.mktemp("wheel"))  # scripts/build_wheel.py: make wheel
 
 
 def test_the_wheel_holds_the_configs_the_plugin_and_the_scripts(wheel: Path):
@@ -314,6 +301,29 @@ def test_the_wheel_holds_the_configs_the_plugin_and_the_scripts(wheel: Path):
     info = next(n for n in names if n.endswith(".dist-info/entry_points.txt"))
     entry_points = zipfile.ZipFile(wheel).read(info).decode()
     assert "erci-train = erci.train:cli" in entry_points
+
+
+def test_the_wheel_resolves_to_the_locked_set_from_outside_the_tree(wheel: Path, tmp_path: Path):
+    """``pip install erci-*.whl -c requirements.lock`` (docs/runs.md, "Installing"), resolved
+    from scratch (--ignore-installed, a dry run) from another directory: every package it
+    would install is pinned in the lock at that version, and building the wheel left no
+    build/ in the tree."""
+    report = tmp_path / "report.json"
+    proc = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--dry-run", "--ignore-installed",
+                           "--report", str(report), "-c", str(ROOT / "requirements.lock"), f"{wheel}[sb3]"],
+                          capture_output=True, text=True, cwd=tmp_path, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    lock = {}
+    for line in (ROOT / "requirements.lock").read_text().splitlines():
+        if "==" in line and not line.startswith("#"):
+            name, version = line.split("==")
+            lock[re.sub(r"[-_.]+", "-", name).lower()] = version.strip()
+    resolved = {re.sub(r"[-_.]+", "-", i["metadata"]["name"]).lower(): i["metadata"]["version"]
+                for i in json.loads(report.read_text())["install"]}
+    assert "torch" in resolved and "stable-baselines3" in resolved
+    unpinned = {n: v for n, v in resolved.items() if n != "erci" and lock.get(n) != v}
+    assert unpinned == {}
+    assert not (ROOT / "build").exists()
 
 
 @pytest.mark.slow

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from erci.config import BufferConfig
 from erci.replay import make_sampler
 from erci.replay.samplers import ERCISampler, PERCISampler, WarmupWeights, curriculum_mu
 from tests.providers import TableProvider, feed_episodes
@@ -75,7 +76,7 @@ def test_provider_records_keep_the_dose_after_each_refresh(tmp_path):
     """The causal records of a real analysis hold the sampler's dose right after each refresh."""
     import json
 
-    from erci.causal import CausalReplay
+    from erci.api import CausalReplay
 
     records = tmp_path / "causal_records.jsonl"
     replay = CausalReplay(3, 1, max_episodes=36, temp_capacity=120, capacity=400, seed=2, records_path=records)
@@ -95,7 +96,7 @@ def test_provider_records_keep_the_dose_after_each_refresh(tmp_path):
 def test_warmup_control_puts_the_causal_half_on_the_warmup_only():
     rng = np.random.default_rng(14)
     cap, n_warm = 80, 20
-    s = make_sampler("erci", cap, eta=0.6, temp_capacity=10, warmup_weights=n_warm)
+    s = make_sampler(BufferConfig("erci", cap, eta=0.6, temp_capacity=10, strengths="warmup"), learning_starts=n_warm)
     size = fill(s, 60, cap)
     s.set_progress(0, 10)  # mu = eta
     w = np.zeros(size)
@@ -114,9 +115,9 @@ def test_warmup_control_puts_the_causal_half_on_the_warmup_only():
 
 
 def test_warmup_control_survives_a_checkpoint():
-    a = make_sampler("perci", 50, eta=0.5, temp_capacity=10, warmup_weights=5)
+    a = make_sampler(BufferConfig("perci", 50, eta=0.5, temp_capacity=10, strengths="warmup"), learning_starts=5)
     fill(a, 30, 50)
-    b = make_sampler("perci", 50, eta=0.5, temp_capacity=10, warmup_weights=5)
+    b = make_sampler(BufferConfig("perci", 50, eta=0.5, temp_capacity=10, strengths="warmup"), learning_starts=5)
     b.load_state_dict(a.state_dict())
     for i in range(30, 40):
         a.on_add(i, i + 1)
@@ -126,10 +127,13 @@ def test_warmup_control_survives_a_checkpoint():
 
 
 def test_warmup_control_is_built_without_a_provider_and_refuses_one():
+    warm = BufferConfig("erci", 50, temp_capacity=10, strengths="warmup")
     with pytest.raises(ValueError, match="warmup_weights"):
-        make_sampler("erci", 50, temp_capacity=10, provider=TableProvider(np.zeros(50)), warmup_weights=5)
+        make_sampler(warm, TableProvider(np.zeros(50)), learning_starts=5)
     with pytest.raises(ValueError, match="at least one warm-up"):
-        make_sampler("erci", 50, temp_capacity=10, warmup_weights=0)
+        make_sampler(warm, learning_starts=0)
+    with pytest.raises(ValueError, match="causal-strength provider"):  # ERCI itself needs one
+        make_sampler(BufferConfig("erci", 50, temp_capacity=10))
 
 
 def test_warmup_control_config_and_run_directory():
@@ -184,7 +188,7 @@ def test_committed_cells_get_their_dose_or_the_reason_they_cannot():
 
 
 def test_the_public_replay_exposes_its_probabilities_and_causal_weights():
-    from erci.causal import CausalReplay
+    from erci.api import CausalReplay
 
     for variant in ("erci", "perci"):
         replay = CausalReplay(3, 1, max_episodes=36, temp_capacity=120, capacity=400, seed=2, variant=variant)

@@ -144,7 +144,7 @@ def test_not_a_run_directory(tmp_path):
 def test_a_directory_of_records_only_is_explained(tmp_path):
     """What an own training loop (CausalReplay(records_path=...)) or the SB3 buffer leaves:
     causal records and nothing else. The report has real titles, no placeholders."""
-    from erci.causal import CausalReplay
+    from erci.api import CausalReplay
 
     replay = CausalReplay(3, 1, max_episodes=36, temp_capacity=120, capacity=400, seed=2,
                           records_path=tmp_path / "causal_records.jsonl")

@@ -1,4 +1,4 @@
-"""ERCI as a library (docs/library.md): erci.causal.CausalReplay in a loop of one's own, its
+"""ERCI as a library (docs/library.md): erci.api.CausalReplay in a loop of one's own, its
 checks and warnings, its equality with what ``python -m erci.train`` builds, the example
 script under scripts/examples/ trained for real, and the stable-baselines3 adapter."""
 
@@ -15,8 +15,9 @@ import numpy as np
 import pytest
 import torch
 
-from erci.causal import CausalConfig, CausalProvider, CausalReplay, refresh_capacity
+from erci.api import BufferConfig, CausalConfig, CausalReplay, build_replay, refresh_capacity
 from erci.causal.pipeline import analyse_episodes, causal_config
+from erci.causal.provider import CausalProvider
 from erci.config import ConfigError
 from erci.replay import ReplayBuffer, TransitionStorage, make_sampler
 from erci.replay.samplers import curriculum_mu
@@ -208,7 +209,7 @@ def test_the_reading_switches_and_knobs_reach_the_sampler():
 
 
 def test_bad_values_are_refused_naming_the_key():
-    with pytest.raises(ValueError, match="variant: must be 'erci' or 'perci'"):
+    with pytest.raises(ValueError, match=r"variant: must be one of \('erci', 'perci'\)"):
         quiet(variant="per")
     with pytest.raises(ConfigError, match="'buffer.eta'"):
         quiet(eta=1.5)
@@ -222,8 +223,12 @@ def test_bad_values_are_refused_naming_the_key():
         quiet(max_episodes=0)
     with pytest.raises(TypeError, match=r"CausalConfig\(\*\*knobs\)"):
         quiet(causal={"n_tscf": 3})
-    with pytest.raises(ValueError, match="buffer.temp_capacity: buffer=erci needs it"):
-        make_sampler("erci", 100, provider=lambda idx: np.zeros(len(idx)))
+    with pytest.raises(ConfigError, match="'buffer.temp_capacity': temporary buffer \\(1000\\) cannot exceed"):
+        build_replay(BufferConfig("erci", 100, temp_capacity=1000), CausalConfig(), 3, 1)
+    with pytest.raises(TypeError, match="unexpected keyword 'etta'; did you mean 'eta'"):
+        quiet(etta=0.3)
+    with pytest.raises(TypeError, match="'name' is set by its own argument 'variant'"):
+        quiet(name="per")
 
 
 def test_the_provider_takes_the_dataclass():
@@ -269,13 +274,13 @@ def test_a_library_refresh_gives_the_strengths_the_trainings_provider_gives():
 
 def test_the_library_samples_what_train_py_builds():
     """The same transitions into CausalReplay and into the storage, sampler and provider that
-    erci/train.py builds (make_sampler, make_provider's CausalProvider, set_progress per
+    erci/train.py built before they shared one builder (make_sampler, CausalProvider, set_progress per
     episode) give the same analyses and draw the same batches, PERCI priorities included."""
     episodes, length, temp = 36, 10, 120
     lib = CausalReplay(3, 1, max_episodes=episodes, variant="perci", temp_capacity=temp, capacity=400, seed=2)
     storage = TransitionStorage(400, 3, 1)
     provider = CausalProvider(CausalConfig(), storage, None, seed=2)
-    ref = ReplayBuffer(storage, make_sampler("perci", 400, temp_capacity=temp, provider=provider),
+    ref = ReplayBuffer(storage, make_sampler(BufferConfig("perci", 400, temp_capacity=temp), provider),
                        torch.device("cpu"))
     data, rng_lib, rng_ref = np.random.default_rng(0), np.random.default_rng(7), np.random.default_rng(7)
     for ep in range(episodes):

@@ -14,7 +14,7 @@ import pandas as pd
 import pytest
 
 from erci.causal.pipeline import Episode, analyse_episodes, presence_floor
-from erci.config import CausalConfig, ConfigError, semantic_dict
+from erci.config import BufferConfig, CausalConfig, ConfigError, semantic_dict
 from erci.replay import make_sampler
 from erci.replay.samplers import ERCISampler, PERCISampler, curriculum_mu
 from erci.train import train
@@ -237,7 +237,7 @@ def test_perci_dilute_follows_new_transitions_priority_updates_and_mu():
     w = softmax(np.abs(table))
     leaves = (1 - mu) * (td + 1e-6) ** 0.6 + mu * w / w.max()
     assert np.allclose(s.probs(np.arange(size), size), leaves / leaves.sum())
-    b = make_sampler("perci", 50, eta=0.5, temp_capacity=25, provider=TableProvider(table), perci_mix="dilute")
+    b = make_sampler(BufferConfig("perci", 50, eta=0.5, temp_capacity=25, perci_mix="dilute"), TableProvider(table))
     b.load_state_dict(s.state_dict())
     i1, w1 = s.sample(256, size, np.random.default_rng(10))
     i2, w2 = b.sample(256, size, np.random.default_rng(10))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from erci.causal import CausalReplay
+from erci.api import CausalReplay
 from erci.causal.records import SCHEMA, check_record, kind_of
 from erci.config import CausalConfig
 from tests.providers import feed_episodes

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from scipy.stats import chisquare
 
+from erci.config import BufferConfig
 from erci.replay import make_sampler
 from erci.replay.samplers import (
     ERCISampler,
@@ -225,11 +226,11 @@ def test_state_dict_round_trip_preserves_sampling():
     rng = np.random.default_rng(6)
     cap = 30
     table = rng.normal(size=cap)
-    a = make_sampler("perci", cap, eta=0.5, temp_capacity=10, provider=TableProvider(table))
+    a = make_sampler(BufferConfig("perci", cap, eta=0.5, temp_capacity=10), TableProvider(table))
     size = fill(a, 25, cap)
     a.update_priorities(np.arange(size), rng.exponential(size=size))
     a.set_progress(3, 10)
-    b = make_sampler("perci", cap, eta=0.5, temp_capacity=10, provider=TableProvider(table))
+    b = make_sampler(BufferConfig("perci", cap, eta=0.5, temp_capacity=10), TableProvider(table))
     b.load_state_dict(a.state_dict())
     r1, r2 = np.random.default_rng(9), np.random.default_rng(9)
     i1, w1 = a.sample(256, size, r1)

@@ -37,3 +37,14 @@ def test_variant_runs_a_smoke_episode(algo: str, buffer: str, tmp_path):
         assert 0 < df["causal_fraction"].iloc[-1] < 1
     else:
         assert not providers
+
+
+def test_a_temporary_buffer_that_cannot_fill_is_warned_about_before_training(tmp_path, caplog):
+    """buffer.temp_capacity above what the run can collect: erci.train says so, with the count."""
+    cfg = smoke_cfg("buffer=erci", "env.max_episode_steps=100", "buffer.temp_capacity=5000", tmp=tmp_path)
+    with caplog.at_level("WARNING", logger="erci.train"):
+        train(cfg, provider_factory=lambda cfg, storage, run_dir: StorageProvider(storage))
+    warned = [r.getMessage() for r in caplog.records if "can never fill" in r.getMessage()]
+    assert warned == ["buffer.temp_capacity 5000 can never fill: the run collects at most 200 transitions "
+                      "(2 episodes of at most 100 steps), so no causal analysis will run and the replay "
+                      "stays uniform"]

@@ -29,13 +29,13 @@ except ImportError as exc:  # the optional extra is missing: say how to get it
     raise ImportError("erci.integrations.sb3 needs stable-baselines3: pip install \"erci[sb3]\" "
                       f"(or pip install stable-baselines3); {exc}") from exc
 
-from erci.causal import CausalConfig, CausalReplay
+from erci.api import CausalConfig, CausalReplay
 
 __all__ = ["ERCIReplayBuffer"]
 
 
 class ERCIReplayBuffer(ReplayBuffer):
-    """An SB3 replay buffer that stores and samples through :class:`erci.causal.CausalReplay`.
+    """An SB3 replay buffer that stores and samples through :class:`erci.api.CausalReplay`.
 
     SB3 passes the first six arguments; ``max_episodes`` (the run's episodes: SB3's
     ``total_timesteps`` over the episode length) and the other keywords come from

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from erci.config import CAUSAL_BUFFERS, BufferConfig
 from erci.replay.samplers import (
     ERCISampler,
     PERCISampler,
@@ -24,47 +25,35 @@ __all__ = ["Batch", "ReplayBuffer", "Sampler", "StrengthProvider", "SumTree", "T
            "TransitionView", "make_sampler"]
 
 
-def make_sampler(name: str, capacity: int, *, alpha: float = 0.6, beta_start: float = 0.4,
-                 beta_end: float = 1.0, priority_eps: float = 1e-6, eta: float = 0.5,
-                 temperature: float = 1.0, temp_capacity: int | None = None,
-                 importance_sampling: bool = False, signed_strength: bool = False,
-                 provider: StrengthProvider | None = None, weight_scope: str = "slots",
-                 temp_start: int = 0, stratified: bool = True, perci_mix: str = "share",
-                 warmup_weights: int | None = None) -> Sampler:
-    """Build a sampler by name (the ``buffer.*`` keys of erci/config.py's BufferConfig).
+def make_sampler(buffer: BufferConfig, provider: StrengthProvider | None = None, *,
+                 learning_starts: int = 0) -> Sampler:
+    """The sampler a :class:`~erci.config.BufferConfig` describes (the ``buffer.*`` keys):
+    the one place where the buffer's keys become a sampler's, for ``erci.train`` and the
+    public replay (``erci.api.build_replay``) alike.
 
-    ERCI and PERCI need a strength provider (``erci.causal.provider.CausalProvider``, or
-    any callable slots -> strengths) and ``temp_capacity``, the transitions per causal
-    analysis: it has no default here because the paper's 100,000 never fills in a short
-    run (``erci.causal.provider.refresh_capacity`` derives one from the run's length).
-    ``weight_scope``, ``temp_start`` (transitions kept out of the temporary buffer, e.g. the
-    random warm-up), ``stratified`` and ``perci_mix`` select readings of the paper's open
-    steps (docs/causal.md, "Readings"); the defaults are the committed runs' reading.
-    ``warmup_weights=n`` builds the known-harm positive control instead of causal weights
-    (``buffer.strengths=warmup``): the causal half is uniform over the first n transitions,
-    and no provider is taken. For
-    your own training loop, ``erci.causal.CausalReplay`` builds all of it (docs/library.md)."""
-    if name == "uniform":
+    ERCI and PERCI take a strength provider (``erci.causal.provider.CausalProvider``, or any
+    callable slots -> strengths), except the known-harm positive control
+    (``strengths=warmup``), whose causal half is uniform over the first ``learning_starts``
+    transitions (the random warm-up) and which takes none. ``learning_starts`` is also the
+    part kept out of the temporary buffer when ``analyse_warmup`` is false. The config is
+    expected to be validated (``erci.config.validate_buffer``); the sampler refuses a
+    missing or extra provider."""
+    b = buffer
+    if b.name == "uniform":
         return UniformSampler()
-    if name == "per":
-        return PERSampler(capacity, alpha, beta_start, beta_end, priority_eps)
-    if name in ("erci", "perci") and (provider is None) == (warmup_weights is None):
-        raise ValueError(f"buffer={name} needs a causal-strength provider (or, for the warm-up control, "
-                         "warmup_weights and no provider)")
-    if name in ("erci", "perci") and temp_capacity is None:
-        raise ValueError(f"buffer.temp_capacity: buffer={name} needs it (transitions per causal analysis; "
-                         "the paper's is 100,000)")
-    if name == "erci":
-        assert temp_capacity is not None
-        return ERCISampler(capacity, provider, eta, temperature, temp_capacity, signed_strength,
-                           importance_sampling, beta_start, beta_end, weight_scope, temp_start, stratified,
-                           warmup_weights)
-    if name == "perci":
-        assert temp_capacity is not None
-        return PERCISampler(capacity, provider, eta, temperature, temp_capacity, alpha, beta_start,
-                            beta_end, priority_eps, signed_strength, weight_scope, temp_start, stratified,
-                            perci_mix, warmup_weights)
-    raise ValueError(f"buffer.name: unknown sampler {name!r}")
+    if b.name == "per":
+        return PERSampler(b.capacity, b.alpha, b.beta_start, b.beta_end, b.priority_eps)
+    if b.name not in CAUSAL_BUFFERS:
+        raise ValueError(f"buffer.name: unknown sampler {b.name!r}")
+    warmup = learning_starts if b.strengths == "warmup" else None
+    temp_start = 0 if b.analyse_warmup else learning_starts
+    if b.name == "erci":
+        return ERCISampler(b.capacity, provider, b.eta, b.temperature, b.temp_capacity, b.signed_strength,
+                           b.importance_sampling, b.beta_start, b.beta_end, b.weight_scope, temp_start,
+                           b.stratified, warmup)
+    return PERCISampler(b.capacity, provider, b.eta, b.temperature, b.temp_capacity, b.alpha, b.beta_start,
+                        b.beta_end, b.priority_eps, b.signed_strength, b.weight_scope, temp_start, b.stratified,
+                        b.perci_mix, warmup)
 
 
 class ReplayBuffer:

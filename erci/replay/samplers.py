@@ -348,8 +348,8 @@ class _CausalMixture:
         if temp_start < 0:
             raise ValueError(f"temp_start must be >= 0, got {temp_start}")
         if (provider is None) == (warmup_weights is None):
-            raise ValueError("a causal sampler takes either a strength provider or warmup_weights "
-                             "(the warm-up control), exactly one of them")
+            raise ValueError("a causal sampler (buffer=erci|perci) takes either a causal-strength provider or, "
+                             "for the warm-up control (buffer.strengths=warmup), warmup_weights: exactly one")
         self.causal: CausalWeights = (CausalWeights(capacity, temperature, signed, weight_scope)
                                       if warmup_weights is None else WarmupWeights(capacity, warmup_weights))
         self.temp = TemporaryIndexBuffer(temp_capacity)

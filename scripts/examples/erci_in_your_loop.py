@@ -1,6 +1,6 @@
 """ERCI replay in a training loop of your own: a minimal TD3 on Pendulum-v1.
 
-Nothing here comes from erci/ but the replay (``erci.causal.CausalReplay``): the agent, the
+Nothing here comes from erci/ but the replay (``erci.api.CausalReplay``): the agent, the
 loop and the logging are what a user's own code would be. docs/library.md walks through it.
 
     .venv/bin/python scripts/examples/erci_in_your_loop.py --out /tmp/erci-example
@@ -25,7 +25,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from erci.causal import CausalConfig, CausalReplay
+from erci.api import CausalConfig, CausalReplay
 from erci.replay import Batch
 
 
