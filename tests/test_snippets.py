@@ -45,3 +45,34 @@ def test_an_unknown_block_is_refused(tmp_path):
     p.write_text("<!-- generated:nope -->\nold\n<!-- /generated:nope -->\n")
     with pytest.raises(ValueError, match="unknown generated block 'nope'"):
         snippets.stale(p)
+
+
+def test_every_number_quoted_by_hand_has_its_committed_file():
+    """The prose around the generated blocks (erci.analysis.prose): every P(A > B) interval
+    of the README and docs is a row of a committed file, and the verdict sections of
+    docs/results-paper.md quote their environment's rows, AS changes and paper gains."""
+    from erci.analysis import prose
+
+    paths = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    assert prose.mismatches(paths, ROOT / "results" / "reference") == []
+
+
+def test_a_retyped_number_that_differs_from_its_file_is_caught(tmp_path):
+    from erci.analysis import prose
+
+    ref = ROOT / "results" / "reference"
+    text = (ROOT / "docs" / "results-paper.md").read_text()
+    for old, new, why in [
+        ("P = 0.28 [0.00, 0.64]", "P = 0.28 [0.00, 0.68]", "no highway row"),  # the issue's README cell
+        ("−12.4 % [−22.4, +0.4] (paper +4.2 %)", "−12.4 % [−22.4, +0.5] (paper +4.2 %)", "its Table 2/3 gives"),
+        ("−12.4 % [−22.4, +0.4] (paper +4.2 %)", "−12.4 % [−22.4, +0.4] (paper +4.3 %)", "paper +4.3 %"),
+        ("+1.6 % [−2.9, +5.8]", "+1.7 % [−2.9, +5.8]", "AS +1.7 % but the verdict gives +1.6 %"),
+    ]:
+        assert old in text
+        doc = tmp_path / "results-paper.md"
+        doc.write_text(text.replace(old, new, 1))
+        found = prose.mismatches([doc], ref)
+        assert len(found) == 1 and why in found[0], (new, found)
+    other = tmp_path / "notes.md"
+    other.write_text("P(ERCI > uniform) = 0.41 [0.17, 0.64] on three environments.\n")
+    assert prose.mismatches([other], ref) == ["notes.md: P '0.41 [0.17, 0.64]' is in no committed file"]

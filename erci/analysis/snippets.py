@@ -34,7 +34,7 @@ ENV_TITLES = {"reacher": "Reacher", "highway": "Highway (fast-v0)", "humanoid": 
               "intersection": "Intersection", "all": "all four"}
 CLAIM_ORDER = ("DDPG-ERCI vs DDPG", "TD3-ERCI vs TD3", "DDPG-PERCI vs DDPG-PER", "TD3-PERCI vs TD3-PER",
                "DDPG-ERCI vs DDPG-ERCI placebo", "TD3-ERCI vs TD3-ERCI placebo")
-_MARK = re.compile(r"(<!-- generated:(?P<name>[a-z0-9_]+) -->\n)(?P<body>.*?)(<!-- /generated:(?P=name) -->)", re.S)
+MARK = re.compile(r"(<!-- generated:(?P<name>[a-z0-9_]+) -->\n)(?P<body>.*?)(<!-- /generated:(?P=name) -->)", re.S)
 
 
 def _num(x: float, digits: int = 2) -> str:
@@ -266,15 +266,15 @@ def render(text: str, root: Path = REFERENCE, path: str = "") -> str:
             raise ValueError(f"{path}: unknown generated block {name!r} (known: {', '.join(BLOCKS)})")
         return m.group(1) + BLOCKS[name](root) + m.group(4)
 
-    return _MARK.sub(sub, text)
+    return MARK.sub(sub, text)
 
 
 def stale(path: Path, root: Path = REFERENCE) -> list[str]:
     """The names of ``path``'s generated blocks whose text differs from the files."""
     text = path.read_text()
     fresh = render(text, root, str(path))
-    old = {m.group("name"): m.group("body") for m in _MARK.finditer(text)}
-    new = {m.group("name"): m.group("body") for m in _MARK.finditer(fresh)}
+    old = {m.group("name"): m.group("body") for m in MARK.finditer(text)}
+    new = {m.group("name"): m.group("body") for m in MARK.finditer(fresh)}
     return [n for n in old if old[n] != new[n]]
 
 
