@@ -48,7 +48,7 @@ test-slow: $(STAMP) ## the tests behind the slow marker
 
 ## The `slurm` tests on a throwaway single-node SLURM cluster (munge, mariadb + slurmdbd,
 ## slurmctld, slurmd on 127.0.0.1, state in a temporary directory; stopped afterwards).
-## Installs the Debian packages when missing (needs root and apt). About 5-10 minutes.
+## Installs the Debian packages when missing (needs root and apt). Time: the README's table.
 test-slurm: $(STAMP) ## the slurm tests on a throwaway local SLURM cluster (root, apt)
 	bash scripts/slurm/cluster.sh test
 
@@ -144,8 +144,8 @@ tables: $(STAMP) ## Tables 1-3 from RUNS (e.g. RUNS=results/reference/raw/quick)
 plots: $(STAMP) ## figures from RUNS
 	$(PY) -m erci.analysis.plots --runs $(RUNS) --tables $(RESULTS)/tables/$(PROFILE) --out $(RESULTS)/figures/$(PROFILE)
 
-## Every benchmark of the README's table, one after another (~30 min on 2 cores; run nothing beside it).
-bench: $(STAMP) ## every benchmark (~30 min; run nothing beside it)
+## Every benchmark of the README's table, one after another (time: docs/benchmarks.md; run nothing beside it).
+bench: $(STAMP) ## every benchmark (run nothing beside it; time: docs/benchmarks.md)
 	for b in throughput replay causal memory collect highway_step; do $(PY) scripts/bench_$$b.py || exit $$?; done
 
 clean-venv: ## delete .venv

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import shutil
 from pathlib import Path
 
@@ -76,3 +77,26 @@ def test_a_retyped_number_that_differs_from_its_file_is_caught(tmp_path):
     other = tmp_path / "notes.md"
     other.write_text("P(ERCI > uniform) = 0.41 [0.17, 0.64] on three environments.\n")
     assert prose.mismatches([other], ref) == ["notes.md: P '0.41 [0.17, 0.64]' is in no committed file"]
+
+
+TIME = re.compile(r"\b\d+(?:\.\d+)?(?:[–-]\d+(?:\.\d+)?)?\s?(?:s|min|minutes|h|hours)\b")
+
+
+def test_each_make_targets_time_is_quoted_in_one_place():
+    """The time of a make target has one source: the README's command table (and
+    docs/benchmarks.md for `make bench`). The Makefiles quote none, and a doc line that
+    names a target of that table with a time quotes the table's."""
+    for mk in (ROOT / "Makefile", *(ROOT / "mk").glob("*.mk")):
+        quoted = [line for line in mk.read_text().splitlines() if line.lstrip().startswith("#") and TIME.search(line)]
+        assert quoted == [], mk.name
+    table = {}
+    for line in (ROOT / "README.md").read_text().splitlines():
+        m = re.match(r"\| `make ([a-z0-9-]+)[^`]*` \|.*\| ([^|]+) \|$", line)
+        if m:
+            table[m.group(1)] = m.group(2).strip()
+    assert {"install", "demo", "test", "test-slurm", "reproduce-table1"} <= set(table)
+    for doc in (ROOT / "docs").glob("*.md"):
+        for line in doc.read_text().splitlines():
+            for target, when in table.items():
+                if re.search(rf"`make {re.escape(target)}`", line) and TIME.search(line):
+                    assert all(t in when for t in TIME.findall(line)), (doc.name, line)
