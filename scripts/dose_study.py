@@ -50,7 +50,7 @@ PATH = ["eta1", "eta1_t0.25", "eta1_t0.1", "eta1_literal"]
 
 @dataclass(frozen=True)
 class Cell:
-    group: str  # dose | readings | cross_cpu
+    group: str  # dose | readings | cross_cpu | extra_seeds
     name: str  # the dose or reading ("" for a baseline rerun)
     env: str
     algo: str
@@ -118,13 +118,23 @@ def streams() -> dict[str, list[Cell]]:
     beside the same-CPU TD3 baseline (seed 0 is in results/reference/cross_cpu, 1-4 run
     here); Highway's use seeds 5-9, the seeds of its AMD TD3 baseline and flat control
     (results/reference/extra_seeds). The positive control comes first: it says whether
-    the protocol can see a replay change at all."""
+    the protocol can see a replay change at all. The Highway stream also runs issue 41's
+    same-CPU seeds of TD3-ERCI vs TD3."""
     baseline = [Cell("cross_cpu", "", "reacher", "td3", s, ("buffer=uniform",)) for s in range(1, 5)]
     reacher_control = _doses("reacher", range(5), ["warmup"])
     reacher = [c for pair in zip([None, *baseline], reacher_control, strict=True) for c in pair if c is not None]
     reacher += _doses("reacher", range(5), PATH) + _literal("reacher", range(5))
     reacher += _literal("humanoid", range(5))
-    highway = _doses("highway", range(5, 10), ["warmup"]) + _doses("highway", range(5, 10), PATH)
+    # Issue 41's registered count (docs/results-paper.md, "Seeds where they decide"): Highway
+    # TD3-ERCI vs TD3 at 10 seeds per arm on one CPU type. TD3 seeds 5-9 are AMD
+    # (extra_seeds); TD3-ERCI 5-9 run here first (they are also the committed dose on the
+    # Highway panel), then the Intel seeds 0-4 of both arms are rerun on AMD (cross_cpu),
+    # one pair after each seed's doses.
+    highway = _doses("highway", range(5, 10), ["warmup"])
+    highway += [Cell("extra_seeds", "", "highway", "td3", s, ("buffer=erci",)) for s in range(5, 10)]
+    for s in range(5, 10):
+        highway += _doses("highway", range(s, s + 1), PATH)
+        highway += [Cell("cross_cpu", "", "highway", "td3", s - 5, (b,)) for b in ("buffer=uniform", "buffer=erci")]
     highway += _literal("highway", range(5))
     return {"reacher": reacher, "highway": highway}
 
