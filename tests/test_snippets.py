@@ -100,3 +100,8 @@ def test_each_make_targets_time_is_quoted_in_one_place():
             for target, when in table.items():
                 if re.search(rf"`make {re.escape(target)}`", line) and TIME.search(line):
                     assert all(t in when for t in TIME.findall(line)), (doc.name, line)
+
+
+def test_the_readme_stays_within_its_16_kib():
+    """The front door stays short: details go to docs/ (DESIGN §1)."""
+    assert len((ROOT / "README.md").read_bytes()) <= 16 * 1024
