@@ -121,6 +121,7 @@ def arms(reference: Path = REFERENCE) -> list[Arm]:
     out = [Arm("reacher", "baseline", reference / "cross_cpu/raw/paper/reacher", "td3-uniform"),
            Arm("reacher", "committed", reference / "cross_cpu/raw/paper/reacher", "td3-erci"),
            Arm("highway", "baseline", reference / "extra_seeds/raw/paper/highway", "td3-uniform"),
+           Arm("highway", "committed", reference / "extra_seeds/raw/paper/highway", "td3-erci"),
            Arm("highway", "flat", reference / "extra_seeds/raw/paper/highway", "td3-erci_flat")]
     for env in ("reacher", "highway"):
         for name in ("eta1", "eta1_t0.25", "eta1_t0.1", "eta1_literal"):
@@ -142,12 +143,14 @@ def runs_table(reference: Path = REFERENCE) -> pd.DataFrame:
                 continue
             df = load_episodes(run_dir)
             dose, how = rebuild(run_dir) if arm.name not in ("baseline",) else (None, "uniform replay: dose 0")
-            share = dose["redirected_share"] if dose is not None else pd.Series([0.0] if arm.name == "baseline"
-                                                                                 else [np.nan])
+            none = pd.Series([0.0] if arm.name == "baseline" else [np.nan])
+            share, tv, mu = ((dose["redirected_share"], dose["causal_tv"], dose["mu"]) if dose is not None
+                             else (none, none, none))
             rows.append({"env": arm.env, "arm": arm.name, "control": arm.control,
                          "seed": int(parse_run_dir(run_dir)["seed"]), "AS": float(df["return"].mean()),
                          "median_share": float(share.median()), "mean_share": float(share.mean()),
-                         "max_share": float(share.max()), "dose_source": how,
+                         "max_share": float(share.max()), "median_tv": float(tv.median()),
+                         "median_mu": float(mu.median()), "dose_source": how,
                          "cpu": recorded_cpu(recorded(run_dir)) or "unknown", "run_dir": str(run_dir)})
     return pd.DataFrame(rows)
 
@@ -166,6 +169,8 @@ def summary(runs: pd.DataFrame, min_seeds: int = MIN_SEEDS, reps: int = 10_000) 
             a = g["AS"].to_numpy()
             row: dict[str, object] = {"env": env, "arm": arm, "control": bool(g["control"].iloc[0]), "seeds": len(a),
                                       "AS": float(a.mean()), "median_share": float(g["median_share"].median()),
+                                      "median_tv": float(g["median_tv"].median()),
+                                      "median_mu": float(g["median_mu"].median()),
                                       "cpus": ", ".join(sorted(set(g["cpu"])))}
             if base.size and arm != "baseline":
                 change, lo, hi = stratified_relative_change([a], [base], rng, reps)

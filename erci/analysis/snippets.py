@@ -180,6 +180,40 @@ def dose_answer(root: Path = REFERENCE) -> str:
     return "\n".join(out) + "\n"
 
 
+DOSE_PATH = ("eta1", "eta1_t0.25", "eta1_t0.1", "eta1_literal")  # scripts/dose_study.py's PATH
+PATH_TARGET = 0.5
+
+
+def dose_path(root: Path = REFERENCE) -> str:
+    """docs/results-dose.md's sentence per environment on where ERCI's dose path stands:
+    the target share reached, the path ended below it (and what holds the share there), or
+    the doses still to come."""
+    v = pd.read_csv(root / DOSE_SUMMARY.relative_to(REFERENCE))
+    out = []
+    for env in [e for e in ENV_ORDER if e in set(v["env"])]:
+        have = v[(v["env"] == env) & v["arm"].isin(DOSE_PATH)].set_index("arm")
+        done = [d for d in DOSE_PATH if d in have.index]
+        if not done:
+            continue
+        name = ENV_TITLES[env].split(" (")[0]
+        shares = ", ".join(f"{d} {_num(have.loc[d, 'median_share'])}" for d in done)
+        reached = [d for d in done if have.loc[d, "median_share"] >= PATH_TARGET]
+        last = have.loc[done[-1]]
+        lo, hi = int(have.loc[done, "seeds"].min()), int(have.loc[done, "seeds"].max())
+        seeds = f"{lo} seed{'s' if hi > 1 else ''} per dose" if lo == hi else f"{lo}–{hi} seeds per dose"
+        if reached:
+            text = f"the path reached a median share of {PATH_TARGET} at {reached[0]}"
+        elif done[-1] == DOSE_PATH[-1]:
+            flat = [d for d in done if abs(have.loc[d, "median_tv"] - last["median_tv"]) < 0.01]
+            text = (f"the path ended at {done[-1]} below {PATH_TARGET}: from {flat[0]} on the median TV(w, q) stays "
+                    f"at {_num(last['median_tv'])} with the median μ at {_num(last['median_mu'])}, so sharper weights "
+                    "redirect no more")
+        else:
+            text = f"the path goes on ({DOSE_PATH[len(done)]} next), below {PATH_TARGET} so far"
+        out.append(f"- **{name}**: median redirected share {shares} ({seeds}); {text}.")
+    return "\n".join(out) + "\n" if out else "No dose of the path is committed yet.\n"
+
+
 def dose_control(root: Path = REFERENCE) -> str:
     """The README's sentence on the positive control and the largest ERCI dose run so far."""
     v = pd.read_csv(root / DOSE_SUMMARY.relative_to(REFERENCE))
@@ -251,6 +285,7 @@ BLOCKS: dict[str, Callable[[Path], str]] = {
     "record_schema": record_schema,
     "dose_control": dose_control,
     "dose_answer": dose_answer,
+    "dose_path": dose_path,
     "dose_table": dose_table,
     "verdict_power_table": verdict_power_table,
     "verdict_table": verdict_table,
