@@ -38,7 +38,7 @@ VARIANTS: list[tuple[str, list[str]]] = [
     ("erci-no-warmup", ["algo=td3", "buffer=erci", "buffer.analyse_warmup=false"]),
     ("perci-dilute", ["algo=td3", "buffer=perci", "buffer.perci_mix=dilute", "buffer.signed_strength=true"]),
 ]
-TIMINGS = ("wall_s", "times")
+TIMINGS = ("wall_s", "timings")  # the analysis's clock times, different every run
 
 
 def run(results: Path) -> int:
@@ -77,6 +77,8 @@ def compare(a: Path, b: Path) -> int:
         da = pd.read_csv(ea).drop(columns="wall_time")
         db = pd.read_csv(eb).drop(columns="wall_time")
         same = list(da.columns) == list(db.columns) and da.equals(db)
+        if len(da) != len(db):
+            print(f"{name}: {len(da)} against {len(db)} episodes (one side unfinished?)")
         recs = _records(a / name / "causal_records.jsonl") == _records(b / name / "causal_records.jsonl")
         n_rec = len(_records(a / name / "causal_records.jsonl"))
         print(f"{name}: episodes.csv {'identical' if same else 'DIFFERS'} ({len(da)} rows, {da.shape[1]} columns); "
