@@ -204,10 +204,16 @@ def dose_path(root: Path = REFERENCE) -> str:
         if reached:
             text = f"the path reached a median share of {PATH_TARGET} at {reached[0]}"
         elif done[-1] == DOSE_PATH[-1]:
-            flat = [d for d in done if abs(have.loc[d, "median_tv"] - last["median_tv"]) < 0.01]
-            text = (f"the path ended at {done[-1]} below {PATH_TARGET}: from {flat[0]} on the median TV(w, q) stays "
-                    f"at {_num(last['median_tv'])} with the median μ at {_num(last['median_mu'])}, so sharper weights "
-                    "redirect no more")
+            top = max(done, key=lambda d: have.loc[d, "median_share"])
+            text = (f"the path ended at {done[-1]} below {PATH_TARGET}, its largest share at {top} (median TV(w, q) "
+                    f"{_num(have.loc[top, 'median_tv'])}, median μ {_num(have.loc[top, 'median_mu'])})")
+            # the doses at the end of the path whose weights are already as far from q as they get
+            flat = len(done)
+            while flat > 1 and abs(have.loc[done[flat - 2], "median_tv"] - last["median_tv"]) < 0.01:
+                flat -= 1
+            if flat < len(done):
+                text += (f"; from {done[flat - 1]} on the median TV(w, q) stays at {_num(last['median_tv'])}, so "
+                         "sharper weights redirect no more")
         else:
             text = f"the path goes on ({DOSE_PATH[len(done)]} next), below {PATH_TARGET} so far"
         out.append(f"- **{name}**: median redirected share {shares} ({seeds}); {text}.")
