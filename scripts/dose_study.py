@@ -8,6 +8,7 @@ continues a stopped stream. Run two streams side by side, from a snapshot of a c
     python scripts/dose_study.py --stream reacher --results /path/results
     python scripts/dose_study.py --stream highway --results /path/results
 
+(``--stream racetrack``: issue 41's Racetrack pilot, a stream of its own.)
 ``--list`` prints a stream's cells and which are done. Each cell's run directory is
 ``<results>/<group>/<name>/raw/paper/<env>/<algo>-<buffer>/seed_<n>``; commit a group's
 finished cells with ``python -m erci.analysis.reference --add --runs
@@ -136,7 +137,12 @@ def streams() -> dict[str, list[Cell]]:
         highway += _doses("highway", range(s, s + 1), PATH)
         highway += [Cell("cross_cpu", "", "highway", "td3", s - 5, (b,)) for b in ("buffer=uniform", "buffer=erci")]
     highway += _literal("highway", range(5))
-    return {"reacher": reacher, "highway": highway}
+    # Issue 41's Racetrack pilot, apart from the grid: DDPG vs DDPG-ERCI, seeds 0-4, episodes
+    # ended after 300 policy steps (highway-env <= 1.5's limit; a stated reading, docs/protocol.md
+    # §1), seed-major so that any prefix of it is a balanced pilot.
+    racetrack = [Cell("racetrack_pilot", "", "racetrack", "ddpg", s, (b, "env.max_episode_steps=300"))
+                 for s in range(5) for b in ("buffer=uniform", "buffer=erci")]
+    return {"reacher": reacher, "highway": highway, "racetrack": racetrack}
 
 
 def main(argv: list[str] | None = None) -> int:
