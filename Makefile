@@ -145,8 +145,8 @@ plots: $(STAMP) ## figures from RUNS
 	$(PY) -m erci.analysis.plots --runs $(RUNS) --tables $(RESULTS)/tables/$(PROFILE) --out $(RESULTS)/figures/$(PROFILE)
 
 ## Every benchmark of the README's table, one after another (time: docs/benchmarks.md; run nothing beside it).
-bench: $(STAMP) ## every benchmark (run nothing beside it; time: docs/benchmarks.md)
-	for b in throughput replay causal memory collect highway_step; do $(PY) scripts/bench_$$b.py || exit $$?; done
+bench: $(STAMP) ## every benchmark, with the bench extra (cpprb) installed (run nothing beside it)
+	$(PIP) install -q -c requirements.lock -e ".[bench]" && for b in throughput replay causal memory collect highway_step; do $(PY) scripts/bench_$$b.py || exit $$?; done
 
 clean-venv: ## delete .venv
 	rm -rf .venv
