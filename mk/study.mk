@@ -2,7 +2,7 @@
 # same-CPU reruns, the dose-response study. Included by the Makefile (same variables); the
 # product's targets are in the Makefile itself.
 .PHONY: cross-cpu readings-part1 readings-part2 readings-part3 readings-tables readings-reference \
-	readings-same-cpu dose-tables dose-reference
+	readings-same-cpu dose-tables dose-reference seeds-verdict
 
 ## The committed paper cells rerun on another CPU type (results/reference/cross_cpu, issue 27)
 ## set in place of their committed originals, per environment: which cells differ and how far
@@ -120,3 +120,16 @@ dose-reference: dose-tables ## make those the committed ones
 	cp -r $(RESULTS)/tables/dose $(REFERENCE)/tables/dose
 	mv $(REFERENCE)/tables/dose/dose_response.png $(REFERENCE)/figures/dose/dose_response.png
 	$(PY) -m erci.analysis.snippets --write README.md docs/results-paper.md docs/results-dose.md
+
+## Seeds where they decide (issue 41, docs/results-paper.md "Seeds where they decide"): Highway
+## TD3-ERCI vs TD3 at its registered 10 seeds per arm on one CPU type (AMD EPYC): seeds 0-4 from
+## results/reference/cross_cpu (the AMD reruns of the Intel cells), 5-9 from extra_seeds; the
+## verdict, with every seed of each arm counted, into $(RESULTS)/tables/seeds/highway/verdict.
+SEEDS_HIGHWAY_ARMS := td3-uniform td3-erci
+seeds-verdict: $(STAMP) ## Highway TD3-ERCI vs TD3 over every committed AMD seed (registered: 10 per arm)
+	rm -rf $(RESULTS)/tables/seeds/highway $(RESULTS)/seeds_overlay && mkdir -p $(RESULTS)/seeds_overlay/highway
+	for arm in $(SEEDS_HIGHWAY_ARMS); do for src in $(CROSS_CPU) $(REFERENCE)/extra_seeds/raw/paper; do \
+		[ -d $$src/highway/$$arm ] && mkdir -p $(RESULTS)/seeds_overlay/highway/$$arm && cp -r $$src/highway/$$arm/seed_* $(RESULTS)/seeds_overlay/highway/$$arm/; \
+	done; done; true
+	$(PY) -m erci.analysis.verdict --runs $(RESULTS)/seeds_overlay --out $(RESULTS)/tables/seeds/highway/verdict
+	rm -rf $(RESULTS)/seeds_overlay
