@@ -121,15 +121,19 @@ dose-reference: dose-tables ## make those the committed ones
 	mv $(REFERENCE)/tables/dose/dose_response.png $(REFERENCE)/figures/dose/dose_response.png
 	$(PY) -m erci.analysis.snippets --write README.md docs/results-paper.md docs/results-dose.md
 
-## Seeds where they decide (issue 41, docs/results-paper.md "Seeds where they decide"): Highway
-## TD3-ERCI vs TD3 at its registered 10 seeds per arm on one CPU type (AMD EPYC): seeds 0-4 from
-## results/reference/cross_cpu (the AMD reruns of the Intel cells), 5-9 from extra_seeds; the
-## verdict, with every seed of each arm counted, into $(RESULTS)/tables/seeds/highway/verdict.
-SEEDS_HIGHWAY_ARMS := td3-uniform td3-erci
-seeds-verdict: $(STAMP) ## Highway TD3-ERCI vs TD3 over every committed AMD seed (registered: 10 per arm)
-	rm -rf $(RESULTS)/tables/seeds/highway $(RESULTS)/seeds_overlay && mkdir -p $(RESULTS)/seeds_overlay/highway
-	for arm in $(SEEDS_HIGHWAY_ARMS); do for src in $(CROSS_CPU) $(REFERENCE)/extra_seeds/raw/paper; do \
-		[ -d $$src/highway/$$arm ] && mkdir -p $(RESULTS)/seeds_overlay/highway/$$arm && cp -r $$src/highway/$$arm/seed_* $(RESULTS)/seeds_overlay/highway/$$arm/; \
-	done; done; true
-	$(PY) -m erci.analysis.verdict --runs $(RESULTS)/seeds_overlay --out $(RESULTS)/tables/seeds/highway/verdict
+## Seeds where they decide (issue 41, docs/results-paper.md "Seeds where they decide"): the rows
+## at their registered counts on one CPU type (AMD EPYC), Highway TD3-ERCI vs TD3 (10 per arm) and
+## Humanoid TD3-PERCI vs TD3-PER (20): seeds 0-4 from results/reference/cross_cpu (the AMD reruns
+## of the Intel cells), the rest from extra_seeds; each verdict counts every seed of each arm,
+## into $(RESULTS)/tables/seeds/<env>/verdict.
+SEEDS_ARMS := highway:td3-uniform highway:td3-erci humanoid:td3-per humanoid:td3-perci
+seeds-verdict: $(STAMP) ## the registered seed counts' rows over every committed AMD seed
+	rm -rf $(RESULTS)/tables/seeds $(RESULTS)/seeds_overlay
+	for ea in $(SEEDS_ARMS); do env=$${ea%%:*}; arm=$${ea#*:}; \
+		for src in $(CROSS_CPU) $(REFERENCE)/extra_seeds/raw/paper; do if [ -d $$src/$$env/$$arm ]; then \
+			mkdir -p $(RESULTS)/seeds_overlay/$$env/$$env/$$arm && cp -r $$src/$$env/$$arm/seed_* $(RESULTS)/seeds_overlay/$$env/$$env/$$arm/; \
+		fi; done; done
+	for env in highway humanoid; do [ -d $(RESULTS)/seeds_overlay/$$env ] || continue; \
+		$(PY) -m erci.analysis.verdict --runs $(RESULTS)/seeds_overlay/$$env --out $(RESULTS)/tables/seeds/$$env/verdict || exit $$?; \
+	done
 	rm -rf $(RESULTS)/seeds_overlay

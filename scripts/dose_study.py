@@ -126,6 +126,12 @@ def streams() -> dict[str, list[Cell]]:
     reacher = [c for pair in zip([None, *baseline], reacher_control, strict=True) for c in pair if c is not None]
     reacher += _doses("reacher", range(5), PATH) + _literal("reacher", range(5))
     reacher += _literal("humanoid", range(5))
+    # Issue 41's other registered count: Humanoid TD3-PERCI vs TD3-PER at 20 seeds per arm on
+    # AMD EPYC. The committed seeds 0-4 are Intel, so they are rerun (cross_cpu), then 5-19 run
+    # (extra_seeds); seed-major, so that the two arms never differ by more than one seed.
+    for s in range(20):
+        group = "cross_cpu" if s < 5 else "extra_seeds"
+        reacher += [Cell(group, "", "humanoid", "td3", s, (b,)) for b in ("buffer=per", "buffer=perci")]
     # Issue 41's registered count (docs/results-paper.md, "Seeds where they decide"): Highway
     # TD3-ERCI vs TD3 at 10 seeds per arm on one CPU type. TD3 seeds 5-9 are AMD
     # (extra_seeds); TD3-ERCI 5-9 run here first (they are also the committed dose on the
