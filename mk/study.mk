@@ -123,14 +123,14 @@ dose-reference: dose-tables ## make those the committed ones
 
 ## Seeds where they decide (issue 41, docs/results-paper.md "Seeds where they decide"): the rows
 ## at their registered counts on one CPU type (AMD EPYC), Highway TD3-ERCI vs TD3 (10 per arm) and
-## Humanoid TD3-PERCI vs TD3-PER (20): seeds 0-4 from results/reference/cross_cpu (the AMD reruns
-## of the Intel cells), the rest from extra_seeds; each verdict counts every seed of each arm,
-## into $(RESULTS)/tables/seeds/<env>/verdict.
+## Humanoid TD3-PERCI vs TD3-PER (20): the cells of results/reference/seeds (scripts/dose_study.py:
+## the AMD reruns of the Intel seeds 0-4 and the seeds beyond) and Highway's AMD TD3 seeds 5-9
+## (extra_seeds); each verdict counts every seed of each arm, into $(RESULTS)/tables/seeds/<env>/verdict.
 SEEDS_ARMS := highway:td3-uniform highway:td3-erci humanoid:td3-per humanoid:td3-perci
 seeds-verdict: $(STAMP) ## the registered seed counts' rows over every committed AMD seed
 	rm -rf $(RESULTS)/tables/seeds $(RESULTS)/seeds_overlay
 	for ea in $(SEEDS_ARMS); do env=$${ea%%:*}; arm=$${ea#*:}; \
-		for src in $(CROSS_CPU) $(REFERENCE)/extra_seeds/raw/paper; do if [ -d $$src/$$env/$$arm ]; then \
+		for src in $(REFERENCE)/seeds/raw/paper $(REFERENCE)/extra_seeds/raw/paper; do if [ -d $$src/$$env/$$arm ]; then \
 			mkdir -p $(RESULTS)/seeds_overlay/$$env/$$env/$$arm && cp -r $$src/$$env/$$arm/seed_* $(RESULTS)/seeds_overlay/$$env/$$env/$$arm/; \
 		fi; done; done
 	for env in highway humanoid; do [ -d $(RESULTS)/seeds_overlay/$$env ] || continue; \

@@ -51,7 +51,7 @@ PATH = ["eta1", "eta1_t0.25", "eta1_t0.1", "eta1_literal"]
 
 @dataclass(frozen=True)
 class Cell:
-    group: str  # dose | readings | cross_cpu | extra_seeds
+    group: str  # dose | readings | cross_cpu | seeds (issue 41)
     name: str  # the dose or reading ("" for a baseline rerun)
     env: str
     algo: str
@@ -127,21 +127,21 @@ def streams() -> dict[str, list[Cell]]:
     reacher += _doses("reacher", range(5), PATH) + _literal("reacher", range(5))
     reacher += _literal("humanoid", range(5))
     # Issue 41's other registered count: Humanoid TD3-PERCI vs TD3-PER at 20 seeds per arm on
-    # AMD EPYC. The committed seeds 0-4 are Intel, so they are rerun (cross_cpu), then 5-19 run
-    # (extra_seeds); seed-major, so that the two arms never differ by more than one seed.
+    # AMD EPYC. The committed seeds 0-4 are Intel, so they are rerun, then 5-19 run; seed-major,
+    # so that the two arms never differ by more than one seed.
     for s in range(20):
-        group = "cross_cpu" if s < 5 else "extra_seeds"
-        reacher += [Cell(group, "", "humanoid", "td3", s, (b,)) for b in ("buffer=per", "buffer=perci")]
+        reacher += [Cell("seeds", "", "humanoid", "td3", s, (b,)) for b in ("buffer=per", "buffer=perci")]
     # Issue 41's registered count (docs/results-paper.md, "Seeds where they decide"): Highway
     # TD3-ERCI vs TD3 at 10 seeds per arm on one CPU type. TD3 seeds 5-9 are AMD
     # (extra_seeds); TD3-ERCI 5-9 run here first (they are also the committed dose on the
-    # Highway panel), then the Intel seeds 0-4 of both arms are rerun on AMD (cross_cpu),
-    # one pair after each seed's doses.
+    # Highway panel), then the Intel seeds 0-4 of both arms are rerun on AMD, one pair after
+    # each seed's doses. Issue 41's cells go to their own group, "seeds" (results/reference/seeds),
+    # so that no committed table that reads extra_seeds or cross_cpu moves under them.
     highway = _doses("highway", range(5, 10), ["warmup"])
-    highway += [Cell("extra_seeds", "", "highway", "td3", s, ("buffer=erci",)) for s in range(5, 10)]
+    highway += [Cell("seeds", "", "highway", "td3", s, ("buffer=erci",)) for s in range(5, 10)]
     for s in range(5, 10):
         highway += _doses("highway", range(s, s + 1), PATH)
-        highway += [Cell("cross_cpu", "", "highway", "td3", s - 5, (b,)) for b in ("buffer=uniform", "buffer=erci")]
+        highway += [Cell("seeds", "", "highway", "td3", s - 5, (b,)) for b in ("buffer=uniform", "buffer=erci")]
     highway += _literal("highway", range(5))
     # Issue 41's Racetrack pilot, apart from the grid: DDPG vs DDPG-ERCI, seeds 0-4, episodes
     # ended after 300 policy steps (highway-env <= 1.5's limit; a stated reading, docs/protocol.md

@@ -121,7 +121,7 @@ def arms(reference: Path = REFERENCE) -> list[Arm]:
     out = [Arm("reacher", "baseline", reference / "cross_cpu/raw/paper/reacher", "td3-uniform"),
            Arm("reacher", "committed", reference / "cross_cpu/raw/paper/reacher", "td3-erci"),
            Arm("highway", "baseline", reference / "extra_seeds/raw/paper/highway", "td3-uniform"),
-           Arm("highway", "committed", reference / "extra_seeds/raw/paper/highway", "td3-erci"),
+           Arm("highway", "committed", reference / "seeds/raw/paper/highway", "td3-erci"),
            Arm("highway", "flat", reference / "extra_seeds/raw/paper/highway", "td3-erci_flat")]
     for env in ("reacher", "highway"):
         for name in ("eta1", "eta1_t0.25", "eta1_t0.1", "eta1_literal"):
