@@ -1,0 +1,48 @@
+"""scripts/dose_study.py's streams are the registered plans (docs/results-dose.md,
+docs/results-paper.md "Seeds where they decide", docs/protocol.md "The Racetrack pilot"):
+no cell twice, the registered counts, seed-major order where a prefix must stay balanced."""
+
+from __future__ import annotations
+
+from collections import Counter
+from pathlib import Path
+
+from scripts import dose_study
+
+
+def cells():
+    return [c for stream in dose_study.streams().values() for c in stream]
+
+
+def key(c):
+    return (c.group, c.name, c.env, c.algo, c.seed, c.run_glob())
+
+
+def test_no_cell_is_run_twice_and_each_has_its_own_directory():
+    dup = [k for k, n in Counter(map(key, cells())).items() if n > 1]
+    assert dup == []
+    dirs = Counter(str(c.results_dir(Path("/r")) / "paper" / c.env / c.run_glob()) for c in cells())
+    assert [d for d, n in dirs.items() if n > 1] == []
+
+
+def test_the_registered_seed_counts():
+    seeds = [c for c in cells() if c.group == "seeds"]
+    per_arm = Counter((c.env, c.run_glob().split("/")[0]) for c in seeds)
+    assert per_arm[("highway", "td3-erci")] == 10 and per_arm[("highway", "td3-uniform")] == 5  # + AMD TD3 5-9
+    assert per_arm[("humanoid", "td3-per")] == 20 and per_arm[("humanoid", "td3-perci")] == 20
+
+
+def test_humanoid_seeds_run_seed_major_so_that_any_prefix_is_balanced():
+    order = [c for c in dose_study.streams()["reacher"] if c.group == "seeds"]
+    for i in range(len(order) + 1):
+        n = Counter(c.run_glob().split("/")[0] for c in order[:i])
+        assert abs(n["td3-per"] - n["td3-perci"]) <= 1
+
+
+def test_the_racetrack_pilot_is_capped_apart_and_balanced():
+    pilot = dose_study.streams()["racetrack"]
+    assert {c.group for c in pilot} == {"racetrack_pilot"}
+    assert all("env.max_episode_steps=300" in c.overrides and c.algo == "ddpg" for c in pilot)
+    assert Counter(c.run_glob().split("/")[0] for c in pilot) == {"ddpg-uniform": 5, "ddpg-erci": 5}
+    assert [c.seed for c in pilot] == sorted(c.seed for c in pilot)
+    assert "env.max_episode_steps=300" in pilot[0].command(Path("/r"))
