@@ -111,6 +111,19 @@ def test_a_damaged_row_the_checkpoint_covers_is_refused_on_resume_and_by_the_rea
     assert "".join(lines) == path.read_text()  # refused before anything was rewritten
     with pytest.raises(ValueError, match=r"episodes\.csv: line 4 \(episode 2\) is damaged"):
         load_episodes(tmp_path)
+    # every consumer reads it through the one reader (erci.run.episodes.read_episodes)
+    from erci.analysis import causal_stats, readings
+    from erci.explain import report
+
+    run = tmp_path / "paper" / "reacher" / "td3-erci" / "seed_0"
+    run.mkdir(parents=True)
+    (run / "episodes.csv").write_text(path.read_text())
+    (run / "summary.json").write_text("{}")
+    for call in (lambda: causal_stats.ess_summary(tmp_path / "paper"),
+                 lambda: readings.causal_diagnostics(tmp_path / "paper" / "reacher"),
+                 lambda: report._training_figure(run, [], tmp_path)):
+        with pytest.raises(ValueError, match=r"line 4 \(episode 2\) is damaged"):
+            call()
     # the same cut after the checkpoint's rows is a kill mid-write: dropped, written again
     EpisodeLog(path, keep_rows=2).close()
     assert len(read_rows(path)[1]) == 2

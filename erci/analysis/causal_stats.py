@@ -22,7 +22,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from erci.run.layout import CAUSAL_RECORDS, EPISODES, find_runs, parse_run_dir, read_causal_records
+from erci.run.episodes import read_episodes
+from erci.run.layout import CAUSAL_RECORDS, find_runs, parse_run_dir, read_causal_records
 
 
 def records(root: Path) -> pd.DataFrame:
@@ -54,7 +55,7 @@ def ess_summary(root: Path) -> pd.DataFrame:
     rows = []
     for run in find_runs(root):
         where = parse_run_dir(run)
-        df = pd.read_csv(run / EPISODES)
+        df = read_episodes(run)
         if "causal_weight_entropy" not in df and "causal_ess" not in df:
             continue
         after = df["causal_refreshes"] > 0

@@ -56,7 +56,8 @@ from erci.analysis.verdict import (
     improvements,
     load_runs,
 )
-from erci.run.layout import CAUSAL_RECORDS, EPISODES, find_runs, parse_run_dir, read_causal_records
+from erci.run.episodes import read_episodes
+from erci.run.layout import CAUSAL_RECORDS, find_runs, parse_run_dir, read_causal_records
 
 BASELINE = {"erci": "uniform", "perci": "per", "erci_flat": "uniform"}
 
@@ -153,7 +154,7 @@ def causal_diagnostics(root: Path) -> pd.DataFrame:
     rows = []
     for run in find_runs(root):
         ids = parse_run_dir(run)
-        eps = pd.read_csv(run / EPISODES)
+        eps = read_episodes(run)
         ess = float(eps["causal_ess"].min()) if "causal_ess" in eps else np.nan
         path, fallback, z = [], [], []
         records = read_causal_records(run / CAUSAL_RECORDS)

@@ -11,8 +11,8 @@ import pandas as pd
 import yaml
 
 from erci.analysis.metrics import RunMetrics, compute
-from erci.run.episodes import check_rows, read_rows
-from erci.run.layout import CONFIG, EPISODES, find_runs, is_finished, parse_run_dir
+from erci.run.episodes import read_episodes
+from erci.run.layout import CONFIG, find_runs, is_finished, parse_run_dir
 
 MODEL_NAMES = {("ddpg", "uniform"): "DDPG", ("ddpg", "erci"): "DDPG-ERCI", ("td3", "uniform"): "TD3",
                ("td3", "erci"): "TD3-ERCI", ("ddpg", "per"): "DDPG-PER", ("ddpg", "perci"): "DDPG-PERCI",
@@ -116,20 +116,8 @@ def no_runs_error(runs: Path, problem: str, option: str = "--runs", target: str 
     return hint
 
 
-def load_episodes(run_dir: Path) -> pd.DataFrame:
-    """A run's episodes.csv, every row checked whole (erci.run.episodes.check_rows): a
-    damaged row is a ValueError naming the file and line, never a row of NaNs."""
-    path = run_dir / EPISODES
-    try:
-        header, rows = read_rows(path)
-        df = pd.read_csv(path)
-    except Exception as exc:
-        raise ValueError(f"{path}: unreadable ({exc})") from exc
-    missing = {"episode", "env_steps", "return"} - set(df.columns)
-    if missing:
-        raise ValueError(f"{path}: missing column(s) {sorted(missing)}")
-    check_rows(path, header, rows)
-    return df
+# the one validating reader of episodes.csv (erci.run.episodes), under the name analysis uses
+load_episodes = read_episodes
 
 
 def recorded(run_dir: Path) -> dict:

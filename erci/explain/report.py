@@ -29,6 +29,7 @@ import numpy as np
 
 from erci.analysis.runs import model_name, recorded_config, recorded_env_id
 from erci.explain.tracks import track_tscfs
+from erci.run.episodes import read_episodes
 from erci.run.layout import CAUSAL_RECORDS, EPISODES, numbered_causal_records, parse_run_dir
 
 # The committed reference (changed only by `make update-reference`) and the git-ignored
@@ -522,12 +523,11 @@ def _training_figure(run_dir: Path, records: list[dict[str, Any]], out: Path) ->
     """training.png: the return (10-episode moving average) and mu (and the dose, where
     logged) per episode, the refreshes marked; [] when episodes.csv has no return."""
     import matplotlib.pyplot as plt
-    import pandas as pd
 
     from erci.analysis.metrics import moving_average
     from erci.analysis.plots import save_figure
 
-    df = pd.read_csv(run_dir / EPISODES)
+    df = read_episodes(run_dir)
     if "return" not in df or df.empty:
         return []
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))

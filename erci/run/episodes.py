@@ -6,6 +6,8 @@ import csv
 import os
 from pathlib import Path
 
+from erci.run.layout import EPISODES
+
 BASE_COLUMNS = ["episode", "env_steps", "return", "length", "wall_time", "critic_loss", "actor_loss"]
 
 
@@ -55,6 +57,25 @@ def check_rows(path: Path, header: list[str], rows: list[list[str]]) -> None:
         n, why = bad
         where = "its header" if n < 0 else f"line {n + 2} (episode {n})"
         raise ValueError(f"{path}: {where} is damaged: {why}")
+
+
+def read_episodes(run_dir: Path):  # -> pandas.DataFrame (pandas is imported only here)
+    """A run's episodes.csv as a DataFrame, every row checked whole (:func:`check_rows`): the
+    one reader of the file for analysis, explain and the study tools. A damaged row is a
+    ValueError naming the file and line, never a row of NaNs."""
+    import pandas as pd
+
+    path = Path(run_dir) / EPISODES
+    try:
+        header, rows = read_rows(path)
+        df = pd.read_csv(path)
+    except Exception as exc:
+        raise ValueError(f"{path}: unreadable ({exc})") from exc
+    missing = {"episode", "env_steps", "return"} - set(df.columns)
+    if missing:
+        raise ValueError(f"{path}: missing column(s) {sorted(missing)}")
+    check_rows(path, header, rows)
+    return df
 
 
 class EpisodeLog:
