@@ -25,7 +25,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
+
+from erci.run.episodes import read_episodes
 
 REFERENCE = Path("results/reference")
 
@@ -86,7 +87,7 @@ class Cell:
                      REFERENCE / "dose" / self.after / "raw" / "paper" / self.env):
             for run in sorted(base.glob(f"{self.algo}-erci/seed_*")):
                 if (run / "summary.json").exists() and run.name not in {Path(p).name for p, _ in shares}:
-                    shares.append((str(run), float(pd.read_csv(run / "episodes.csv")["redirected_share"].median())))
+                    shares.append((str(run), float(read_episodes(run)["redirected_share"].median())))
         if not shares:
             return None
         median = float(np.median([v for _, v in shares]))
@@ -161,7 +162,7 @@ def main(argv: list[str] | None = None) -> int:
     cells = streams()[args.stream]
     for i, cell in enumerate(cells, 1):
         where = cell.done(args.results)
-        label = f"[{i}/{len(cells)}] {cell.group}/{cell.name or '-'} {cell.env} {cell.algo} seed {cell.seed}"
+        label = f"[{i}/{len(cells)}] {cell.group}/{cell.name or '-'} {cell.env} {cell.run_glob()}"
         if where is not None:
             print(f"{label}: done ({where})", flush=True)
             continue
