@@ -79,21 +79,22 @@ class Cell:
         return None
 
     def path_ended(self, root: Path) -> str | None:
-        """Why this conditional dose is not run (the path reached its target), else None."""
+        """Why this conditional dose is not run, else None: the path ended at an earlier dose,
+        the first whose finished runs' median redirected share reached PATH_TARGET. Every
+        earlier dose of the path counts, not only the one just before (a path that ended at
+        T 0.25 runs neither T 0.1 nor the literal weights for later seeds)."""
         if not self.after:
             return None
-        shares = []
-        for base in (root / "dose" / self.after / "raw" / "paper" / self.env,
-                     REFERENCE / "dose" / self.after / "raw" / "paper" / self.env):
-            for run in sorted(base.glob(f"{self.algo}-erci/seed_*")):
-                if (run / "summary.json").exists() and run.name not in {Path(p).name for p, _ in shares}:
-                    shares.append((str(run), float(read_episodes(run)["redirected_share"].median())))
-        if not shares:
-            return None
-        median = float(np.median([v for _, v in shares]))
-        if median >= PATH_TARGET:
-            return (f"the path ended at {self.after} (median share {median:.2f} >= {PATH_TARGET} "
-                    f"over {len(shares)} runs)")
+        for dose in PATH[:PATH.index(self.name)]:
+            shares: dict[str, float] = {}
+            for base in (root / "dose" / dose / "raw" / "paper" / self.env,
+                         REFERENCE / "dose" / dose / "raw" / "paper" / self.env):
+                for run in sorted(base.glob(f"{self.algo}-erci/seed_*")):
+                    if (run / "summary.json").exists() and run.name not in shares:
+                        shares[run.name] = float(read_episodes(run)["redirected_share"].median())
+            if shares and float(np.median(list(shares.values()))) >= PATH_TARGET:
+                return (f"the path ended at {dose} (median share {float(np.median(list(shares.values()))):.2f} "
+                        f">= {PATH_TARGET} over {len(shares)} runs)")
         return None
 
     def command(self, root: Path) -> list[str]:
