@@ -358,3 +358,14 @@ def test_an_installed_wheel_trains_and_finds_its_configs_and_plugin(wheel: Path,
                    "print([p.__module__ for p in Plugins.instance().discover(Launcher)])"],
         capture_output=True, text=True, cwd=tmp_path, env=env, timeout=120)
     assert "hydra_plugins.erci_launcher.slurm_launcher" in plugins.stdout, plugins.stderr[-2000:]
+
+
+def test_a_torn_hydra_file_counts_as_missing(tmp_path: Path):
+    """Two cells of one output directory that start at once both write Hydra's files; a job
+    writes again any of them that is gone or no longer YAML (erci.sweep.hydra_job)."""
+    from erci.sweep.hydra_job import _unreadable
+
+    good, torn = tmp_path / "hydra.yaml", tmp_path / "torn.yaml"
+    good.write_text("hydra:\n  job:\n    name: train\n")
+    torn.write_text("hydra:\n  job:\n    name: train\nverbose: false\nfalse\n  chdir: null\n")
+    assert not _unreadable(good) and _unreadable(torn) and _unreadable(tmp_path / "gone.yaml")

@@ -161,7 +161,8 @@ class JobFiles:
         out = Path(str(config.hydra.runtime.output_dir)).absolute()
         self.fd = _share_job_dir(out)
         if self.fd is not None:
-            # a refused job of the same directory that cleared it meanwhile removed them
+            # a refused job of the same directory that cleared it meanwhile removed them, or a
+            # sibling that started at the same moment tore one with its own write
             _reopen_removed_logs(out)
             _rewrite_removed_hydra_files(config, out)
         self.out, self.logs = out, _job_logs(out)
@@ -300,9 +301,24 @@ def _reopen_removed_logs(out: Path) -> None:
             h.close()
 
 
+def _unreadable(path: Path) -> bool:
+    """Whether ``path`` is missing or not YAML: two cells of one output directory that start
+    at the same moment both write Hydra's files, and the two writes can tear one of them."""
+    import yaml
+
+    if not path.is_file():
+        return True
+    try:
+        yaml.safe_load(path.read_text())
+    except yaml.YAMLError:
+        return True
+    return False
+
+
 def _rewrite_removed_hydra_files(config: DictConfig, out: Path) -> None:
-    """Write again those of Hydra's files for this job (``output_subdir``) that are gone, as
-    Hydra's run_job writes them: the task config, the Hydra config, the task's overrides."""
+    """Write again those of Hydra's files for this job (``output_subdir``) that are gone or
+    torn (:func:`_unreadable`), as Hydra's run_job writes them: the task config, the Hydra
+    config, the task's overrides."""
     import copy
 
     from hydra.core.hydra_config import HydraConfig
@@ -313,7 +329,7 @@ def _rewrite_removed_hydra_files(config: DictConfig, out: Path) -> None:
     if sub is None:
         return
     first = out / str(sub)
-    missing = [name for name in HYDRA_FILES if not (first / name).is_file()]
+    missing = [name for name in HYDRA_FILES if _unreadable(first / name)]
     if not missing:
         return
     task_cfg = copy.deepcopy(config)
