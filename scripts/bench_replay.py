@@ -87,11 +87,7 @@ def bench_tree(reps: int) -> None:
         for i, v in zip(idx, rng.exponential(size=batch).tolist(), strict=True):
             ref[i] = v
 
-    t_ours, t_ref = [], []
-    for _ in range(reps):
-        t_ours.append(_time(run_ours, 50))
-        t_ref.append(_time(run_ref, 5))
-    mo, mr = statistics.median(t_ours), statistics.median(t_ref)
+    mo, mr = _paired_medians(run_ours, 50, run_ref, 5, reps)
     print(f"sum tree, capacity 1e6, sample + update of 256 (median of {reps}):")
     print(f"  ours (compiled level walks) {mo * 1e3:8.3f} ms")
     print(f"  per-item Python (baselines) {mr * 1e3:8.3f} ms")
@@ -125,17 +121,23 @@ def bench_cpprb(reps: int) -> float | None:
         out = theirs.sample(batch, beta=beta)
         theirs.update_priorities(out["indexes"], rng.exponential(size=batch) + 1e-6)
 
-    t_ours, t_theirs = [], []
-    for _ in range(reps):
-        t_ours.append(_time(run_ours, 200))
-        t_theirs.append(_time(run_theirs, 200))
-    mo, mt = statistics.median(t_ours), statistics.median(t_theirs)
+    mo, mt = _paired_medians(run_ours, 200, run_theirs, 200, reps)
     print(f"\nprioritized replay, capacity 1e6 full, sample + priority update of 256 (median of {reps}):")
     print(f"  ours (erci.replay PERSampler)          {mo * 1e3:8.3f} ms")
     version = importlib.metadata.version("cpprb")
     print(f"  cpprb {version} PrioritizedReplayBuffer {mt * 1e3:8.3f} ms")
     print(f"  ratio ours / cpprb = {mt / mo:.2f}  (cpprb's time over ours; > 1: ours is faster)")
     return mt / mo
+
+
+def _paired_medians(a, n_a: int, b, n_b: int, reps: int) -> tuple[float, float]:
+    """Median seconds per call of ``a`` and of ``b`` over ``reps`` repetitions, the two
+    alternating within each repetition so that both see the same machine state."""
+    t_a, t_b = [], []
+    for _ in range(reps):
+        t_a.append(_time(a, n_a))
+        t_b.append(_time(b, n_b))
+    return statistics.median(t_a), statistics.median(t_b)
 
 
 def _time(fn, n: int) -> float:

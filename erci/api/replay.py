@@ -13,7 +13,6 @@ nothing of RL): it is where the two meet.
 
 from __future__ import annotations
 
-import difflib
 import math
 import warnings
 from collections.abc import Callable
@@ -25,14 +24,14 @@ import numpy as np
 import torch
 
 from erci.causal.provider import CausalProvider
-from erci.config import CAUSAL_BUFFERS, BufferConfig, CausalConfig, validate_buffer, validate_causal
+from erci.config import CAUSAL_BUFFERS, BufferConfig, CausalConfig, closest_key, validate_buffer, validate_causal
 from erci.replay import Batch, ReplayBuffer, Sampler, StrengthProvider, TransitionStorage, make_sampler
 from erci.replay.samplers import ERCISampler, PERCISampler
 
 # storage -> the strengths provider of a run (erci.train's tests give their own)
 ProviderFactory = Callable[[TransitionStorage], StrengthProvider]
-# BufferConfig fields CausalReplay sets itself (variant, temp_capacity, temp_start)
-_SET_BY_REPLAY = ("name", "temp_capacity", "analyse_warmup")
+# BufferConfig fields CausalReplay sets from an argument of its own, and that argument
+_SET_BY_REPLAY = {"name": "variant", "analyse_warmup": "temp_start"}
 
 
 @dataclass(frozen=True)
@@ -113,16 +112,17 @@ def never_fills(temp_capacity: int, max_episodes: int, episode_length: int, temp
 
 
 def _check_buffer_keys(keys: dict[str, Any]) -> None:
-    """Refuse a keyword that is no ``buffer.*`` key CausalReplay passes on, naming the closest."""
-    allowed = [f.name for f in fields(BufferConfig) if f.name not in _SET_BY_REPLAY]
+    """Refuse a keyword that is no ``buffer.*`` key CausalReplay passes on, naming the closest
+    (``erci.config.closest_key``, the CLI's suggestion)."""
+    # temp_capacity is an argument of its own, so it never arrives here
+    allowed = [f.name for f in fields(BufferConfig) if f.name not in (*_SET_BY_REPLAY, "temp_capacity")]
     for key in keys:
         if key in _SET_BY_REPLAY:
-            hint = {"name": "variant", "temp_capacity": "temp_capacity", "analyse_warmup": "temp_start"}[key]
-            raise TypeError(f"CausalReplay: {key!r} is set by its own argument {hint!r}")
+            raise TypeError(f"CausalReplay: {key!r} is set by its own argument {_SET_BY_REPLAY[key]!r}")
         if key not in allowed:
-            close = difflib.get_close_matches(key, allowed, n=1)
+            close = (closest_key(f"buffer.{key}") or "").removeprefix("buffer.")
             raise TypeError(f"CausalReplay: unexpected keyword {key!r}"
-                            + (f"; did you mean {close[0]!r}?" if close else "")
+                            + (f"; did you mean {close!r}?" if close in allowed else "")
                             + f" (the buffer keys: {', '.join(allowed)})")
 
 
