@@ -2,7 +2,7 @@
 # same-CPU reruns, the dose-response study. Included by the Makefile (same variables); the
 # product's targets are in the Makefile itself.
 .PHONY: cross-cpu readings-part1 readings-part2 readings-part3 readings-tables readings-reference \
-	readings-same-cpu dose-tables dose-reference seeds-verdict
+	readings-same-cpu dose-tables dose-reference seeds-verdict seeds-reference
 
 ## The committed paper cells rerun on another CPU type (results/reference/cross_cpu, issue 27)
 ## set in place of their committed originals, per environment: which cells differ and how far
@@ -121,19 +121,13 @@ dose-reference: dose-tables ## make those the committed ones
 	mv $(REFERENCE)/tables/dose/dose_response.png $(REFERENCE)/figures/dose/dose_response.png
 	$(PY) -m erci.analysis.snippets --write README.md docs/results-paper.md docs/results-dose.md
 
-## Seeds where they decide (issue 41, docs/results-paper.md "Seeds where they decide"): the rows
-## at their registered counts on one CPU type (AMD EPYC), Highway TD3-ERCI vs TD3 (10 per arm) and
-## Humanoid TD3-PERCI vs TD3-PER (20): the cells of results/reference/seeds (scripts/dose_study.py:
-## the AMD reruns of the Intel seeds 0-4 and the seeds beyond) and Highway's AMD TD3 seeds 5-9
-## (extra_seeds); each verdict counts every seed of each arm, into $(RESULTS)/tables/seeds/<env>/verdict.
-SEEDS_ARMS := highway:td3-uniform highway:td3-erci humanoid:td3-per humanoid:td3-perci
+## Seeds where they decide (issue 41, docs/results-paper.md): the registered rows (erci/analysis/seeds.py's
+## REGISTERED: Highway TD3-ERCI vs TD3 at 10 per arm, Humanoid TD3-PERCI vs TD3-PER at 20), both arms
+## on AMD EPYC, from results/reference/seeds and extra_seeds; every committed seed counts, and each row
+## says whether its count is reached. Into $(RESULTS)/tables/seeds; seeds-reference commits them.
 seeds-verdict: $(STAMP) ## the registered seed counts' rows over every committed AMD seed
-	rm -rf $(RESULTS)/tables/seeds $(RESULTS)/seeds_overlay
-	for ea in $(SEEDS_ARMS); do env=$${ea%%:*}; arm=$${ea#*:}; \
-		for src in $(REFERENCE)/seeds/raw/paper $(REFERENCE)/extra_seeds/raw/paper; do if [ -d $$src/$$env/$$arm ]; then \
-			mkdir -p $(RESULTS)/seeds_overlay/$$env/$$env/$$arm && cp -r $$src/$$env/$$arm/seed_* $(RESULTS)/seeds_overlay/$$env/$$env/$$arm/; \
-		fi; done; done
-	for env in highway humanoid; do [ -d $(RESULTS)/seeds_overlay/$$env ] || continue; \
-		$(PY) -m erci.analysis.verdict --runs $(RESULTS)/seeds_overlay/$$env --out $(RESULTS)/tables/seeds/$$env/verdict || exit $$?; \
-	done
-	rm -rf $(RESULTS)/seeds_overlay
+	$(PY) -m erci.analysis.seeds --reference $(REFERENCE) --out $(RESULTS)/tables/seeds
+
+seeds-reference: seeds-verdict ## make those the committed ones (results/reference/tables/seeds)
+	rm -rf $(REFERENCE)/tables/seeds && cp -r $(RESULTS)/tables/seeds $(REFERENCE)/tables/seeds
+	$(PY) -m erci.analysis.snippets --write README.md docs/results-paper.md docs/results-dose.md

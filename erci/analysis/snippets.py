@@ -286,7 +286,33 @@ def seed_plan(root: Path = REFERENCE) -> str:
     return "\n".join(lines) + "\n"
 
 
+SEED_PROGRESS = REFERENCE / "tables" / "seeds" / "progress.csv"
+
+
+def seed_progress(root: Path = REFERENCE) -> str:
+    """docs/results-paper.md's table of the registered seed rows (issue 41): the count fixed
+    in advance, the AMD seeds committed per arm, and the row's numbers so far."""
+    path = root / SEED_PROGRESS.relative_to(REFERENCE)
+    if not path.exists():
+        return "No registered row has a committed verdict yet (`make seeds-reference`).\n"
+    v = pd.read_csv(path)
+    lines = ["| claim | env | registered per arm | AMD seeds (A / B) | status | P(A > B) | AS change | paper | label |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for _, r in v.iterrows():
+        if np.isfinite(r.get("poi", np.nan)):
+            poi = f"{_num(r['poi'])} [{_num(r['poi_lo'])}, {_num(r['poi_hi'])}]"
+            change = f"{_pct(r['change_pct'])} [{_pct(r['change_lo'])[:-2]}, {_pct(r['change_hi'])[:-2]}]"
+            paper, label = _pct(r["paper_gain_pct"]), r["label"]
+        else:
+            poi = change = paper = label = "—"
+        lines.append(f"| {r['claim']} | {ENV_TITLES.get(r['env'], r['env'])} | {int(r['registered_per_arm'])} "
+                     f"| {int(r['seeds_A'])} / {int(r['seeds_B'])} | {r['status']} | {poi} | {change} | {paper} "
+                     f"| {label} |")
+    return "\n".join(lines) + "\n"
+
+
 BLOCKS: dict[str, Callable[[Path], str]] = {
+    "seed_progress": seed_progress,
     "seed_plan": seed_plan,
     "record_schema": record_schema,
     "dose_control": dose_control,

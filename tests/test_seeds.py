@@ -1,0 +1,70 @@
+"""The registered seed rows (issue 41): one CPU type, each seed once, the count fixed."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from erci.analysis import seeds
+from erci.analysis.seeds import REGISTERED, Registered, cells, progress_row
+
+ROOT = Path(__file__).resolve().parents[1]
+REF = ROOT / "results" / "reference"
+AMD_TD3 = REF / "extra_seeds" / "raw" / "paper" / "highway" / "td3-uniform"
+INTEL_TD3 = REF / "raw" / "paper" / "highway" / "td3-uniform" / "seed_0"
+
+
+def _place(ref: Path, group: str, src: Path, seed: int) -> None:
+    dest = ref / group / "raw" / "paper" / "highway" / "td3-uniform" / f"seed_{seed}"
+    shutil.copytree(src, dest)
+
+
+def test_committed_amd_cells_are_found_per_seed():
+    found = cells(REF, "highway", "td3-uniform")
+    assert set(found) >= {5, 6, 7, 8, 9}
+    assert all(p.parent.name == "td3-uniform" for p in found.values())
+
+
+def test_a_seed_in_two_groups_is_refused(tmp_path):
+    _place(tmp_path, "seeds", AMD_TD3 / "seed_5", 5)
+    _place(tmp_path, "extra_seeds", AMD_TD3 / "seed_5", 5)
+    with pytest.raises(ValueError, match="seed 5: committed in both"):
+        cells(tmp_path, "highway", "td3-uniform")
+
+
+def test_a_cell_of_another_cpu_type_is_refused(tmp_path):
+    _place(tmp_path, "seeds", INTEL_TD3, 0)
+    with pytest.raises(ValueError, match="ran on Intel family 6 model 167"):
+        cells(tmp_path, "highway", "td3-uniform")
+
+
+def test_unfinished_cells_are_left_out(tmp_path, capsys):
+    _place(tmp_path, "seeds", AMD_TD3 / "seed_6", 6)
+    (tmp_path / "seeds" / "raw" / "paper" / "highway" / "td3-uniform" / "seed_6" / "summary.json").unlink()
+    assert cells(tmp_path, "highway", "td3-uniform") == {}
+    assert "unfinished" in capsys.readouterr().err
+
+
+def test_status_is_interim_until_both_arms_reach_the_count():
+    row = Registered("TD3-ERCI vs TD3", "highway", "td3-erci", "td3-uniform", 3)
+    empty = pd.DataFrame()
+    assert progress_row(row, [0, 1, 2, 3], [0, 1], empty)["status"] == "interim (2 of 3)"
+    assert progress_row(row, [0, 1, 2], [0, 1, 2, 4], empty)["status"] == "complete"
+
+
+def test_registered_counts_are_the_documented_ones():
+    # docs/results-paper.md fixed these before the cells ran; raising one needs a new registration
+    assert {(r.claim, r.env, r.per_arm) for r in REGISTERED} == {
+        ("TD3-ERCI vs TD3", "highway", 10), ("TD3-PERCI vs TD3-PER", "humanoid", 20)}
+    text = (ROOT / "docs" / "results-paper.md").read_text()
+    assert "Highway TD3-ERCI vs TD3 to 10 seeds per arm" in text and "TD3-PERCI vs TD3-PER to 20 per arm" in text
+
+
+def test_committed_progress_is_what_the_cells_give(tmp_path):
+    assert seeds.main(["--reference", str(REF), "--out", str(tmp_path / "s"), "--no-figures"]) == 0
+    fresh = pd.read_csv(tmp_path / "s" / "progress.csv")
+    committed = pd.read_csv(REF / "tables" / "seeds" / "progress.csv")
+    pd.testing.assert_frame_equal(fresh, committed)
