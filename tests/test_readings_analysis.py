@@ -67,7 +67,7 @@ def test_cli_writes_the_report_and_refuses_bad_input(tmp_path, capsys):
     assert cells[5].startswith("0.50 [") and "; +0.0 % [" in cells[5]
     # the committed reading against the same baseline: the committed verdict again, with its seeds
     assert cells[6].startswith("5 / 5: 0.48 [")
-    assert cells[7] == "reacher: ESS 0.64 → 0.64, path to R 92% → 92%, abs(z) 0.39 → 0.39"
+    assert cells[7] == "reacher: ESS 0.64 → 0.64, path to R 92% → 92%, abs(z) 0.39 → 0.39, share 0.06 → 0.06"
     # below the minimum seed count no interval is printed, only the point estimate
     assert R.main(["--paper", str(PAPER), "--readings", str(root), "--out", str(out), "--reps", "200",
                    "--min-seeds", "6"]) == 0

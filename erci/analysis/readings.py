@@ -29,7 +29,9 @@ Both with the verdict's own rule and statistics (erci.analysis.verdict: P(A > B)
 normalised with the paper runs' environments (their random warm-up floor and best run).
 Beside them, what the reading did to the causal module: the median over runs of each
 run's smallest causal ESS / pool, the share of analyses that found a TSCF with a path to
-R, the share that fell back, and the mean |z| of the weights' strengths.
+R, the share that fell back, the mean |z| of the weights' strengths, and the median share
+of draws redirected off the base sampler (erci.analysis.dose: logged, or rebuilt from the
+records; none for PERCI, whose base sampler no file records).
 
 Runs of two CPU types are draws of one process, never bit-for-bit pairs
 (docs/reproducibility.md). So every claim is also decided on each CPU type alone, wherever
@@ -47,6 +49,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from erci.analysis.dose import rebuild
 from erci.analysis.runs import model_name, recorded, recorded_cpu
 from erci.analysis.verdict import (
     DEFAULT_MIN_SEEDS,
@@ -149,8 +152,9 @@ def _mixed(runs: pd.DataFrame, claim: Claim) -> bool:
 
 
 def causal_diagnostics(root: Path) -> pd.DataFrame:
-    """Per run of ``root``: its smallest causal ESS / pool, and over its analyses the share
-    with a path to R, the share that fell back and the mean |z| of the weights' strengths."""
+    """Per run of ``root``: its smallest causal ESS / pool, over its analyses the share with
+    a path to R, the share that fell back and the mean |z| of the weights' strengths, and its
+    median redirected share (NaN where erci.analysis.dose cannot give it)."""
     rows = []
     for run in find_runs(root):
         ids = parse_run_dir(run)
@@ -162,11 +166,14 @@ def causal_diagnostics(root: Path) -> pd.DataFrame:
             fallback.append(r.get("fallback") is not None)
             path.append(any(abs(v) > 0 for v in (r.get("tscf_strength") or {}).values()))
             z += [abs(float(v)) for v in (r.get("weight_strength") or {}).values()]
+        dose, how = rebuild(run)
         rows.append({"env": ids["env"], "arm": f"{ids['algo']}-{ids['buffer']}", "seed": ids["seed"],
                      "cpu": cpu_of(run), "min_ess": ess, "analyses": len(records),
                      "path_to_R": float(np.mean(path)) if path else np.nan,
                      "fallback": float(np.mean(fallback)) if fallback else np.nan,
-                     "mean_abs_z": float(np.mean(z)) if z else np.nan})
+                     "mean_abs_z": float(np.mean(z)) if z else np.nan,
+                     "share": float(dose["redirected_share"].median()) if dose is not None else np.nan,
+                     "share_source": how})
     return pd.DataFrame(rows)
 
 
@@ -242,6 +249,8 @@ def analyse(paper: Path, readings: Path, reps: int = DEFAULT_REPS,
              .groupby(["reading", "env", "arm"], as_index=False)
              .agg(runs=("seed", "size"), median_min_ess=("min_ess", "median"), path_to_R=("path_to_R", "mean"),
                   fallback=("fallback", "mean"), mean_abs_z=("mean_abs_z", "mean"),
+                  median_share=("share", "median"),
+                  share_source=("share_source", lambda c: "; ".join(sorted(set(c)))),
                   cpu=("cpu", lambda c: ", ".join(f"{k} ({n})" for k, n in sorted(c.value_counts().items())))))
     return v, d
 
@@ -265,6 +274,11 @@ def _ci(est: float, lo: float, hi: float, pct: bool = False) -> str:
     f = "{:+.1f} %" if pct else "{:.2f}"
     g = "{:+.1f}" if pct else "{:.2f}"
     return f"{f.format(est)} [{g.format(lo)}, {g.format(hi)}]"
+
+
+def _fmt(fmt: str, x: float) -> str:
+    """``x`` formatted, a dash where it is missing (e.g. PERCI's redirected share)."""
+    return fmt.format(x) if np.isfinite(x) else "—"
 
 
 def _verdict_cell(r: pd.Series) -> str:
@@ -298,12 +312,16 @@ def report(verdicts: pd.DataFrame, diagnostics: pd.DataFrame) -> str:
               "(an environment's row: that environment alone; 'all': every environment of the claim).", "",
               "## What the reading did to the causal module", "",
               "| reading | env | model | runs | median of per-run min ESS / pool | analyses with a path to R | "
-              "fell back | mean abs(z) | CPU (runs) |",
-              "|---|---|---|---|---|---|---|---|---|"]
+              "fell back | mean abs(z) | median redirected share | CPU (runs) |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
     for _, r in diagnostics.iterrows():
         lines.append(f"| {r['reading']} | {r['env']} | {r['arm']} | {r['runs']} | {r['median_min_ess']:.2f} | "
-                     f"{r['path_to_R']:.0%} | {r['fallback']:.0%} | {r['mean_abs_z']:.2f} | {r['cpu']} |")
-    lines += ["", "CPU: the CPU type each group's runs recorded. Runs of two CPU types are draws of the same "
+                     f"{r['path_to_R']:.0%} | {r['fallback']:.0%} | {r['mean_abs_z']:.2f} | "
+                     f"{_fmt('{:.2f}', r['median_share'])} | {r['cpu']} |")
+    lines += ["", "Median redirected share: the median over runs of each run's median share of draws taken "
+              "off the base sampler, mu * TV(w, q) (erci.analysis.dose); — where no file gives it "
+              "(causal.csv's share_source says why: PERCI's TD priorities, weight_scope=refresh).", "",
+              "CPU: the CPU type each group's runs recorded. Runs of two CPU types are draws of the same "
               "process, never bit-comparable (docs/reproducibility.md); a reading whose runs ran on another "
               "CPU type than the committed baselines compares across CPU types."]
     return "\n".join(lines) + "\n"
@@ -356,9 +374,9 @@ def summary(verdicts: pd.DataFrame, diagnostics: pd.DataFrame) -> str:
             if m.empty:
                 continue
             m = m.iloc[0]
-            parts = [f"{label} {fmt.format(c.iloc[0][col]) if len(c) else '—'} → {fmt.format(m[col])}"
+            parts = [f"{label} {_fmt(fmt, c.iloc[0][col]) if len(c) else '—'} → {_fmt(fmt, m[col])}"
                      for label, col, fmt in (("ESS", "median_min_ess", "{:.2f}"), ("path to R", "path_to_R", "{:.0%}"),
-                                             ("abs(z)", "mean_abs_z", "{:.2f}"))]
+                                             ("abs(z)", "mean_abs_z", "{:.2f}"), ("share", "median_share", "{:.2f}"))]
             moved.append(f"{env}: {', '.join(parts)}")
         model = f"{model_name(*arm.split('-', 1))} ({', '.join(envs)})"
         cell = [_verdict_cell(r) if r is not None else "—" for r in (vs_base, vs_same)] + [_with_seeds(committed)]
@@ -371,7 +389,8 @@ def summary(verdicts: pd.DataFrame, diagnostics: pd.DataFrame) -> str:
     lines += ["", "Seeds: the reading's / the baseline's (the committed reading's column names its own). "
               "ESS: the median over runs of each run's smallest causal "
               "ESS / pool; path to R: the share of analyses that found a TSCF with a path to the "
-              "return; abs(z): the mean |z| of the weights' strengths. Full rows, per environment: readings.md."]
+              "return; abs(z): the mean |z| of the weights' strengths; share: the median redirected share "
+              "(mu * TV(w, q); — where no file gives it, e.g. PERCI). Full rows, per environment: readings.md."]
     if one_cpu:
         lines += ["", "On one CPU type alone (runs of two CPU types are draws of one process, never bit-for-bit "
                   "pairs; a side is shown where that type holds at least the minimum seed count of both arms "
