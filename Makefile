@@ -102,7 +102,7 @@ paper-tables: $(STAMP) ## rebuild the committed paper tables, figures and verdic
 	rm -rf $(RESULTS)/tables/paper $(RESULTS)/figures/paper
 	$(PY) -m erci.analysis.verdict --runs $(PAPER_RUNS) --envs $(PAPER_TABLE_ENVS) --out $(RESULTS)/tables/paper/verdict
 	$(PY) -m erci.analysis.tables --runs $(PAPER_RUNS) --envs $(PAPER_TABLE_ENVS) --out $(RESULTS)/tables/paper --seeds $(SEEDS_paper) \
-		--verdict $(RESULTS)/tables/paper/verdict/verdict.csv
+		--verdict $(RESULTS)/tables/paper/verdict/verdict.csv $(if $(wildcard $(PILOT_TABLES)/verdict),--pilot $(PILOT_TABLES))
 	$(PY) -m erci.analysis.plots --runs $(PAPER_RUNS) --envs $(PAPER_TABLE_ENVS) --tables $(RESULTS)/tables/paper --out $(RESULTS)/figures/paper
 	for env in $$(echo $(PAPER_TABLE_ENVS) | tr , ' '); do \
 		$(PY) -m erci.analysis.verdict --runs $(PAPER_RUNS)/$$env --out $(RESULTS)/tables/paper/$$env/verdict || exit $$?; \

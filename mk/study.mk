@@ -2,7 +2,8 @@
 # same-CPU reruns, the dose-response study. Included by the Makefile (same variables); the
 # product's targets are in the Makefile itself.
 .PHONY: cross-cpu readings-part1 readings-part2 readings-part3 readings-tables readings-reference \
-	readings-same-cpu dose-tables dose-reference seeds-verdict seeds-reference
+	readings-same-cpu dose-tables dose-reference seeds-verdict seeds-reference \
+	pilot-tables pilot-reference
 
 ## The committed paper cells rerun on another CPU type (results/reference/cross_cpu, issue 27)
 ## set in place of their committed originals, per environment: which cells differ and how far
@@ -130,4 +131,18 @@ seeds-verdict: $(STAMP) ## the registered seed counts' rows over every committed
 
 seeds-reference: seeds-verdict ## make those the committed ones (results/reference/tables/seeds)
 	rm -rf $(REFERENCE)/tables/seeds && cp -r $(RESULTS)/tables/seeds $(REFERENCE)/tables/seeds
+	$(PY) -m erci.analysis.snippets --write README.md docs/results-paper.md docs/results-dose.md
+
+## The Racetrack pilot (issue 41, docs/protocol.md): DDPG vs DDPG-ERCI at the paper protocol with episodes
+## capped at 300 steps, its own cells (results/reference/racetrack_pilot; scripts/dose_study.py --stream
+## racetrack): its verdict, Tables 2-3 entries, cap share and cost per cell into $(RESULTS)/tables/racetrack_pilot;
+## pilot-reference commits them (make paper-tables then gives Tables 2-3 their pilot rows).
+PILOT_RUNS := $(REFERENCE)/racetrack_pilot/raw/paper
+# PILOT_TABLES is read by the Makefile's paper-tables too
+PILOT_TABLES := $(REFERENCE)/tables/racetrack_pilot
+pilot-tables: $(STAMP) ## the Racetrack pilot's verdict, cap share and cost per cell
+	$(PY) -m erci.analysis.pilot --runs $(PILOT_RUNS) --out $(RESULTS)/tables/racetrack_pilot
+
+pilot-reference: pilot-tables ## make those the committed ones (results/reference/tables/racetrack_pilot)
+	rm -rf $(REFERENCE)/tables/racetrack_pilot && cp -r $(RESULTS)/tables/racetrack_pilot $(REFERENCE)/tables/racetrack_pilot
 	$(PY) -m erci.analysis.snippets --write README.md docs/results-paper.md docs/results-dose.md

@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 
 from erci.sweep.progress import PROGRESS, read_state
 from tests.conftest import ROOT, read_episodes, run_cli
@@ -188,3 +189,39 @@ def test_preempted_and_timed_out_cells_are_requeued_and_finish(cluster, tmp_path
     assert submitit_lines(tjob, "this job is timed-out") == n, tlog[-3000:]
     assert submitit_lines(tjob, f"({20 - n} remaining timeouts)") == 1, tlog[-3000:]
     assert read_episodes(lim / RUN / "seed_0" / "episodes.csv") == expected
+
+
+def docs_command(marker: str) -> list[str]:
+    """The overrides of the command in docs/protocol.md that begins with ``marker`` (its
+    continuation lines joined), so the test runs what the docs tell a user to run."""
+    lines = (ROOT / "docs" / "protocol.md").read_text().splitlines()
+    start = next(i for i, ln in enumerate(lines) if ln.strip().startswith(marker))
+    text = ""
+    for ln in lines[start:]:
+        text += ln.strip().removesuffix("\\") + " "
+        if not ln.rstrip().endswith("\\"):
+            break
+    return text.replace("<your partition>", "<partition>").split()[4:]  # after "python -m erci.train -m"
+
+
+def test_the_documented_capped_racetrack_grid_runs_on_slurm(cluster, tmp_path):
+    """docs/protocol.md's cluster command for the capped Racetrack grid, at the smoke profile
+    with one seed: every cell of the grid (2 algorithms x 4 replays) runs as a SLURM job and
+    records the 300-step cap."""
+    args = docs_command("python -m erci.train -m +experiment=table1 profile=paper env=racetrack")
+    assert "env.max_episode_steps=300" in args and "hydra/launcher=slurm" in args
+    results = tmp_path / "raw"
+    swap = {"profile=paper": "profile=smoke", "seed=0,1,2,3,4": "seed=0"}
+    args = [swap.get(a, f"results_dir={results}" if a.startswith("results_dir=") else a) for a in args]
+    args = [a for a in args if not a.startswith("hydra.launcher.partition=")] + SLURM[1:]
+    log = tmp_path / "grid.log"
+    text = finish(multirun(args, log), log, 900)
+    assert "8 of 8 cells to submit" in text
+    runs = sorted((results / "smoke" / "racetrack").glob("*/seed_0"))
+    assert [r.parent.name for r in runs] == [f"{a}-{b}" for a in ("ddpg", "td3")
+                                             for b in ("erci", "per", "perci", "uniform")]
+    for run in runs:
+        assert (run / "summary.json").exists(), run
+        cfg = yaml.safe_load((run / "config.yaml").read_text())
+        env = cfg.get("config", cfg)["env"]
+        assert env["max_episode_steps"] == 300 and env["id"].startswith("racetrack"), (run, env)

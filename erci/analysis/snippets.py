@@ -31,9 +31,11 @@ REFERENCE = Path("results/reference")
 PAPER_VERDICT = REFERENCE / "tables" / "paper" / "verdict" / "verdict.csv"
 ENV_ORDER = ("reacher", "highway", "humanoid", "intersection")
 ENV_TITLES = {"reacher": "Reacher", "highway": "Highway (fast-v0)", "humanoid": "Humanoid",
-              "intersection": "Intersection", "all": "all four"}
+              "intersection": "Intersection", "all": "all four", "racetrack_pilot": "Racetrack (pilot, capped)"}
 CLAIM_ORDER = ("DDPG-ERCI vs DDPG", "TD3-ERCI vs TD3", "DDPG-PERCI vs DDPG-PER", "TD3-PERCI vs TD3-PER",
                "DDPG-ERCI vs DDPG-ERCI placebo", "TD3-ERCI vs TD3-ERCI placebo")
+PILOT_VERDICT = REFERENCE / "tables" / "racetrack_pilot" / "verdict" / "verdict.csv"
+PILOT_SCOPE = "racetrack_pilot"
 MARK = re.compile(r"(<!-- generated:(?P<name>[a-z0-9_]+) -->\n)(?P<body>.*?)(<!-- /generated:(?P=name) -->)", re.S)
 
 
@@ -66,11 +68,16 @@ def verdict_table(root: Path = REFERENCE) -> str:
     (the paper's); the row's label."""
     v = pd.read_csv(root / PAPER_VERDICT.relative_to(REFERENCE))
     scopes = [e for e in ENV_ORDER if e in set(v["scope"])] + ["all"]
+    pilot_path = root / PILOT_VERDICT.relative_to(REFERENCE)
+    if pilot_path.exists():  # the Racetrack pilot: a column of its own, apart from 'all'
+        p = pd.read_csv(pilot_path)
+        v = pd.concat([v, p[p["scope"] == "racetrack"].assign(scope=PILOT_SCOPE)], ignore_index=True)
+        scopes.append(PILOT_SCOPE)
     lines = ["| claim | " + " | ".join(ENV_TITLES.get(s, s) for s in scopes) + " |",
              "|---|" + "---|" * len(scopes)]
     for claim in CLAIM_ORDER:
         rows = v[v["claim"] == claim].set_index("scope")
-        if rows.empty:
+        if rows.empty or set(rows.index) == {PILOT_SCOPE}:
             continue
         cells = []
         for s in scopes:

@@ -280,11 +280,13 @@ def paper_over_our_envs(t1: pd.DataFrame, pairs: list[tuple[str, str]]) -> pd.Da
 
 def changes_table(ours: pd.DataFrame, paper: dict[str, dict[str, float]], spread: pd.DataFrame | None,
                   label: str = "ours", noise_floor: NoiseFloor | None = None,
-                  paper_same: pd.DataFrame | None = None) -> pd.DataFrame:
+                  paper_same: pd.DataFrame | None = None, pilot: pd.DataFrame | None = None) -> pd.DataFrame:
     """Tables 2/3 as printed: a column per metric, and per model pair a row of our change,
     then (when known) its seed interval and its noise floor, then the paper's printed value
     and, where ours covers fewer than five environments, the paper's own change over the
-    same environments (``paper_same``, from :func:`paper_over_our_envs`)."""
+    same environments (``paper_same``, from :func:`paper_over_our_envs`); last, with a
+    ``pilot`` (erci.analysis.pilot.table_rows), the Racetrack pilot's change, apart from the
+    average."""
     partial = bool((ours[[f"{m}_n_envs" for m in METRICS]] < len(ENVS)).to_numpy().any())
     rows = []
     for _, r in ours.iterrows():
@@ -324,7 +326,25 @@ def changes_table(ours: pd.DataFrame, paper: dict[str, dict[str, float]], spread
                     (fmt_pct(prow[m]) + f" % ({prow[f'{m}_n_envs']} envs)") if np.isfinite(prow[m]) else "—"
                     for m in METRICS}
             rows.append({"model": "", "": SAME_ENVS_ROW, **same})
+        if pilot is not None:
+            rows.append(_pilot_row(pilot, pair))
     return pd.DataFrame(rows).set_index("model")
+
+
+def _pilot_row(pilot: pd.DataFrame, pair: str) -> dict[str, str]:
+    """A model pair's Racetrack pilot row: its change [seed interval] per metric, or 'not run'."""
+    hit = pilot[pilot["claim"] == pair]
+    cols = [f"{m} {ARROW[HIGHER_IS_BETTER[m]]}" for m in METRICS]
+    if hit.empty:
+        return {"model": "", "": f"{PILOT_ROW} (cap {pilot['cap'].iloc[0]})", **dict.fromkeys(cols, "not run")}
+    r = hit.iloc[0]
+    n = min(int(r["seeds_A"]), int(r["seeds_B"]))
+    kind = "" if n >= MIN_SEEDS_CI else "; interval: a range"
+    label = f"{PILOT_ROW} (cap {r['cap']}; {int(r['seeds_A'])} / {int(r['seeds_B'])} seeds{kind})"
+    cells = {f"{m} {ARROW[HIGHER_IS_BETTER[m]]}": (f"{fmt_pct(r[m])} % [{fmt_pct(r[f'{m}_lo'], 1)}, "
+                                                   f"{fmt_pct(r[f'{m}_hi'], 1)}]") if np.isfinite(r[m]) else "—"
+             for m in METRICS}
+    return {"model": "", "": label, **cells}
 
 
 def changes_note(label: str, spread: pd.DataFrame | None, has_floor: bool, noise: bool,
@@ -357,7 +377,8 @@ def changes_note(label: str, spread: pd.DataFrame | None, has_floor: bool, noise
 
 def write_changes(out: Path, name: str, title: str, ours: pd.DataFrame, paper: dict[str, dict[str, float]],
                   spread: pd.DataFrame | None, label: str, noise_floor: NoiseFloor | None = None,
-                  paper_same: pd.DataFrame | None = None, env_note: str = "") -> None:
+                  paper_same: pd.DataFrame | None = None, env_note: str = "",
+                  pilot: pd.DataFrame | None = None) -> None:
     """<name>.csv (numbers), .md and .tex of Table 2 or 3; ``env_note`` (which environment ids
     the runs trained on, :func:`env_ids_note`) ends the note, as under Table 1."""
     out.mkdir(parents=True, exist_ok=True)
@@ -366,11 +387,11 @@ def write_changes(out: Path, name: str, title: str, ours: pd.DataFrame, paper: d
         raw = raw.merge(paper_same[["model", *METRICS]].rename(columns={m: f"paper_same_envs_{m}" for m in METRICS}),
                         on="model")
     raw.to_csv(out / f"{name}.csv", index=False)
-    df = changes_table(ours, paper, spread, label, noise_floor, paper_same)
+    df = changes_table(ours, paper, spread, label, noise_floor, paper_same, pilot)
     has_floor = "SAS_n_floor_envs" in ours and bool(ours["SAS_n_floor_envs"].sum())
     note = changes_note(label, spread, has_floor, noise_floor is not None,
                         same_envs=SAME_ENVS_ROW in set(df[""]))
-    note = " ".join(n for n in (note, env_note) if n)
+    note = " ".join(n for n in (note, PILOT_NOTE if pilot is not None else "", env_note) if n)
     (out / f"{name}.md").write_text(f"# {title}\n\n" + to_markdown(df) + "\n\n" + note + "\n")
     header = ["Model", ""] + [_tex_escape(c).replace("↑", r"$\uparrow$").replace("↓", r"$\downarrow$")
                               for c in df.columns[1:]]
@@ -384,6 +405,12 @@ def write_changes(out: Path, name: str, title: str, ours: pd.DataFrame, paper: d
                                                  "ll" + "r" * (len(df.columns) - 1)))
 
 
+PILOT_ROW = "Racetrack pilot"
+PILOT_NOTE = ("Racetrack pilot: the change on Racetrack alone, from the pilot's cells (results/reference/"
+              "racetrack_pilot: episodes capped at the steps shown, a stated reading; not part of the average "
+              "above) with its seed interval (a 95 % CI from 5 seeds per arm on, a range below); "
+              "'not run' where the pilot has no such pair "
+              "(tables/racetrack_pilot/summary.md).")
 TITLE_T2 = "Relative change of X-ERCI over X (Table 2)"
 TITLE_T3 = "Relative change of X-PERCI over X-PER (Table 3)"
 
@@ -404,7 +431,8 @@ def verdict_note(verdict: pd.DataFrame | None, pairs: list[tuple[str, str]]) -> 
 def build_from_table1(t1: pd.DataFrame, out: Path, per_run: pd.DataFrame | None = None,
                       rng: np.random.Generator | None = None, label: str = "ours",
                       noise_floor: NoiseFloor | None = None, env_note: str = "",
-                      verdict: pd.DataFrame | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+                      verdict: pd.DataFrame | None = None, pilot: pd.DataFrame | None = None
+                      ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Tables 2 and 3 from a long-form Table 1 (with seed spreads when the runs are given);
     ``env_note`` (:func:`env_ids_note` of the runs) ends their notes, as under Table 1, after
     the verdict's labels when a ``verdict`` (verdict.csv) is given."""
@@ -415,9 +443,9 @@ def build_from_table1(t1: pd.DataFrame, out: Path, per_run: pd.DataFrame | None 
     n2 = " ".join(n for n in (verdict_note(verdict, PAIRS_T2), env_note) if n)
     n3 = " ".join(n for n in (verdict_note(verdict, PAIRS_T3), env_note) if n)
     write_changes(out, "table2", TITLE_T2, t2, PAPER_T2, s2, label, noise_floor, paper_over_our_envs(t1, PAIRS_T2),
-                  n2)
+                  n2, pilot)
     write_changes(out, "table3", TITLE_T3, t3, PAPER_T3, s3, label, noise_floor, paper_over_our_envs(t1, PAIRS_T3),
-                  n3)
+                  n3, pilot)
     return t2, t3
 
 
@@ -439,6 +467,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--verdict", type=Path, default=None,
                     help="verdict.csv of the same runs (python -m erci.analysis.verdict): its labels go into "
                          "the notes of Tables 2-3")
+    ap.add_argument("--pilot", type=Path, default=None,
+                    help="the Racetrack pilot's tables (python -m erci.analysis.pilot --out): Tables 2-3 gain its "
+                         "rows, apart from the average")
     add_envs_option(ap)
     args = ap.parse_args(argv)
     rng = np.random.default_rng(0)
@@ -448,6 +479,14 @@ def main(argv: list[str] | None = None) -> int:
             raise SystemExit(f"error: --verdict {args.verdict}: no such file (run python -m erci.analysis.verdict "
                              "first)")
         verdict = pd.read_csv(args.verdict)
+    pilot = None
+    if args.pilot is not None:
+        from erci.analysis.pilot import table_rows
+
+        if not (args.pilot / "verdict" / "improvements.csv").is_file():
+            raise SystemExit(f"error: --pilot {args.pilot}: no verdict/improvements.csv under it (python -m "
+                             "erci.analysis.pilot first)")
+        pilot = table_rows(args.pilot)
     if args.table1 is not None:
         if not args.table1.exists():
             raise SystemExit(f"error: {args.table1}: no such file")
@@ -485,7 +524,7 @@ def main(argv: list[str] | None = None) -> int:
     env_note = env_ids_note(per_run)
     write_table1(args.out, t1, "ours", args.window, " ".join(n for n in (env_note, cpus_note(per_run)) if n))
     build_from_table1(t1, args.out, per_run, rng, noise_floor=_noise_floor(per_run), env_note=env_note,
-                      verdict=verdict)
+                      verdict=verdict, pilot=pilot)
     print(f"tables written to {args.out}")
     return 0
 
