@@ -304,3 +304,31 @@ def test_cli_envs_option_leaves_out_an_unfinished_environment(tmp_path, capsys):
     with pytest.raises(SystemExit):
         V.main(["--runs", str(alone / "paper"), "--out", str(tmp_path / "o4"), "--envs", "hopper"])
     assert "unknown environment(s) hopper" in capsys.readouterr().err
+
+
+def test_an_interval_depends_only_on_its_own_runs():
+    """Each (statistic, arms, environments) draws its own bootstrap stream: a claim's row is
+    the same whichever other claims are computed beside it and in whichever order, and a
+    one-environment 'all' row equals that environment's row; the verdict's AS change equals
+    Tables 2-3's improvements interval."""
+    runs, norms = V.load_runs(ROOT / "results" / "reference" / "raw" / "paper" / "reacher")
+    claims = V.claims()
+    every = V.evaluate(runs, norms, claims, reps=500)
+    alone = V.evaluate(runs, norms, claims[3:4], reps=500)
+    backwards = V.evaluate(runs, norms, claims[::-1], reps=500)
+    cols = ["poi", "poi_lo", "poi_hi", "iqm_diff_lo", "iqm_diff_hi"]
+    key = ["claim", "scope"]
+    pd.testing.assert_frame_equal(every[every["claim"] == claims[3].name][key + cols].reset_index(drop=True),
+                                  alone[key + cols].reset_index(drop=True))
+    pd.testing.assert_frame_equal(every.sort_values(key)[key + cols].reset_index(drop=True),
+                                  backwards.sort_values(key)[key + cols].reset_index(drop=True))
+    env, agg = every[every["scope"] == "reacher"], every[every["scope"] == "all"]
+    assert np.array_equal(env[cols].to_numpy(), agg[cols].to_numpy())
+    impr = V.improvements(runs, claims, reps=500)
+    from erci.analysis.power import PaperGains, annotate
+    from erci.analysis.tables import load_paper_table1
+
+    ann = annotate(env.head(2), runs, PaperGains(load_paper_table1()), sims=20, rule_reps=200, change_reps=500)
+    for _, r in ann.iterrows():
+        i = impr[impr["claim"] == r["claim"]].iloc[0]
+        assert (r["change_lo"], r["change_hi"]) == (i["AS_lo"], i["AS_hi"])

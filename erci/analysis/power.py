@@ -42,7 +42,16 @@ import numpy as np
 import pandas as pd
 from scipy import stats as sps
 
-from erci.analysis.stats import DEFAULT_REPS, LEVEL, OUTCOMES, outcome, stratified_poi, stratified_relative_change
+from erci.analysis.runs import ordered_envs
+from erci.analysis.stats import (
+    DEFAULT_REPS,
+    LEVEL,
+    OUTCOMES,
+    outcome,
+    stratified_poi,
+    stratified_relative_change,
+    stream,
+)
 
 ALPHA = 0.05
 TARGET_POWER = 0.8
@@ -218,10 +227,9 @@ class PaperGains:
 def annotate(verdict: pd.DataFrame, runs: pd.DataFrame, gains: PaperGains, metric: str = "AS",
              sims: int = 1000, rule_reps: int = 2000, change_reps: int = 10_000, seed: int = 0) -> pd.DataFrame:
     """The verdict's rows with the power columns and the label added (module docstring)."""
-    rng = np.random.default_rng(seed)
     out = []
     for _, row in verdict.iterrows():
-        envs = sorted(runs["env"].unique()) if row["scope"] == "all" else [row["scope"]]
+        envs = ordered_envs(runs["env"].unique()) if row["scope"] == "all" else [row["scope"]]
         envs = [e for e in envs if {row["A"], row["B"]} <= set(runs[runs["env"] == e]["arm"])]
         a = [runs[(runs["env"] == e) & (runs["arm"] == row["A"])][metric].dropna().to_numpy(float) for e in envs]
         b = [runs[(runs["env"] == e) & (runs["arm"] == row["B"])][metric].dropna().to_numpy(float) for e in envs]
@@ -229,7 +237,9 @@ def annotate(verdict: pd.DataFrame, runs: pd.DataFrame, gains: PaperGains, metri
         mb = [float(x.mean()) for x in b]
         sa = [float(x.std(ddof=1)) if x.size > 1 else float("nan") for x in a]
         sb = [float(x.std(ddof=1)) if x.size > 1 else float("nan") for x in b]
-        change, c_lo, c_hi = stratified_relative_change(a, b, rng, change_reps)
+        # the stream of erci.analysis.verdict.improvements: the same interval as Tables 2-3's
+        change, c_lo, c_hi = stratified_relative_change(a, b, stream(seed, "change", metric, row["A"], row["B"], *envs),
+                                                        change_reps)
         has_gain = bool(envs) and all(np.isfinite(g))
         paper = 100 * float(np.mean(g)) if has_gain else float("nan")
         extra: dict[str, object] = {"paper_gain_pct": paper, "change_pct": change, "change_lo": c_lo,

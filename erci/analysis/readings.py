@@ -82,8 +82,8 @@ def cpu_of(run_dir: Path) -> str:
 def reading_claims(name: str, arms: list[str]) -> list[Claim]:
     """For each reading arm ``<algo>-<erci|perci|erci_flat>``: the reading vs the paper's
     baseline and vs the committed reading of the same model; then, for each arm, the
-    committed reading vs that baseline (last, so that the first two claims' bootstrap draws
-    do not depend on it)."""
+    committed reading vs that baseline (each row draws its own bootstrap stream,
+    erci.analysis.stats.stream, so the order is only the files')."""
     out, committed = [], []
     for arm in sorted(arms):
         algo, buffer = arm.split("-", 1)

@@ -23,6 +23,13 @@ MODELS = list(MODEL_NAMES.values())
 CONTROL_NAMES = {(a, f"{b}_{control}"): f"{MODEL_NAMES[(a, b)]}-{control}"
                  for a in ("ddpg", "td3") for b in ("erci", "perci") for control in ("placebo", "flat")}
 ENVS = ["highway", "intersection", "racetrack", "reacher", "humanoid"]
+
+
+def ordered_envs(envs) -> list[str]:
+    """``envs`` in the tables' order (ENVS, then any other by name): the one order every
+    statistic over several environments takes them in, so that the same comparison draws the
+    same bootstrap wherever it is computed."""
+    return sorted(set(envs), key=lambda e: (ENVS.index(e) if e in ENVS else len(ENVS), e))
 # The committed reference as the Makefile names it (relative to the checkout's root), and
 # that root, where a suggested `make` command is run and the reference is looked for.
 REFERENCE = Path("results/reference")

@@ -8,11 +8,22 @@ could see) and the readings; kept apart so that none of them imports another's C
 
 from __future__ import annotations
 
+import zlib
+
 import numpy as np
 
 LEVEL = 0.95
 DEFAULT_REPS = 10_000
 OUTCOMES = ("reproduced", "not reproduced at this scale", "contradicted")
+
+
+def stream(seed: int, *key: object) -> np.random.Generator:
+    """A bootstrap's own random stream, named by what it resamples (the statistic, the two
+    arms, the environments of the scope): an interval then depends only on its own runs,
+    never on which other rows a file computes beside it or in which order, so the same
+    comparison gives the same interval in every file (and a one-environment 'all' row equals
+    that environment's row)."""
+    return np.random.default_rng([seed, zlib.crc32("|".join(map(str, key)).encode())])
 
 
 def probability_of_improvement(a: np.ndarray, b: np.ndarray) -> float:

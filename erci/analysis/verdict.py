@@ -23,7 +23,8 @@ and aggregated over the environments where both arms have runs:
 
 Every interval is a 95 % percentile stratified bootstrap over seeds: each arm's runs are
 resampled with replacement within each environment, independently per arm, and the
-statistic is recomputed (``--reps`` times, seeded).
+statistic is recomputed (``--reps`` times, seeded; each interval with its own stream,
+erci.analysis.stats.stream, so the same comparison gives the same interval in every file).
 
 The wording rule, applied to the score (default AS): a claim is *reproduced* when the
 95 % CI of P(A > B) lies entirely above 0.5, *contradicted* when it lies entirely below
@@ -49,10 +50,10 @@ from erci.analysis.markdown import md_table
 from erci.analysis.metrics import HIGHER_IS_BETTER, METRICS
 from erci.analysis.power import PaperGains, annotate, summary
 from erci.analysis.runs import (
-    ENVS,
     add_envs_option,
     no_runs_error,
     of_envs,
+    ordered_envs,
     warn_absent_envs,
 )
 from erci.analysis.scores import load_runs, normalise
@@ -68,6 +69,7 @@ from erci.analysis.stats import (  # noqa: F401 (the verdict's statistics, impor
     stratified_iqm,
     stratified_poi,
     stratified_relative_change,
+    stream,
 )
 from erci.analysis.tables import load_paper_table1
 
@@ -97,8 +99,7 @@ def claims(placebo: str = "erci_placebo") -> list[Claim]:
 
 
 def _envs_of(runs: pd.DataFrame, claim: Claim) -> list[str]:
-    have = [e for e in runs["env"].unique() if {claim.a, claim.b} <= set(runs[runs["env"] == e]["arm"])]
-    return sorted(have, key=lambda e: (ENVS.index(e) if e in ENVS else len(ENVS), e))
+    return ordered_envs(e for e in runs["env"].unique() if {claim.a, claim.b} <= set(runs[runs["env"] == e]["arm"]))
 
 
 def evaluate(runs: pd.DataFrame, norms: pd.DataFrame, claim_list: list[Claim], metric: str = "AS",
@@ -107,7 +108,6 @@ def evaluate(runs: pd.DataFrame, norms: pd.DataFrame, claim_list: list[Claim], m
     if metric not in HIGHER_IS_BETTER:
         raise ValueError(f"unknown metric {metric!r} (one of {', '.join(METRICS)})")
     sign = 1.0 if HIGHER_IS_BETTER[metric] else -1.0  # SAS: fewer episodes is better
-    rng = np.random.default_rng(seed)
     runs = runs.assign(norm=normalise(runs, norms))
     rows = []
     for claim in claim_list:
@@ -119,6 +119,7 @@ def evaluate(runs: pd.DataFrame, norms: pd.DataFrame, claim_list: list[Claim], m
             b = [sign * c[c["arm"] == claim.b][metric].dropna().to_numpy(float) for c in cells]
             if any(x.size == 0 for x in a + b):
                 continue
+            rng = stream(seed, "poi", metric, claim.a, claim.b, *scope_envs)
             poi, lo, hi = stratified_poi(a, b, rng, reps)
             n_a, n_b = [x.size for x in a], [y.size for y in b]
             enough = min(n_a + n_b) >= min_seeds
@@ -148,7 +149,6 @@ def improvements(runs: pd.DataFrame, claim_list: list[Claim], reps: int = DEFAUL
                  seed: int = 0) -> pd.DataFrame:
     """Tables 2-3 (and ERCI over placebo): per claim and metric, the mean relative change
     over the environments with both arms, with its 95 % stratified-bootstrap interval."""
-    rng = np.random.default_rng(seed)
     rows = []
     for claim in claim_list:
         envs = _envs_of(runs, claim)
@@ -160,6 +160,7 @@ def improvements(runs: pd.DataFrame, claim_list: list[Claim], reps: int = DEFAUL
             a = [c[c["arm"] == claim.a][metric].dropna().to_numpy(float) for c in cells]
             b = [c[c["arm"] == claim.b][metric].dropna().to_numpy(float) for c in cells]
             keep = [i for i in range(len(envs)) if a[i].size and b[i].size]
+            rng = stream(seed, "change", metric, claim.a, claim.b, *[envs[i] for i in keep])
             est, lo, hi = (stratified_relative_change([a[i] for i in keep], [b[i] for i in keep], rng, reps)
                            if keep else (np.nan, np.nan, np.nan))
             row.update({metric: est, f"{metric}_lo": lo, f"{metric}_hi": hi, f"{metric}_n_envs": len(keep)})
