@@ -34,19 +34,6 @@ GRID_CELLS = 40  # the capped grid of docs/protocol.md: 8 models x 5 seeds (no p
 PILOT_NOTE = "Racetrack pilot, episodes capped at {cap} steps (a stated reading: highway-env <= 1.5)"
 
 
-def table_rows(pilot: Path) -> pd.DataFrame:
-    """The pilot's entries for Tables 2-3, from a pilot tables directory (this module's
-    ``--out``): per claim its relative changes with seed intervals (verdict/improvements.csv),
-    its seeds per arm and its cap."""
-    impr = pd.read_csv(pilot / "verdict" / "improvements.csv")
-    verdict = pd.read_csv(pilot / "verdict" / "verdict.csv")
-    cells = pd.read_csv(pilot / "cells.csv")
-    seeds = verdict[verdict["scope"] != "all"].set_index("claim")
-    impr = impr.assign(seeds_A=impr["claim"].map(seeds["seeds_A"]), seeds_B=impr["claim"].map(seeds["seeds_B"]))
-    caps = sorted({int(c) for c in cells["cap"].dropna()})
-    return impr.assign(cap=", ".join(map(str, caps)))
-
-
 def cells_table(runs: Path) -> pd.DataFrame:
     """One row per run under ``runs``: identifiers, AS, episodes, env steps, its episode cap
     and the share of episodes whose length reached it, wall time, ms per step, CPU."""

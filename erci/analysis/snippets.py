@@ -239,9 +239,12 @@ def dose_control(root: Path = REFERENCE) -> str:
         r = c.iloc[0]
         text = (f"on {ENV_TITLES[env].split(' (')[0]} it redirects a median {_num(r['median_share'])} of the draws "
                 f"and changes AS by {_change(r)} ({_seeds(r)}; {r.get('outcome', '—')})")
-        if len(doses):
-            d = doses.sort_values("median_share").iloc[-1]
-            text += (f", while ERCI's largest dose run so far ({d['arm']}, median share {_num(d['median_share'])}, "
+        # the largest dose with an interval (the verdict's 5 seeds) says more than a larger one without
+        full = doses[doses["seeds"].astype(int) >= 5]
+        if len(full) or len(doses):
+            d = (full if len(full) else doses).sort_values("median_share").iloc[-1]
+            which = "ERCI's largest dose at 5 seeds" if len(full) else "ERCI's largest dose run so far"
+            text += (f", while {which} ({d['arm']}, median share {_num(d['median_share'])}, "
                      f"{_seeds(d)}) changes it by {_change(d)}")
         parts.append(text)
     if not parts:

@@ -285,7 +285,7 @@ def changes_table(ours: pd.DataFrame, paper: dict[str, dict[str, float]], spread
     then (when known) its seed interval and its noise floor, then the paper's printed value
     and, where ours covers fewer than five environments, the paper's own change over the
     same environments (``paper_same``, from :func:`paper_over_our_envs`); last, with a
-    ``pilot`` (erci.analysis.pilot.table_rows), the Racetrack pilot's change, apart from the
+    ``pilot`` (:func:`pilot_rows`), the Racetrack pilot's change, apart from the
     average."""
     partial = bool((ours[[f"{m}_n_envs" for m in METRICS]] < len(ENVS)).to_numpy().any())
     rows = []
@@ -329,6 +329,19 @@ def changes_table(ours: pd.DataFrame, paper: dict[str, dict[str, float]], spread
         if pilot is not None:
             rows.append(_pilot_row(pilot, pair))
     return pd.DataFrame(rows).set_index("model")
+
+
+def pilot_rows(pilot: Path) -> pd.DataFrame:
+    """The pilot's entries for Tables 2-3, from a pilot tables directory (erci.analysis.pilot's
+    ``--out``): per claim its relative changes with seed intervals (verdict/improvements.csv),
+    its seeds per arm and its cap."""
+    impr = pd.read_csv(pilot / "verdict" / "improvements.csv")
+    verdict = pd.read_csv(pilot / "verdict" / "verdict.csv")
+    cells = pd.read_csv(pilot / "cells.csv")
+    seeds = verdict[verdict["scope"] != "all"].set_index("claim")
+    impr = impr.assign(seeds_A=impr["claim"].map(seeds["seeds_A"]), seeds_B=impr["claim"].map(seeds["seeds_B"]))
+    caps = sorted({int(c) for c in cells["cap"].dropna()})
+    return impr.assign(cap=", ".join(map(str, caps)))
 
 
 def _pilot_row(pilot: pd.DataFrame, pair: str) -> dict[str, str]:
@@ -481,12 +494,10 @@ def main(argv: list[str] | None = None) -> int:
         verdict = pd.read_csv(args.verdict)
     pilot = None
     if args.pilot is not None:
-        from erci.analysis.pilot import table_rows
-
         if not (args.pilot / "verdict" / "improvements.csv").is_file():
             raise SystemExit(f"error: --pilot {args.pilot}: no verdict/improvements.csv under it (python -m "
                              "erci.analysis.pilot first)")
-        pilot = table_rows(args.pilot)
+        pilot = pilot_rows(args.pilot)
     if args.table1 is not None:
         if not args.table1.exists():
             raise SystemExit(f"error: {args.table1}: no such file")
