@@ -3,6 +3,8 @@ and the known-harm positive control (``buffer.strengths=warmup``), issue 40."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -11,6 +13,8 @@ from erci.replay import make_sampler
 from erci.replay.samplers import ERCISampler, PERCISampler, WarmupWeights, curriculum_mu
 from tests.providers import TableProvider, feed_episodes
 from tests.test_samplers import assert_matches, fill, fill_more, frequencies, per_probs, softmax
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def tv(p: np.ndarray, q: np.ndarray) -> float:
@@ -197,3 +201,17 @@ def test_the_public_replay_exposes_its_probabilities_and_causal_weights():
         assert p.shape == w.shape == (len(replay),) and p.sum() == pytest.approx(1) and w.sum() == pytest.approx(1)
         assert np.allclose(p, replay.sampler.probs(np.arange(len(replay)), len(replay)))  # what sample draws from
         assert replay.n_refreshes >= 1 and w.std() > 0  # a refresh made the weights non-uniform
+
+
+def test_the_highway_arms_keep_the_designs_seeds():
+    """The seeds group also holds issue 41's AMD reruns of Highway seeds 0-4; the dose study's
+    Highway arms stay on its design's seeds 5-9, those of its TD3 baseline."""
+    from erci.analysis.dose import HIGHWAY_SEEDS, runs_table
+
+    runs = runs_table(ROOT / "results" / "reference")
+    seeds_group = {int(p.name.removeprefix("seed_")) for p in
+                   (ROOT / "results/reference/seeds/raw/paper/highway/td3-erci").glob("seed_*")}
+    assert seeds_group - set(HIGHWAY_SEEDS)  # the filter has something to leave out
+    committed = runs[(runs["env"] == "highway") & (runs["arm"] == "committed")]
+    assert set(committed["seed"]) <= set(HIGHWAY_SEEDS)
+    assert set(runs[(runs["env"] == "highway") & (runs["arm"] == "baseline")]["seed"]) == set(HIGHWAY_SEEDS)

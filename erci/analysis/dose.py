@@ -113,6 +113,12 @@ class Arm:
     root: Path  # the directory holding <algo>-<buffer>/seed_<n>
     run: str  # <algo>-<buffer>
     control: bool = False
+    seeds: tuple[int, ...] | None = None  # the design's seeds where the directory holds more
+
+
+# Highway's design (docs/results-dose.md): seeds 5-9, those of its AMD TD3 baseline; the
+# seeds group's AMD reruns of seeds 0-4 (issue 41) are not part of it
+HIGHWAY_SEEDS = (5, 6, 7, 8, 9)
 
 
 def arms(reference: Path = REFERENCE) -> list[Arm]:
@@ -121,7 +127,7 @@ def arms(reference: Path = REFERENCE) -> list[Arm]:
     out = [Arm("reacher", "baseline", reference / "cross_cpu/raw/paper/reacher", "td3-uniform"),
            Arm("reacher", "committed", reference / "cross_cpu/raw/paper/reacher", "td3-erci"),
            Arm("highway", "baseline", reference / "extra_seeds/raw/paper/highway", "td3-uniform"),
-           Arm("highway", "committed", reference / "seeds/raw/paper/highway", "td3-erci"),
+           Arm("highway", "committed", reference / "seeds/raw/paper/highway", "td3-erci", seeds=HIGHWAY_SEEDS),
            Arm("highway", "flat", reference / "extra_seeds/raw/paper/highway", "td3-erci_flat")]
     for env in ("reacher", "highway"):
         for name in ("eta1", "eta1_t0.25", "eta1_t0.1", "eta1_literal"):
@@ -140,6 +146,8 @@ def runs_table(reference: Path = REFERENCE) -> pd.DataFrame:
             continue
         for run_dir in sorted(base.glob("seed_*")):
             if not is_finished(run_dir):
+                continue
+            if arm.seeds is not None and int(parse_run_dir(run_dir)["seed"]) not in arm.seeds:
                 continue
             df = load_episodes(run_dir)
             dose, how = rebuild(run_dir) if arm.name not in ("baseline",) else (None, "uniform replay: dose 0")
