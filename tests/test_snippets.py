@@ -24,7 +24,7 @@ def test_generated_blocks_equal_the_committed_files(path):
 
 def test_a_number_that_differs_from_its_file_is_caught(tmp_path):
     ref = tmp_path / "reference"
-    for f in (snippets.PAPER_VERDICT, snippets.DOSE_SUMMARY):  # the files the README's blocks read
+    for f in (snippets.PAPER_VERDICT, snippets.DOSE_SUMMARY, snippets.SEED_PROGRESS):  # what the README reads
         (ref / f.relative_to(snippets.REFERENCE)).parent.mkdir(parents=True)
         shutil.copy(ROOT / f, ref / f.relative_to(snippets.REFERENCE))
     verdict = ref / snippets.PAPER_VERDICT.relative_to(snippets.REFERENCE)

@@ -321,7 +321,22 @@ def seed_progress(root: Path = REFERENCE) -> str:
     return "\n".join(lines) + "\n"
 
 
+def seed_progress_sentence(root: Path = REFERENCE) -> str:
+    """The README's one line on the registered seed counts (issue 41) and how far each is."""
+    path = root / SEED_PROGRESS.relative_to(REFERENCE)
+    if not path.exists():
+        return "No registered seed row is committed yet.\n"
+    parts = []
+    for _, r in pd.read_csv(path).iterrows():
+        n = min(int(r["seeds_A"]), int(r["seeds_B"]))
+        state = "done" if r["status"] == "complete" else "interim"
+        parts.append(f"{ENV_TITLES.get(r['env'], r['env']).split(' (')[0]} {r['claim']} {n} of "
+                     f"{int(r['registered_per_arm'])} ({state})")
+    return "Seeds fixed in advance (issue 41; AMD seeds per arm): " + "; ".join(parts) + ".\n"
+
+
 BLOCKS: dict[str, Callable[[Path], str]] = {
+    "seed_progress_sentence": seed_progress_sentence,
     "seed_progress": seed_progress,
     "seed_plan": seed_plan,
     "record_schema": record_schema,
