@@ -140,3 +140,19 @@ def test_stratified_bootstrap_interval_agrees_with_scipy_bootstrap():
                         n_resamples=20_000, method="percentile", paired=False, vectorized=True,
                         random_state=np.random.default_rng(9)).confidence_interval
     assert (lo, hi) == pytest.approx((ref.low, ref.high), abs=0.03)
+
+
+@pytest.mark.parametrize("n", [3, 5, 10])
+def test_detectable_shift_inverts_the_welch_power_and_equals_statsmodels(n):
+    from statsmodels.stats.power import TTestIndPower
+
+    from erci.analysis.power import detectable_shift, welch_power
+
+    d = detectable_shift(2.0, 2.0, n, n)
+    assert welch_power(d, 2.0, 2.0, n, n) == pytest.approx(0.8, abs=1e-6)
+    # equal spreads and counts: Welch's test is Student's, and Cohen's d is the shift over the sd
+    effect = TTestIndPower().solve_power(effect_size=None, nobs1=n, alpha=0.05, power=0.8, ratio=1.0)
+    assert d / 2.0 == pytest.approx(effect, rel=1e-4)
+    # a wider arm or fewer seeds of one arm needs a larger shift
+    assert detectable_shift(4.0, 2.0, n, n) > d and detectable_shift(2.0, 2.0, n, 2) > d
+    assert np.isnan(detectable_shift(2.0, 2.0, 1, n))

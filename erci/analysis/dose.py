@@ -28,6 +28,7 @@ import numpy as np
 import pandas as pd
 
 from erci.analysis.markdown import md_table
+from erci.analysis.power import detectable_shift
 from erci.analysis.runs import load_episodes, recorded, recorded_config, recorded_cpu
 from erci.analysis.stats import OUTCOMES, outcome, stratified_poi, stratified_relative_change
 from erci.run.layout import CAUSAL_RECORDS, find_runs, is_finished, parse_run_dir, read_causal_records
@@ -166,8 +167,10 @@ def runs_table(reference: Path = REFERENCE) -> pd.DataFrame:
 def summary(runs: pd.DataFrame, min_seeds: int = MIN_SEEDS, reps: int = 10_000) -> pd.DataFrame:
     """Per env and arm: seeds, mean AS, and against the env's TD3 baseline the verdict's
     statistics (relative AS change and P(arm > TD3) with 95 % stratified-bootstrap
-    intervals, the rule's outcome; intervals only where both arms have ``min_seeds``),
-    and the arm's median dose."""
+    intervals, the rule's outcome; intervals only where both arms have ``min_seeds``), the
+    smallest AS change the Welch test would detect with 80 % power at these seeds and
+    spreads (percent of TD3's mean; erci.analysis.power.detectable_shift), and the arm's
+    median dose."""
     rows = []
     for env, cell in runs.groupby("env", sort=False):
         base = cell[cell["arm"] == "baseline"]["AS"].to_numpy()
@@ -186,8 +189,12 @@ def summary(runs: pd.DataFrame, min_seeds: int = MIN_SEEDS, reps: int = 10_000) 
                 enough = min(a.size, base.size) >= min_seeds
                 if not enough:
                     lo = hi = plo = phi = float("nan")
+                # what "no difference detected" could see here: the Welch test's 80 %-power shift
+                shift = detectable_shift(float(a.std(ddof=1)), float(base.std(ddof=1)), a.size, base.size) \
+                    if enough else float("nan")
                 row.update({"change_pct": change, "change_lo": lo, "change_hi": hi, "poi": poi, "poi_lo": plo,
-                            "poi_hi": phi, "outcome": VERDICT_WORDS[outcome(plo, phi, enough)]})
+                            "poi_hi": phi, "outcome": VERDICT_WORDS[outcome(plo, phi, enough)],
+                            "detectable_pct": 100 * shift / abs(float(base.mean()))})
             rows.append(row)
     return pd.DataFrame(rows)
 

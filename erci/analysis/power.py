@@ -41,6 +41,7 @@ from functools import lru_cache
 import numpy as np
 import pandas as pd
 from scipy import stats as sps
+from scipy.optimize import brentq
 
 from erci.analysis.runs import ordered_envs
 from erci.analysis.stats import (
@@ -106,6 +107,22 @@ def seeds_for_power(delta: float, sd_a: float, sd_b: float, target: float = TARG
         else:
             lo = mid + 1
     return lo
+
+
+def detectable_shift(sd_a: float, sd_b: float, n_a: int, n_b: int, target: float = TARGET_POWER,
+                     alpha: float = ALPHA) -> float:
+    """The smallest mean shift (in the scores' units) the two-sided Welch t-test detects
+    with ``target`` power at these seed counts and spreads: what a "no difference detected"
+    at this design could have seen. NaN below 2 seeds an arm."""
+    if n_a < 2 or n_b < 2 or not (np.isfinite(sd_a) and np.isfinite(sd_b)):
+        return float("nan")
+    se = math.sqrt(sd_a**2 / n_a + sd_b**2 / n_b)
+    if se == 0:
+        return 0.0
+    hi = se
+    while welch_power(hi, sd_a, sd_b, n_a, n_b, alpha) < target:  # power grows with the shift
+        hi *= 2
+    return float(brentq(lambda d: welch_power(d, sd_a, sd_b, n_a, n_b, alpha) - target, 0.0, hi, xtol=se * 1e-6))
 
 
 def aggregate_power(gains: list[float], means_b: list[float], sds_a: list[float], sds_b: list[float],

@@ -150,19 +150,21 @@ def _change(r: pd.Series) -> str:
 
 def dose_table(root: Path = REFERENCE) -> str:
     """docs/results-dose.md's table: per environment and arm, seeds, AS, its change against
-    TD3 (uniform) with a 95 % bootstrap interval, P(arm > TD3) and the median dose."""
+    TD3 (uniform) with a 95 % bootstrap interval, P(arm > TD3), the smallest change the
+    design would detect with 80 % power, and the median dose."""
     v = pd.read_csv(root / DOSE_SUMMARY.relative_to(REFERENCE))
     v = v.assign(_e=v["env"].map({e: i for i, e in enumerate(ENV_ORDER)}),
                  _a=v["arm"].map({a: i for i, a in enumerate(DOSE_ORDER)}))
-    lines = ["| env | arm | seeds | AS | change vs TD3 | P(arm > TD3) | median redirected share | CPU |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = ["| env | arm | seeds | AS | change vs TD3 | P(arm > TD3) | detectable (80 %) | median redirected share "
+             "| CPU |", "|---|---|---|---|---|---|---|---|---|"]
     for _, r in v.sort_values(["_e", "_a"]).iterrows():
         arm = f"**{r['arm']}** (control)" if bool(r["control"]) else r["arm"]
         change, poi = _change(r), "—"
         if np.isfinite(r.get("poi", np.nan)):
             poi = _num(r["poi"]) + (f" [{_num(r['poi_lo'])}, {_num(r['poi_hi'])}]" if np.isfinite(r["poi_lo"]) else "")
+        mde = f"±{r['detectable_pct']:.1f} %" if np.isfinite(r.get("detectable_pct", np.nan)) else "—"
         lines.append(f"| {ENV_TITLES.get(r['env'], r['env'])} | {arm} | {int(r['seeds'])} | {_num(r['AS'])} "
-                     f"| {change} | {poi} | {_num(r['median_share'])} | {r['cpus']} |")
+                     f"| {change} | {poi} | {mde} | {_num(r['median_share'])} | {r['cpus']} |")
     return "\n".join(lines) + "\n"
 
 
@@ -183,7 +185,11 @@ def dose_answer(root: Path = REFERENCE) -> str:
                          f"{_change(r)}{verdict}")
         if parts:
             n = int(base["seeds"].iloc[0]) if len(base) else 0
-            out.append(f"- **{ENV_TITLES[env].split(' (')[0]}** (against TD3, {n} seeds): " + "; ".join(parts) + ".")
+            mde = cell["detectable_pct"].dropna() if "detectable_pct" in cell else pd.Series(dtype=float)
+            sees = (f"; the Welch test would detect ±{mde.min():.0f}–{mde.max():.0f} % with 80 % power at the rows "
+                    "with 5 seeds") if len(mde) else ""
+            out.append(f"- **{ENV_TITLES[env].split(' (')[0]}** (against TD3, {n} seeds{sees}): " + "; ".join(parts)
+                       + ".")
     return "\n".join(out) + "\n"
 
 
