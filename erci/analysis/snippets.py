@@ -272,6 +272,7 @@ def record_schema(root: Path = REFERENCE) -> str:
 
 PAPER_RUNS_CSV = REFERENCE / "tables" / "paper" / "runs.csv"
 PLAN_SEEDS = (10, 20, 40)
+AFFORDABLE_SEEDS = 20  # issue 41's ceiling per arm for a row's further seeds
 
 
 def seed_plan(root: Path = REFERENCE) -> str:
@@ -287,8 +288,11 @@ def seed_plan(root: Path = REFERENCE) -> str:
     v = v[(v["scope"] != "all") & np.isfinite(v["paper_gain_pct"].astype(float))]
     gains = PaperGains(load_paper_table1())
     head = " | ".join(f"power at {n}" for n in PLAN_SEEDS)
-    lines = [f"| claim | env | seeds now | {head} | seeds for 80 % |",
-             "|---|---|---|" + "---|" * len(PLAN_SEEDS) + "---|"]
+    from erci.analysis.seeds import REGISTERED
+
+    registered = {(r.claim, r.env): r.per_arm for r in REGISTERED}
+    lines = [f"| claim | env | seeds now | {head} | seeds for 80 % | at the paper's gain |",
+             "|---|---|---|" + "---|" * len(PLAN_SEEDS) + "---|---|"]
     order = {c: i for i, c in enumerate(CLAIM_ORDER)}
     for _, r in v.assign(_c=v["claim"].map(order), _e=v["scope"].map({e: i for i, e in enumerate(ENV_ORDER)})) \
             .sort_values(["_c", "_e"]).iterrows():
@@ -297,8 +301,14 @@ def seed_plan(root: Path = REFERENCE) -> str:
         delta = gains.gain(r["A"], r["B"], r["scope"]) * abs(b.mean())
         powers = " | ".join(_num(welch_power(delta, a.std(ddof=1), b.std(ddof=1), n, n)) for n in PLAN_SEEDS)
         n80 = f"{int(r['seeds_80']):,}" if np.isfinite(r["seeds_80"]) else "none"
+        need = r["seeds_80"] if np.isfinite(r["seeds_80"]) else np.inf
+        verdict = ("decidable now" if need <= r["seeds_A"] else
+                   f"decidable at {int(need)} per arm" if need <= AFFORDABLE_SEEDS else
+                   f"no affordable count (over {AFFORDABLE_SEEDS} per arm)")
+        if (r["claim"], r["scope"]) in registered:
+            verdict += f"; registered at {registered[(r['claim'], r['scope'])]}"
         lines.append(f"| {r['claim']} | {ENV_TITLES.get(r['scope'], r['scope'])} | {int(r['seeds_A'])} | {powers} "
-                     f"| {n80} |")
+                     f"| {n80} | {verdict} |")
     return "\n".join(lines) + "\n"
 
 
