@@ -65,9 +65,10 @@ def test_a_retyped_number_that_differs_from_its_file_is_caught(tmp_path):
     text = (ROOT / "docs" / "results-paper.md").read_text()
     for old, new, why in [
         ("P = 0.28 [0.00, 0.64]", "P = 0.28 [0.00, 0.68]", "no highway row"),  # the README cell
-        ("−12.4 % [−22.4, +0.4] (paper +4.2 %)", "−12.4 % [−22.4, +0.5] (paper +4.2 %)", "its Table 2/3 gives"),
-        ("−12.4 % [−22.4, +0.4] (paper +4.2 %)", "−12.4 % [−22.4, +0.4] (paper +4.3 %)", "paper +4.3 %"),
-        ("+1.6 % [−2.9, +5.8]", "+1.7 % [−2.9, +5.8]", "AS +1.7 % but the verdict gives +1.6 %"),
+        ("−12.4 % [−22.6, −0.2] (paper +4.2 %)", "−12.4 % [−22.6, +0.5] (paper +4.2 %)", "its Table 2/3 gives"),
+        ("−12.4 % [−22.6, −0.2] (paper +4.2 %)", "−12.4 % [−22.6, −0.2] (paper +4.3 %)", "paper +4.3 %"),
+        ("+1.6 % [−2.5, +5.8] (paper +10.0 %)", "+1.7 % [−2.5, +5.8] (paper +10.0 %)",
+         "AS +1.7 % but the verdict gives +1.6 %"),
     ]:
         assert old in text
         doc = tmp_path / "results-paper.md"

@@ -332,3 +332,19 @@ def test_an_interval_depends_only_on_its_own_runs():
     for _, r in ann.iterrows():
         i = impr[impr["claim"] == r["claim"]].iloc[0]
         assert (r["change_lo"], r["change_hi"]) == (i["AS_lo"], i["AS_hi"])
+
+
+def test_tables_2_3_seed_interval_is_the_verdicts_improvements_interval():
+    """Table 2/3's seed interval and improvements.csv's are one bootstrap (one stream)."""
+    from erci.analysis.runs import run_metrics
+    from erci.analysis.table1 import PAIRS_T2, PAIRS_T3, seed_spread
+
+    root = ROOT / "results" / "reference" / "raw" / "paper" / "reacher"
+    spread = pd.concat([seed_spread(run_metrics(root), PAIRS_T2, reps=500),
+                        seed_spread(run_metrics(root), PAIRS_T3, reps=500)]).set_index("model")
+    runs, _ = V.load_runs(root)
+    impr = V.improvements(runs, V.claims(), reps=500)
+    for _, i in impr[~impr["claim"].str.contains("placebo")].iterrows():
+        model = i["claim"].split(" vs ")[0]
+        for m in ("AS", "BS", "SAS", "ACS"):
+            assert (spread.loc[model, f"{m}_lo"], spread.loc[model, f"{m}_hi"]) == (i[f"{m}_lo"], i[f"{m}_hi"])

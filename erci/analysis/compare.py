@@ -142,14 +142,12 @@ def _table_values(per_run: pd.DataFrame) -> pd.DataFrame:
     return pd.concat([relative_changes(t1, PAIRS_T2), relative_changes(t1, PAIRS_T3)], ignore_index=True)
 
 
-def compare_tables(new_per_run: pd.DataFrame, ref_per_run: pd.DataFrame,
-                   rng: np.random.Generator | None = None) -> pd.DataFrame:
+def compare_tables(new_per_run: pd.DataFrame, ref_per_run: pd.DataFrame) -> pd.DataFrame:
     """Per Table 2/3 entry (model, metric): new and reference values (percent), the
     reference's bootstrap seed range [lo, hi], whether the new value lies inside it, and
     the reference's seed-half noise floor."""
-    rng = rng or np.random.default_rng(0)
     new_v, ref_v = _table_values(new_per_run), _table_values(ref_per_run)
-    spread = pd.concat([seed_spread(ref_per_run, PAIRS_T2, rng), seed_spread(ref_per_run, PAIRS_T3, rng)],
+    spread = pd.concat([seed_spread(ref_per_run, PAIRS_T2), seed_spread(ref_per_run, PAIRS_T3)],
                        ignore_index=True)
     floor = noise_table(ref_per_run).set_index(["model", "metric"])["floor"]
     rows = []
@@ -209,7 +207,7 @@ def _fmt(v: float) -> str:
     return "—" if not np.isfinite(v) else f"{v:+.2f}"
 
 
-def report(new_root: Path, ref_root: Path, rng: np.random.Generator | None = None) -> tuple[str, list[CellResult]]:
+def report(new_root: Path, ref_root: Path) -> tuple[str, list[CellResult]]:
     """The comparison as printable text, and the per-cell results."""
     cells = compare_cells(new_root, ref_root)
     lines = [f"comparison of {new_root} with the reference {ref_root}", build_line(new_root, ref_root)]
@@ -222,7 +220,7 @@ def report(new_root: Path, ref_root: Path, rng: np.random.Generator | None = Non
     if new_runs.empty or not new_runs["complete"].any():
         lines.append("tables 2-3: no finished new runs to compare")
         return "\n".join(lines), cells
-    t = compare_tables(new_runs, ref_runs, rng)
+    t = compare_tables(new_runs, ref_runs)
     inside = int(t["within_seed_spread"].sum())
     lines.append(f"tables 2-3: {inside} of {len(t)} entries fall within the reference's seed spread "
                  f"(bootstrap range over as few as {int(t['ref_n_seeds_min'].min())} seeds per cell; "

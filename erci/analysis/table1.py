@@ -16,6 +16,7 @@ from scipy import stats
 
 from erci.analysis.metrics import METRICS
 from erci.analysis.runs import ENVS, MODEL_NAMES, MODELS
+from erci.analysis.stats import DEFAULT_REPS, stratified_relative_change, stream
 
 PAIRS_T2 = [("DDPG", "DDPG-ERCI"), ("TD3", "TD3-ERCI")]
 PAIRS_T3 = [("DDPG-PER", "DDPG-PERCI"), ("TD3-PER", "TD3-PERCI")]
@@ -121,36 +122,36 @@ def relative_changes(t1: pd.DataFrame, pairs: list[tuple[str, str]]) -> pd.DataF
     return pd.DataFrame(rows)
 
 
-def seed_spread(per_run: pd.DataFrame, pairs: list[tuple[str, str]], rng: np.random.Generator,
-                n_boot: int = 2000) -> pd.DataFrame:
-    """Per Table 2/3 entry: the 2.5-97.5 percentiles of a bootstrap over seeds (resampled
-    within every (model, env) cell), the fewest seeds in any cell used, and whether the
-    interval may be called a 95 % CI (every cell has >= MIN_SEEDS_CI seeds) and excludes 0."""
+def seed_spread(per_run: pd.DataFrame, pairs: list[tuple[str, str]], reps: int = DEFAULT_REPS,
+                seed: int = 0) -> pd.DataFrame:
+    """Per Table 2/3 entry: the 2.5-97.5 percentiles of the verdict's stratified bootstrap
+    of the mean relative change over seeds (erci.analysis.stats.stratified_relative_change,
+    with the stream erci.analysis.verdict.improvements draws for the same arms and
+    environments, so the table's interval is improvements.csv's), the fewest seeds in any
+    cell used, and whether the interval may be called a 95 % CI (every cell has >=
+    MIN_SEEDS_CI seeds) and excludes 0."""
     rows = []
     done = per_run[per_run["complete"]]
+    arm_of = {m: f"{a}-{b}" for (a, b), m in MODEL_NAMES.items()}
     for base, new in pairs:
         row: dict[str, object] = {"model": new}
         for metric in METRICS:
-            draws = np.zeros(n_boot)
-            counted = np.zeros(n_boot)
-            n_min = None
+            a, b, envs = [], [], []
             for env in ENVS:
-                b = done[(done["model"] == base) & (done["env"] == env)][metric].dropna().to_numpy()
-                n = done[(done["model"] == new) & (done["env"] == env)][metric].dropna().to_numpy()
-                if b.size == 0 or n.size == 0:
-                    continue
-                n_min = min(b.size, n.size) if n_min is None else min(n_min, b.size, n.size)
-                bm = rng.choice(b, (n_boot, b.size)).mean(1)
-                nm = rng.choice(n, (n_boot, n.size)).mean(1)
-                ok = bm != 0
-                draws[ok] += 100.0 * (nm[ok] - bm[ok]) / np.abs(bm[ok])
-                counted += ok
-            valid = counted > 0
-            est = draws[valid] / counted[valid]
-            lo, hi = (np.percentile(est, 2.5), np.percentile(est, 97.5)) if est.size else (np.nan, np.nan)
-            is_ci = n_min is not None and n_min >= MIN_SEEDS_CI
+                x = done[(done["model"] == new) & (done["env"] == env)][metric].dropna().to_numpy(float)
+                y = done[(done["model"] == base) & (done["env"] == env)][metric].dropna().to_numpy(float)
+                if x.size and y.size:
+                    a.append(x)
+                    b.append(y)
+                    envs.append(env)
+            lo = hi = float("nan")
+            if envs:
+                _, lo, hi = stratified_relative_change(a, b, stream(seed, "change", metric, arm_of[new], arm_of[base],
+                                                                    *envs), reps)
+            n_min = min((v.size for v in a + b), default=0)
+            is_ci = bool(envs) and n_min >= MIN_SEEDS_CI
             row[f"{metric}_lo"], row[f"{metric}_hi"] = float(lo), float(hi)
-            row[f"{metric}_n_seeds_min"] = int(n_min or 0)
+            row[f"{metric}_n_seeds_min"] = int(n_min)
             row[f"{metric}_interval"] = "bootstrap 95% CI" if is_ci else "bootstrap range (too few seeds for a CI)"
             row[f"{metric}_significant"] = bool(is_ci and np.isfinite(lo) and (lo > 0 or hi < 0))
         rows.append(row)

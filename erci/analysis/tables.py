@@ -441,18 +441,16 @@ def verdict_note(verdict: pd.DataFrame | None, pairs: list[tuple[str, str]]) -> 
             "paper's own gain): " + "; ".join(parts) + ".")
 
 
-def build_from_table1(t1: pd.DataFrame, out: Path, per_run: pd.DataFrame | None = None,
-                      rng: np.random.Generator | None = None, label: str = "ours",
+def build_from_table1(t1: pd.DataFrame, out: Path, per_run: pd.DataFrame | None = None, label: str = "ours",
                       noise_floor: NoiseFloor | None = None, env_note: str = "",
                       verdict: pd.DataFrame | None = None, pilot: pd.DataFrame | None = None
                       ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Tables 2 and 3 from a long-form Table 1 (with seed spreads when the runs are given);
     ``env_note`` (:func:`env_ids_note` of the runs) ends their notes, as under Table 1, after
     the verdict's labels when a ``verdict`` (verdict.csv) is given."""
-    rng = rng or np.random.default_rng(0)
     t2, t3 = relative_changes(t1, PAIRS_T2), relative_changes(t1, PAIRS_T3)
-    s2 = seed_spread(per_run, PAIRS_T2, rng) if per_run is not None else None
-    s3 = seed_spread(per_run, PAIRS_T3, rng) if per_run is not None else None
+    s2 = seed_spread(per_run, PAIRS_T2) if per_run is not None else None
+    s3 = seed_spread(per_run, PAIRS_T3) if per_run is not None else None
     n2 = " ".join(n for n in (verdict_note(verdict, PAIRS_T2), env_note) if n)
     n3 = " ".join(n for n in (verdict_note(verdict, PAIRS_T3), env_note) if n)
     write_changes(out, "table2", TITLE_T2, t2, PAPER_T2, s2, label, noise_floor, paper_over_our_envs(t1, PAIRS_T2),
@@ -485,7 +483,6 @@ def main(argv: list[str] | None = None) -> int:
                          "rows, apart from the average")
     add_envs_option(ap)
     args = ap.parse_args(argv)
-    rng = np.random.default_rng(0)
     verdict = None
     if args.verdict is not None:
         if not args.verdict.is_file():
@@ -534,7 +531,7 @@ def main(argv: list[str] | None = None) -> int:
     # Highway's runs are highway-fast-v0, not the paper's highway-v0: every table says so
     env_note = env_ids_note(per_run)
     write_table1(args.out, t1, "ours", args.window, " ".join(n for n in (env_note, cpus_note(per_run)) if n))
-    build_from_table1(t1, args.out, per_run, rng, noise_floor=_noise_floor(per_run), env_note=env_note,
+    build_from_table1(t1, args.out, per_run, noise_floor=_noise_floor(per_run), env_note=env_note,
                       verdict=verdict, pilot=pilot)
     print(f"tables written to {args.out}")
     return 0
