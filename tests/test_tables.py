@@ -591,3 +591,15 @@ def test_tables_2_3_and_the_improvements_figure_say_highway_ran_as_highway_fast_
         assert "Highway highway-fast-v0 (40 runs)" in (out / name).read_text(), name
     assert ids_as_run(out, ["highway"]) == " (as run: highway-fast-v0)"
     assert ids_as_run(tmp_path, ["highway"]) == ""  # no runs.csv: nothing claimed
+
+
+@pytest.mark.parametrize("profile", ["quick", "paper"])
+def test_the_committed_improvements_figure_is_its_tables(profile, tmp_path):
+    """The committed Tables 2-3 figure is what its committed tables draw (a rebuilt table
+    without its redrawn figure fails here)."""
+    from erci.analysis.plots import plot_improvements
+
+    ref = Path(__file__).resolve().parents[1] / "results" / "reference"
+    plot_improvements(ref / "tables" / profile, tmp_path)
+    for name in ("improvements.png", "improvements.pdf"):
+        assert (tmp_path / name).read_bytes() == (ref / "figures" / profile / name).read_bytes(), name
