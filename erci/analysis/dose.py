@@ -49,11 +49,11 @@ def curriculum_mu(eta: float, episode: np.ndarray, episodes: int) -> np.ndarray:
     return eta * np.sqrt(np.maximum(episodes**2 - e**2, 0.0)) / episodes
 
 
-def rebuild(run_dir: Path) -> tuple[pd.DataFrame | None, str]:
+def rebuild(run_dir: Path, episodes: pd.DataFrame | None = None) -> tuple[pd.DataFrame | None, str]:
     """(per episode: episode, mu, causal_tv, redirected_share; how it was obtained) for one
-    run, or (None, why not)."""
+    run, or (None, why not); ``episodes``: the run's episodes.csv where the caller has read it."""
     run_dir = Path(run_dir)
-    df = load_episodes(run_dir)
+    df = load_episodes(run_dir) if episodes is None else episodes
     if set(LOGGED) <= set(df.columns):
         return df[["episode", "mu", *LOGGED]].copy(), "logged"
     cfg = recorded_config(run_dir)
@@ -151,7 +151,7 @@ def runs_table(reference: Path = REFERENCE) -> pd.DataFrame:
             if arm.seeds is not None and int(parse_run_dir(run_dir)["seed"]) not in arm.seeds:
                 continue
             df = load_episodes(run_dir)
-            dose, how = rebuild(run_dir) if arm.name not in ("baseline",) else (None, "uniform replay: dose 0")
+            dose, how = rebuild(run_dir, df) if arm.name not in ("baseline",) else (None, "uniform replay: dose 0")
             none = pd.Series([0.0] if arm.name == "baseline" else [np.nan])
             share, tv, mu = ((dose["redirected_share"], dose["causal_tv"], dose["mu"]) if dose is not None
                              else (none, none, none))

@@ -166,7 +166,7 @@ def causal_diagnostics(root: Path) -> pd.DataFrame:
             fallback.append(r.get("fallback") is not None)
             path.append(any(abs(v) > 0 for v in (r.get("tscf_strength") or {}).values()))
             z += [abs(float(v)) for v in (r.get("weight_strength") or {}).values()]
-        dose, how = rebuild(run)
+        dose, how = rebuild(run, eps)
         rows.append({"env": ids["env"], "arm": f"{ids['algo']}-{ids['buffer']}", "seed": ids["seed"],
                      "cpu": cpu_of(run), "min_ess": ess, "analyses": len(records),
                      "path_to_R": float(np.mean(path)) if path else np.nan,

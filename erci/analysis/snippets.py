@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from erci.analysis.dose import MIN_SEEDS
 from erci.analysis.power import LABELS, summary
 
 REFERENCE = Path("results/reference")
@@ -187,7 +188,7 @@ def dose_answer(root: Path = REFERENCE) -> str:
             n = int(base["seeds"].iloc[0]) if len(base) else 0
             mde = cell["detectable_pct"].dropna() if "detectable_pct" in cell else pd.Series(dtype=float)
             sees = (f"; the Welch test would detect ±{mde.min():.0f}–{mde.max():.0f} % with 80 % power at the rows "
-                    "with 5 seeds") if len(mde) else ""
+                    f"with {MIN_SEEDS} seeds") if len(mde) else ""
             out.append(f"- **{ENV_TITLES[env].split(' (')[0]}** (against TD3, {n} seeds{sees}): " + "; ".join(parts)
                        + ".")
     return "\n".join(out) + "\n"
@@ -246,10 +247,10 @@ def dose_control(root: Path = REFERENCE) -> str:
         text = (f"on {ENV_TITLES[env].split(' (')[0]} it redirects a median {_num(r['median_share'])} of the draws "
                 f"and changes AS by {_change(r)} ({_seeds(r)}; {r.get('outcome', '—')})")
         # the largest dose with an interval (the verdict's 5 seeds) says more than a larger one without
-        full = doses[doses["seeds"].astype(int) >= 5]
-        if len(full) or len(doses):
+        full = doses[doses["seeds"].astype(int) >= MIN_SEEDS]
+        if len(doses):
             d = (full if len(full) else doses).sort_values("median_share").iloc[-1]
-            which = "ERCI's largest dose at 5 seeds" if len(full) else "ERCI's largest dose run so far"
+            which = f"ERCI's largest dose at {MIN_SEEDS} seeds" if len(full) else "ERCI's largest dose run so far"
             text += (f", while {which} ({d['arm']}, median share {_num(d['median_share'])}, "
                      f"{_seeds(d)}) changes it by {_change(d)}")
         parts.append(text)
