@@ -43,7 +43,8 @@ def cells_table(runs: Path) -> pd.DataFrame:
         df = load_episodes(run_dir)
         if df.empty:
             continue
-        cfg = recorded_config(run_dir)
+        saved = recorded(run_dir)
+        cfg = recorded_config(run_dir, saved)
         cap = (cfg.get("env") or {}).get("max_episode_steps")
         hits = int((df["length"] >= int(cap)).sum()) if cap else 0
         wall = float(df["wall_time"].iloc[-1])
@@ -52,7 +53,7 @@ def cells_table(runs: Path) -> pd.DataFrame:
                      "finished": is_finished(run_dir), "AS": float(df["return"].mean()), "episodes": len(df),
                      "env_steps": steps, "cap": int(cap) if cap else np.nan, "cap_hits": hits,
                      "cap_share": hits / len(df), "wall_h": wall / 3600, "ms_per_step": 1000 * wall / max(steps, 1),
-                     "cpu": recorded_cpu(recorded(run_dir)) or "not recorded"})
+                     "cpu": recorded_cpu(saved) or "not recorded"})
     return pd.DataFrame(rows)
 
 
