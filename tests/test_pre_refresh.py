@@ -128,3 +128,18 @@ def test_a_run_that_never_weights_is_left_out(tmp_path):
     _run(tmp_path, "ddpg-erci", 0, [2, 2], [{"refresh": 0, "episode_ids": [0, 1], "weight_strength": [0.0]}])
     with pytest.raises(prc.PreRefreshError, match="no finished ERCI / placebo / flat run"):
         prc.windows(tmp_path)
+
+
+def test_whole_run_intervals_are_the_verdicts_for_the_same_comparison():
+    # the committed Highway runs: the control window's whole-run rows draw from the verdict's
+    # named streams, so TD3-ERCI vs uniform gives the verdict's P(A > B) and AS change exactly
+    from erci.analysis.verdict import Claim, evaluate, improvements, load_runs
+
+    raw = ROOT / "results" / "reference" / "raw" / "paper"
+    whole = prc.whole_runs(prc.windows(raw / "highway"), reps=300).set_index(["A", "B"])
+    runs, norms = load_runs(raw, envs=["highway"])
+    claim = [Claim("TD3-ERCI vs TD3", "td3-erci", "td3-uniform")]
+    v = evaluate(runs, norms, claim, reps=300).set_index("scope").loc["highway"]
+    c = improvements(runs, claim, reps=300).iloc[0]
+    assert whole.loc[("TD3-ERCI", "uniform"), "P(A > B)"] == f"{v.poi:.2f} [{v.poi_lo:.2f}, {v.poi_hi:.2f}]"
+    assert whole.loc[("TD3-ERCI", "uniform"), "AS change %"] == f"{c.AS:+.1f} [{c.AS_lo:+.1f}, {c.AS_hi:+.1f}]"

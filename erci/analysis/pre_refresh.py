@@ -30,7 +30,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 from scipy.stats import binomtest
 
@@ -41,7 +40,7 @@ from erci.analysis.runs import (
     parse_run_dir,
     recorded_config,
 )
-from erci.analysis.verdict import stratified_poi, stratified_relative_change
+from erci.analysis.stats import DEFAULT_REPS, stratified_poi, stratified_relative_change, stream
 from erci.run.layout import CAUSAL_RECORDS, CONFIG, is_finished, numbered_causal_records
 
 VARIANTS = ("erci", "erci_placebo", "erci_flat")
@@ -118,7 +117,7 @@ def windows(*roots: Path) -> pd.DataFrame:
         ours = episodes["return"]
         theirs = load_episodes(base).set_index("episode")["return"]
         rows.append({"profile": profile, "env": env, "algo": algo, "model": model_name(str(algo), str(buffer)),
-                     "seed": seed,
+                     "arm": f"{algo}-{buffer}", "seed": seed,
                      "start": start, "pre": ours.loc[:start - 1].mean(), "pre_base": theirs.loc[:start - 1].mean(),
                      "post": ours.loc[start:].mean(), "post_base": theirs.loc[start:].mean(),
                      "n_post": len(ours.loc[start:]), "AS": ours.mean(), "AS_base": theirs.mean()})
@@ -165,25 +164,28 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
-def whole_runs(df: pd.DataFrame, reps: int = 10_000) -> pd.DataFrame:
+def whole_runs(df: pd.DataFrame, reps: int = DEFAULT_REPS, seed: int = 0) -> pd.DataFrame:
     """Whole-run AS, per profile and environment: each variant against uniform replay and,
     where the flat control ran, ERCI and its placebo against the flat control (the weights'
     effect, given a history shared up to them): P(A > B) and the relative AS change, with
-    95 % bootstrap intervals over seeds (erci.analysis.verdict's)."""
-    rng = np.random.default_rng(0)
+    95 % bootstrap intervals over seeds. Each interval draws from the verdict's own named
+    stream (erci.analysis.stats.stream, keyed by the two arms and the environment), so a
+    comparison the verdict also makes over the same runs gets the verdict's interval."""
     out = []
     for (profile, env), g in df.groupby(["profile", "env"], sort=True):
-        arms = {m: h.set_index("seed")["AS"] for m, h in g.groupby("model")}
-        pairs = [(m, "uniform", h.set_index("seed")["AS_base"]) for m, h in g.groupby("model")]
-        for (algo, m), _ in g.groupby(["algo", "model"], sort=True):
-            flat = model_name(str(algo), "erci_flat")
-            if flat in arms and m != flat:
-                pairs.append((m, flat, arms[flat]))
-        for a, b_name, b in pairs:
+        arms = {a: h.set_index("seed")["AS"] for a, h in g.groupby("arm")}
+        names = dict(zip(g["arm"], g["model"], strict=False))
+        pairs = [(a, f"{h['algo'].iloc[0]}-uniform", "uniform", h.set_index("seed")["AS_base"])
+                 for a, h in g.groupby("arm")]
+        for (algo, a), _ in g.groupby(["algo", "arm"], sort=True):
+            flat = f"{algo}-erci_flat"
+            if flat in arms and a != flat:
+                pairs.append((a, flat, names[flat], arms[flat]))
+        for a, b_arm, b_name, b in pairs:
             x, y = arms[a].to_numpy(), b.to_numpy()
-            poi, lo, hi = stratified_poi([x], [y], rng, reps)
-            ch, clo, chi = stratified_relative_change([x], [y], rng, reps)
-            out.append({"profile": profile, "env": env, "A": a, "B": b_name, "seeds": f"{len(x)}/{len(y)}",
+            poi, lo, hi = stratified_poi([x], [y], stream(seed, "poi", "AS", a, b_arm, env), reps)
+            ch, clo, chi = stratified_relative_change([x], [y], stream(seed, "change", "AS", a, b_arm, env), reps)
+            out.append({"profile": profile, "env": env, "A": names[a], "B": b_name, "seeds": f"{len(x)}/{len(y)}",
                         "P(A > B)": f"{poi:.2f} [{lo:.2f}, {hi:.2f}]",
                         "AS change %": f"{ch:+.1f} [{clo:+.1f}, {chi:+.1f}]"})
     return pd.DataFrame(out)
@@ -201,7 +203,7 @@ def main() -> None:
     except ValueError as exc:  # a damaged record or a run without its uniform peer
         raise SystemExit(f"error: {exc}") from exc
     if args.per_seed:
-        print(df.round(1).to_string(index=False), end="\n\n")
+        print(df.drop(columns="arm").round(1).to_string(index=False), end="\n\n")
     print(summary(df).to_string(index=False))
     print("\nwhole runs (AS):")
     print(whole_runs(df).to_string(index=False))
