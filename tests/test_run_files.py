@@ -135,3 +135,20 @@ def test_rows_out_of_sequence_or_not_numbers_are_damaged():
     assert results.damaged_row(header, [["0", "1", "2.0", "1"], ["2", "2", "1.5", "1"]])[0] == 1
     assert "not a number" in results.damaged_row(header, [["0", "1", "2.0x", "1"]])[1]
     assert "empty" in results.damaged_row(header, [["0", "1", "", "1"]])[1]
+
+
+def test_the_analyses_config_reader_gives_what_yaml_safe_load_gives(tmp_path, capsys):
+    # erci.analysis.runs.recorded parses with libyaml's parser where PyYAML has it: the
+    # committed cells' config.yaml read back as safe_load reads them, value for value
+    import yaml
+
+    from erci.analysis.runs import recorded
+    from tests.conftest import ROOT
+
+    paths = sorted((ROOT / "results" / "reference" / "raw" / "paper" / "reacher").glob("*/seed_0/config.yaml"))
+    assert len(paths) >= 8
+    for path in paths:
+        assert recorded(path.parent) == yaml.safe_load(path.read_text()), path
+    (tmp_path / "config.yaml").write_text("config: [unclosed\n")
+    assert recorded(tmp_path) == {}
+    assert "config.yaml: unreadable" in capsys.readouterr().err

@@ -28,11 +28,10 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-import yaml
 
 from erci.analysis.metrics import METRICS
 from erci.analysis.noise import noise_table
-from erci.analysis.runs import no_runs_error, run_metrics
+from erci.analysis.runs import no_runs_error, recorded, run_metrics
 from erci.analysis.tables import PAIRS_T2, PAIRS_T3, relative_changes, seed_spread, table1_from_runs
 from erci.run.layout import CONFIG, EPISODES, find_runs, is_finished, parse_run_dir
 from erci.run.signature import build_signature, signature_diff
@@ -169,10 +168,9 @@ def compare_tables(new_per_run: pd.DataFrame, ref_per_run: pd.DataFrame) -> pd.D
 def _signatures(root: Path) -> list[dict[str, Any]]:
     sigs: list[dict[str, Any]] = []
     for run_dir in find_runs(root):
-        path = run_dir / CONFIG
-        if not path.exists():
+        if not (run_dir / CONFIG).exists():
             continue
-        saved = yaml.safe_load(path.read_text()) or {}
+        saved = recorded(run_dir)
         sig = build_signature(saved.get("provenance"), saved.get("versions"))
         if sig not in sigs:
             sigs.append(sig)

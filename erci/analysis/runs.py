@@ -127,6 +127,12 @@ def no_runs_error(runs: Path, problem: str, option: str = "--runs", target: str 
 load_episodes = read_episodes
 
 
+# libyaml's parser under PyYAML's own safe constructor and resolver: the same objects as
+# yaml.safe_load, about ten times faster, which the analyses reading hundreds of runs'
+# config.yaml need (parsing took most of make readings-tables); pure Python where absent
+_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
 def recorded(run_dir: Path) -> dict:
     """Everything a run recorded in its config.yaml (``{}`` when it has none or it is
     unreadable, with a warning): its config, versions and provenance."""
@@ -134,7 +140,7 @@ def recorded(run_dir: Path) -> dict:
     if not path.exists():
         return {}
     try:
-        saved = yaml.safe_load(path.read_text())
+        saved = yaml.load(path.read_text(), Loader=_SAFE_LOADER)
     except (OSError, yaml.YAMLError) as exc:
         print(f"warning: {path}: unreadable ({exc}); its recorded config is ignored", file=sys.stderr)
         return {}
