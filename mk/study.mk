@@ -84,7 +84,7 @@ readings-tables: $(STAMP) ## the verdict per reading of the committed readings c
 		$(if $(READINGS_BASELINES),--baselines $(READINGS_BASELINES)) --out $(RESULTS)/tables/readings
 	$(if $(PART3_IID),$(PY) -m erci.analysis.pre_refresh --per-seed $(PART3_TD3) $(PART3_FLAT) \
 		> $(RESULTS)/tables/readings/window_flat_stratified.txt)
-	$(if $(PART3_IID),$(PY) -m erci.analysis.pre_refresh --per-seed $(PART3_TD3) $(PART3_IID) \
+	$(if $(PART3_IID),$(PY) -m erci.analysis.pre_refresh --per-seed --reading flat_stratified_false $(PART3_TD3) $(PART3_IID) \
 		> $(RESULTS)/tables/readings/window_flat_iid.txt)
 
 readings-reference: readings-tables readings-same-cpu ## make those (and readings-same-cpu's) the committed ones

@@ -143,3 +143,17 @@ def test_whole_run_intervals_are_the_verdicts_for_the_same_comparison():
     c = improvements(runs, claim, reps=300).iloc[0]
     assert whole.loc[("TD3-ERCI", "uniform"), "P(A > B)"] == f"{v.poi:.2f} [{v.poi_lo:.2f}, {v.poi_hi:.2f}]"
     assert whole.loc[("TD3-ERCI", "uniform"), "AS change %"] == f"{c.AS:+.1f} [{c.AS_lo:+.1f}, {c.AS_hi:+.1f}]"
+
+
+def test_the_committed_control_windows_whole_runs_equal_the_readings_rows():
+    # window_flat_*.txt (make readings-tables) against readings.csv: the flat control and its
+    # i.i.d.-draws reading against TD3 over seeds 0-9, the same interval in both files
+    tables = ROOT / "results" / "reference" / "tables" / "readings"
+    rows = pd.read_csv(tables / "readings.csv")
+    rows = rows[(rows["scope"] == "highway") & (rows["B"] == "td3-uniform")].set_index("A")
+    for name, arm in [("stratified", "td3-erci_flat"), ("iid", "td3-erci_flat@flat_stratified_false")]:
+        r = rows.loc[arm].iloc[0] if isinstance(rows.loc[arm], pd.DataFrame) else rows.loc[arm]
+        text = (tables / f"window_flat_{name}.txt").read_text()
+        line = next(ln for ln in text.splitlines() if ln.split()[2:4] == ["TD3-ERCI-flat", "uniform"])
+        assert f"{r.poi:.2f} [{r.poi_lo:.2f}, {r.poi_hi:.2f}]" in line, (name, line)
+        assert f"{r.AS:+.1f} [{r.AS_lo:+.1f}, {r.AS_hi:+.1f}]" in line, (name, line)

@@ -164,13 +164,17 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
-def whole_runs(df: pd.DataFrame, reps: int = DEFAULT_REPS, seed: int = 0) -> pd.DataFrame:
+def whole_runs(df: pd.DataFrame, reps: int = DEFAULT_REPS, seed: int = 0, reading: str | None = None) -> pd.DataFrame:
     """Whole-run AS, per profile and environment: each variant against uniform replay and,
     where the flat control ran, ERCI and its placebo against the flat control (the weights'
     effect, given a history shared up to them): P(A > B) and the relative AS change, with
     95 % bootstrap intervals over seeds. Each interval draws from the verdict's own named
     stream (erci.analysis.stats.stream, keyed by the two arms and the environment), so a
-    comparison the verdict also makes over the same runs gets the verdict's interval."""
+    comparison the verdict also makes over the same runs gets the verdict's interval. With
+    ``reading`` (the runs other than uniform are that reading's of the readings study) their
+    arms are keyed as erci.analysis.readings keys them (``<arm>@<reading>``), so the rows
+    equal readings.md's."""
+    tag = f"@{reading}" if reading else ""
     out = []
     for (profile, env), g in df.groupby(["profile", "env"], sort=True):
         arms = {a: h.set_index("seed")["AS"] for a, h in g.groupby("arm")}
@@ -183,8 +187,9 @@ def whole_runs(df: pd.DataFrame, reps: int = DEFAULT_REPS, seed: int = 0) -> pd.
                 pairs.append((a, flat, names[flat], arms[flat]))
         for a, b_arm, b_name, b in pairs:
             x, y = arms[a].to_numpy(), b.to_numpy()
-            poi, lo, hi = stratified_poi([x], [y], stream(seed, "poi", "AS", a, b_arm, env), reps)
-            ch, clo, chi = stratified_relative_change([x], [y], stream(seed, "change", "AS", a, b_arm, env), reps)
+            key_a, key_b = a + tag, b_arm if b_arm.endswith("-uniform") else b_arm + tag
+            poi, lo, hi = stratified_poi([x], [y], stream(seed, "poi", "AS", key_a, key_b, env), reps)
+            ch, clo, chi = stratified_relative_change([x], [y], stream(seed, "change", "AS", key_a, key_b, env), reps)
             out.append({"profile": profile, "env": env, "A": names[a], "B": b_name, "seeds": f"{len(x)}/{len(y)}",
                         "P(A > B)": f"{poi:.2f} [{lo:.2f}, {hi:.2f}]",
                         "AS change %": f"{ch:+.1f} [{clo:+.1f}, {chi:+.1f}]"})
@@ -197,6 +202,9 @@ def main() -> None:
                     help="trees of runs, taken together, e.g. results/reference/raw/paper/highway "
                          "results/reference/controls/raw/paper/highway")
     ap.add_argument("--per-seed", action="store_true", help="also print every run's windows")
+    ap.add_argument("--reading", metavar="NAME",
+                    help="the runs other than uniform are the readings study's reading NAME: their whole-run "
+                         "intervals are drawn as readings.md draws that reading's")
     args = ap.parse_args()
     try:
         df = windows(*args.runs)
@@ -206,7 +214,7 @@ def main() -> None:
         print(df.drop(columns="arm").round(1).to_string(index=False), end="\n\n")
     print(summary(df).to_string(index=False))
     print("\nwhole runs (AS):")
-    print(whole_runs(df).to_string(index=False))
+    print(whole_runs(df, reading=args.reading).to_string(index=False))
     print("\nbefore: the episodes before the run's first non-uniform causal weights (the flat control's: where "
           "ERCI would take them, its first analysis with a TSCF strength; each batch element "
           "is any transition with probability 1/N, as in uniform replay; the gap is chance plus ERCI's "
