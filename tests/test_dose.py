@@ -215,3 +215,19 @@ def test_the_highway_arms_keep_the_designs_seeds():
     committed = runs[(runs["env"] == "highway") & (runs["arm"] == "committed")]
     assert set(committed["seed"]) <= set(HIGHWAY_SEEDS)
     assert set(runs[(runs["env"] == "highway") & (runs["arm"] == "baseline")]["seed"]) == set(HIGHWAY_SEEDS)
+
+
+def test_the_dose_tables_intervals_are_the_readings_for_the_same_runs():
+    """The committed dose summary and the same-CPU readings hold two comparisons over the
+    same AMD runs (Reacher TD3-ERCI and its literal reading against AMD TD3): both files
+    draw the same named streams, so they give the same intervals."""
+    import pandas as pd
+
+    ref = ROOT / "results" / "reference" / "tables"
+    dose = pd.read_csv(ref / "dose" / "summary.csv").set_index(["env", "arm"])
+    same = pd.read_csv(ref / "readings_same_cpu" / "readings.csv")
+    same = same[(same["scope"] == "reacher") & (same["B"] == "td3-uniform") & (same["cpu"] == "all")]
+    for arm, a in [("committed", "td3-erci"), ("literal", "td3-erci@strength_scale_none")]:
+        d, r = dose.loc[("reacher", arm)], same[same["A"] == a].iloc[0]
+        assert (d.poi, d.poi_lo, d.poi_hi) == pytest.approx((r.poi, r.poi_lo, r.poi_hi)), arm
+        assert (d.change_pct, d.change_lo, d.change_hi) == pytest.approx((r.AS, r.AS_lo, r.AS_hi), abs=5e-3), arm

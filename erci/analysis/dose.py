@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,7 +29,7 @@ import pandas as pd
 from erci.analysis.markdown import md_table
 from erci.analysis.power import detectable_shift
 from erci.analysis.runs import load_episodes, recorded, recorded_config, recorded_cpu
-from erci.analysis.stats import OUTCOMES, outcome, stratified_poi, stratified_relative_change
+from erci.analysis.stats import OUTCOMES, outcome, stratified_poi, stratified_relative_change, stream
 from erci.run.layout import CAUSAL_RECORDS, find_runs, is_finished, parse_run_dir, read_causal_records
 
 REFERENCE = Path("results/reference")
@@ -138,6 +137,18 @@ def arms(reference: Path = REFERENCE) -> list[Arm]:
     return out
 
 
+# each arm's bootstrap draws the stream the verdict and the readings draw for the same runs
+# (erci.analysis.stats.stream, keyed by arm ids): the committed reading is the verdict's
+# td3-erci, the literal one the readings study's strength_scale_none, a dose <arm>@<dose>
+STREAM_ARMS = {"committed": "td3-erci", "flat": "td3-erci_flat", "warmup": "td3-erci_warmup",
+               "literal": "td3-erci@strength_scale_none"}
+
+
+def stream_arm(name: str) -> str:
+    """The arm id a dose arm's intervals are keyed by (erci.analysis.stats.stream)."""
+    return STREAM_ARMS.get(name, f"td3-erci@{name}")
+
+
 def runs_table(reference: Path = REFERENCE) -> pd.DataFrame:
     """One row per finished run of the study: env, arm, seed, AS, median and mean dose, CPU."""
     rows = []
@@ -175,8 +186,6 @@ def summary(runs: pd.DataFrame, min_seeds: int = MIN_SEEDS, reps: int = 10_000) 
     for env, cell in runs.groupby("env", sort=False):
         base = cell[cell["arm"] == "baseline"]["AS"].to_numpy()
         for arm, g in cell.groupby("arm", sort=False):
-            # each arm's bootstrap has its own stream: an arm added later moves no other's interval
-            rng = np.random.default_rng([0, zlib.crc32(f"{env}/{arm}".encode())])
             a = g["AS"].to_numpy()
             row: dict[str, object] = {"env": env, "arm": arm, "control": bool(g["control"].iloc[0]), "seeds": len(a),
                                       "AS": float(a.mean()), "median_share": float(g["median_share"].median()),
@@ -184,8 +193,9 @@ def summary(runs: pd.DataFrame, min_seeds: int = MIN_SEEDS, reps: int = 10_000) 
                                       "median_mu": float(g["median_mu"].median()),
                                       "cpus": ", ".join(sorted(set(g["cpu"])))}
             if base.size and arm != "baseline":
-                change, lo, hi = stratified_relative_change([a], [base], rng, reps)
-                poi, plo, phi = stratified_poi([a], [base], rng, reps)
+                key = (stream_arm(str(arm)), "td3-uniform", env)
+                change, lo, hi = stratified_relative_change([a], [base], stream(0, "change", "AS", *key), reps)
+                poi, plo, phi = stratified_poi([a], [base], stream(0, "poi", "AS", *key), reps)
                 enough = min(a.size, base.size) >= min_seeds
                 if not enough:
                     lo = hi = plo = phi = float("nan")
