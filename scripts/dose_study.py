@@ -8,7 +8,10 @@ continues a stopped stream. Run two streams side by side, from a snapshot of a c
     python scripts/dose_study.py --stream reacher --results /path/results
     python scripts/dose_study.py --stream highway --results /path/results
 
-(``--stream racetrack``: issue 41's Racetrack pilot, a stream of its own.)
+(``--stream racetrack``: issue 41's Racetrack pilot, a stream of its own.) Two processes
+may run one stream: a cell the other one trains (its run directory's lock is held) is
+skipped, so each takes the next free cell; a conditional dose then sees only the runs
+finished by the time it is due.
 ``--list`` prints a stream's cells and which are done. Each cell's run directory is
 ``<results>/<group>/<name>/raw/paper/<env>/<algo>-<buffer>/seed_<n>``; commit a group's
 finished cells with ``python -m erci.analysis.reference --add --runs
@@ -29,6 +32,7 @@ import numpy as np
 from erci.run.episodes import read_episodes
 
 REFERENCE = Path("results/reference")
+LOCKED_EXIT = 75  # erci.train's exit status when another process holds the run's lock
 
 # The dose path of ERCI's own mixing (eta 1.0, then sharper softmaxes, then the paper's
 # literal raw-tau weights) and the known-harm positive control, all TD3-ERCI. Fixed here
@@ -161,6 +165,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--list", action="store_true", help="print the stream's cells and exit")
     args = ap.parse_args(argv)
     cells = streams()[args.stream]
+    held: list[str] = []
     for i, cell in enumerate(cells, 1):
         where = cell.done(args.results)
         label = f"[{i}/{len(cells)}] {cell.group}/{cell.name or '-'} {cell.env} {cell.run_glob()}"
@@ -177,9 +182,16 @@ def main(argv: list[str] | None = None) -> int:
             continue
         print(f"{label}: running", flush=True)
         rc = subprocess.call(cell.command(args.results))
+        if rc == LOCKED_EXIT:  # another worker of this stream trains it: take the next cell
+            print(f"{label}: skipped, another process trains it (its lock is held)", flush=True)
+            held.append(label)
+            continue
         if rc != 0:
             print(f"{label}: failed with exit code {rc}", flush=True)
             return rc
+    if held:
+        print(f"{len(held)} cell(s) left to the processes training them; run the stream again once they "
+              "finish to take any they leave", flush=True)
     return 0
 
 

@@ -46,3 +46,31 @@ def test_the_racetrack_pilot_is_capped_apart_and_balanced():
     assert Counter(c.run_glob().split("/")[0] for c in pilot) == {"ddpg-uniform": 5, "ddpg-erci": 5}
     assert [c.seed for c in pilot] == sorted(c.seed for c in pilot)
     assert "env.max_episode_steps=300" in pilot[0].command(Path("/r"))
+
+
+def test_a_cell_another_process_trains_is_left_to_it_and_the_next_one_runs(tmp_path, monkeypatch, capsys):
+    # two processes on one stream: the cell whose lock is held is skipped (erci.train exits
+    # 75 at once), the next one trains; the real command, at the smoke profile
+    import sys
+
+    from erci.run.lock import run_lock
+    from erci.train import LOCKED_EXIT
+
+    assert dose_study.LOCKED_EXIT == LOCKED_EXIT
+
+    class Smoke(dose_study.Cell):
+        def command(self, root: Path) -> list[str]:
+            return [sys.executable, "-m", "erci.train", "profile=smoke", "env=pendulum", f"algo={self.algo}",
+                    *self.overrides, f"seed={self.seed}", f"results_dir={self.results_dir(root)}",
+                    "logging.progress_bar=false"]
+
+    pair = [Smoke("racetrack_pilot", "", "pendulum", "td3", s, ("buffer=uniform",)) for s in (0, 1)]
+    monkeypatch.setattr(dose_study, "streams", lambda: {"racetrack": pair})
+    held = pair[0].results_dir(tmp_path) / "smoke" / "pendulum" / "td3-uniform" / "seed_0"
+    with run_lock(held):
+        assert dose_study.main(["--stream", "racetrack", "--results", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "[1/2] racetrack_pilot/- pendulum td3-uniform/seed_0: skipped, another process trains it" in out
+    assert "1 cell(s) left to the processes training them" in out
+    assert (pair[1].results_dir(tmp_path) / "smoke" / "pendulum" / "td3-uniform" / "seed_1" / "summary.json").exists()
+    assert not (held / "summary.json").exists()
