@@ -33,6 +33,7 @@ from erci.run.episodes import read_episodes
 
 REFERENCE = Path("results/reference")
 LOCKED_EXIT = 75  # erci.train's exit status when another process holds the run's lock
+PILOT_TD3_MAX_H = 1.0  # issue 41: the pilot adds the TD3 pair if a cell costs <= 1 core-hour
 
 # The dose path of ERCI's own mixing (eta 1.0, then sharper softmaxes, then the paper's
 # literal raw-tau weights) and the known-harm positive control, all TD3-ERCI. Fixed here
@@ -63,6 +64,7 @@ class Cell:
     seed: int
     overrides: tuple[str, ...]
     after: str = ""  # run only while this earlier dose's median share stays below PATH_TARGET
+    cost_gate: bool = False  # the pilot's TD3 pair: run only if a DDPG pilot cell costs <= PILOT_TD3_MAX_H
 
     def results_dir(self, root: Path) -> Path:
         return root / self.group / "raw" if not self.name else root / self.group / self.name / "raw"
@@ -80,6 +82,26 @@ class Cell:
         for base in (self.results_dir(root) / "paper" / self.env, self.reference_root()):
             if (base / self.run_glob() / "summary.json").exists():
                 return str(base / self.run_glob())
+        return None
+
+    def gate_closed(self, root: Path) -> str | None:
+        """Why the pilot's TD3 pair is not run, else None (issue 41, fixed before the cells
+        ran): it runs only if the finished DDPG pilot cells cost a median of at most
+        PILOT_TD3_MAX_H core-hours (one process, one torch thread: wall hours are core-hours)."""
+        if not self.cost_gate:
+            return None
+        hours: dict[str, float] = {}
+        for base in (self.results_dir(root) / "paper" / self.env, self.reference_root()):
+            for run in sorted(base.glob("ddpg-*/seed_*")):
+                key = f"{run.parent.name}/{run.name}"
+                if (run / "summary.json").exists() and key not in hours:
+                    hours[key] = float(read_episodes(run)["wall_time"].iloc[-1]) / 3600
+        if not hours:
+            return "no DDPG pilot cell has finished, so its cost is not known yet"
+        median = float(np.median(list(hours.values())))
+        if median > PILOT_TD3_MAX_H:
+            return (f"a DDPG pilot cell costs a median {median:.2f} core-hours over {len(hours)} cells "
+                    f"(> {PILOT_TD3_MAX_H:g}: the TD3 pair is left out)")
         return None
 
     def path_ended(self, root: Path) -> str | None:
@@ -152,8 +174,10 @@ def streams() -> dict[str, list[Cell]]:
     # Issue 41's Racetrack pilot, apart from the grid: DDPG vs DDPG-ERCI, seeds 0-4, episodes
     # ended after 300 policy steps (highway-env <= 1.5's limit; a stated reading, docs/protocol.md
     # §1), seed-major so that any prefix of it is a balanced pilot.
-    racetrack = [Cell("racetrack_pilot", "", "racetrack", "ddpg", s, (b, "env.max_episode_steps=300"))
-                 for s in range(5) for b in ("buffer=uniform", "buffer=erci")]
+    # Then the TD3 vs TD3-ERCI pair, only if a DDPG cell cost at most PILOT_TD3_MAX_H (the issue's rule).
+    racetrack = [Cell("racetrack_pilot", "", "racetrack", algo, s, (b, "env.max_episode_steps=300"),
+                      cost_gate=algo == "td3")
+                 for algo in ("ddpg", "td3") for s in range(5) for b in ("buffer=uniform", "buffer=erci")]
     return {"reacher": reacher, "highway": highway, "racetrack": racetrack}
 
 
@@ -172,7 +196,10 @@ def main(argv: list[str] | None = None) -> int:
         if where is not None:
             print(f"{label}: done ({where})", flush=True)
             continue
-        ended = cell.path_ended(args.results)
+        ended = cell.path_ended(args.results) or cell.gate_closed(args.results)
+        if ended is not None and args.list and cell.cost_gate and ended.startswith("no DDPG"):
+            print(f"{label}: to run if a DDPG pilot cell costs <= {PILOT_TD3_MAX_H:g} core-hour", flush=True)
+            continue
         if ended is not None:
             print(f"{label}: skipped, {ended}", flush=True)
             continue

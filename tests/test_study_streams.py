@@ -42,10 +42,38 @@ def test_humanoid_seeds_run_seed_major_so_that_any_prefix_is_balanced():
 def test_the_racetrack_pilot_is_capped_apart_and_balanced():
     pilot = dose_study.streams()["racetrack"]
     assert {c.group for c in pilot} == {"racetrack_pilot"}
-    assert all("env.max_episode_steps=300" in c.overrides and c.algo == "ddpg" for c in pilot)
-    assert Counter(c.run_glob().split("/")[0] for c in pilot) == {"ddpg-uniform": 5, "ddpg-erci": 5}
-    assert [c.seed for c in pilot] == sorted(c.seed for c in pilot)
+    assert all("env.max_episode_steps=300" in c.overrides for c in pilot)
+    ddpg, td3 = pilot[:10], pilot[10:]  # the DDPG pair first; TD3 only behind the cost gate
+    assert Counter(c.run_glob().split("/")[0] for c in ddpg) == {"ddpg-uniform": 5, "ddpg-erci": 5}
+    assert Counter(c.run_glob().split("/")[0] for c in td3) == {"td3-uniform": 5, "td3-erci": 5}
+    assert not any(c.cost_gate for c in ddpg) and all(c.cost_gate for c in td3)
+    for part in (ddpg, td3):
+        assert [c.seed for c in part] == sorted(c.seed for c in part)
     assert "env.max_episode_steps=300" in pilot[0].command(Path("/r"))
+
+
+def test_the_pilots_td3_pair_runs_only_if_a_ddpg_cell_costs_at_most_one_core_hour(tmp_path, monkeypatch):
+    import pandas as pd
+
+    monkeypatch.setattr(dose_study, "REFERENCE", tmp_path / "reference")  # nothing committed
+    td3 = dose_study.streams()["racetrack"][10]
+    assert "no DDPG pilot cell has finished" in td3.gate_closed(tmp_path)
+
+    def finished(run: str, hours: float) -> None:
+        d = tmp_path / "racetrack_pilot" / "raw" / "paper" / "racetrack" / run
+        d.mkdir(parents=True)
+        pd.DataFrame({"episode": [0, 1], "env_steps": [300, 600], "return": [1.0, 2.0],
+                      "wall_time": [10.0, 3600 * hours]}).to_csv(d / "episodes.csv", index=False)
+        (d / "summary.json").write_text("{}")
+
+    finished("ddpg-uniform/seed_0", 0.8)
+    finished("ddpg-erci/seed_0", 1.4)
+    finished("ddpg-erci/seed_1", 1.3)
+    assert "costs a median 1.30 core-hours over 3 cells" in td3.gate_closed(tmp_path)
+    finished("ddpg-uniform/seed_1", 0.5)
+    finished("ddpg-uniform/seed_2", 0.6)
+    assert td3.gate_closed(tmp_path) is None  # median 0.8 h: the pair runs
+    assert dose_study.streams()["racetrack"][0].gate_closed(tmp_path) is None  # DDPG cells are never gated
 
 
 def test_a_cell_another_process_trains_is_left_to_it_and_the_next_one_runs(tmp_path, monkeypatch, capsys):
