@@ -5,6 +5,9 @@
 	readings-same-cpu dose-tables dose-reference seeds-verdict seeds-reference \
 	pilot-tables pilot-reference
 
+# The pages whose generated blocks (erci.analysis.snippets) quote the study's committed tables
+SNIPPET_DOCS := README.md docs/results-paper.md docs/results-dose.md docs/results-readings.md
+
 ## The committed paper cells rerun on another CPU type (results/reference/cross_cpu, issue 27)
 ## set in place of their committed originals, per environment: which cells differ and how far
 ## Tables 2-3 move against the reference's seed spread; into $(RESULTS)/tables/cross_cpu.
@@ -91,6 +94,7 @@ readings-reference: readings-tables readings-same-cpu ## make those (and reading
 	rm -rf $(REFERENCE)/tables/readings $(REFERENCE)/tables/readings_same_cpu && mkdir -p $(REFERENCE)/tables
 	cp -r $(RESULTS)/tables/readings $(REFERENCE)/tables/readings
 	cp -r $(RESULTS)/tables/readings_same_cpu $(REFERENCE)/tables/readings_same_cpu
+	$(PY) -m erci.analysis.snippets --write $(SNIPPET_DOCS)
 
 ## The same verdicts on one CPU type where the reruns allow it: every baseline arm that
 ## results/reference/cross_cpu reruns whole (each seed the reference holds) replaces its
@@ -120,7 +124,7 @@ dose-reference: dose-tables ## make those the committed ones
 	rm -rf $(REFERENCE)/tables/dose $(REFERENCE)/figures/dose && mkdir -p $(REFERENCE)/figures/dose
 	cp -r $(RESULTS)/tables/dose $(REFERENCE)/tables/dose
 	mv $(REFERENCE)/tables/dose/dose_response.png $(REFERENCE)/figures/dose/dose_response.png
-	$(PY) -m erci.analysis.snippets --write README.md docs/results-paper.md docs/results-dose.md
+	$(PY) -m erci.analysis.snippets --write $(SNIPPET_DOCS)
 
 ## Seeds where they decide (issue 41, docs/results-paper.md): the registered rows (erci/analysis/seeds.py's
 ## REGISTERED: Highway TD3-ERCI vs TD3 at 10 per arm, Humanoid TD3-PERCI vs TD3-PER at 20), both arms
@@ -131,7 +135,7 @@ seeds-verdict: $(STAMP) ## the registered seed counts' rows over every committed
 
 seeds-reference: seeds-verdict ## make those the committed ones (results/reference/tables/seeds)
 	rm -rf $(REFERENCE)/tables/seeds && cp -r $(RESULTS)/tables/seeds $(REFERENCE)/tables/seeds
-	$(PY) -m erci.analysis.snippets --write README.md docs/results-paper.md docs/results-dose.md
+	$(PY) -m erci.analysis.snippets --write $(SNIPPET_DOCS)
 
 ## The Racetrack pilot (issue 41, docs/protocol.md): DDPG vs DDPG-ERCI at the paper protocol with episodes
 ## capped at 300 steps, its own cells (results/reference/racetrack_pilot; scripts/dose_study.py --stream
@@ -145,4 +149,4 @@ pilot-tables: $(STAMP) ## the Racetrack pilot's verdict, cap share and cost per 
 
 pilot-reference: pilot-tables ## make those the committed ones (results/reference/tables/racetrack_pilot)
 	rm -rf $(REFERENCE)/tables/racetrack_pilot && cp -r $(RESULTS)/tables/racetrack_pilot $(REFERENCE)/tables/racetrack_pilot
-	$(PY) -m erci.analysis.snippets --write README.md docs/results-paper.md docs/results-dose.md
+	$(PY) -m erci.analysis.snippets --write $(SNIPPET_DOCS)

@@ -13,7 +13,7 @@ from erci.analysis import snippets
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = [ROOT / "README.md", ROOT / "docs" / "results-paper.md", ROOT / "docs" / "causal.md",
-        ROOT / "docs" / "results-dose.md"]
+        ROOT / "docs" / "results-dose.md", ROOT / "docs" / "results-readings.md"]
 
 
 @pytest.mark.parametrize("path", DOCS, ids=lambda p: p.name)

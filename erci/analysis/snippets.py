@@ -352,7 +352,72 @@ def seed_progress_sentence(root: Path = REFERENCE) -> str:
     return "Seeds fixed in advance (issue 41; AMD seeds per arm): " + "; ".join(parts) + ".\n"
 
 
+READINGS = REFERENCE / "tables" / "readings"
+LITERAL = "strength_scale_none"  # the paper's literal weights: a softmax of raw tau (issue 40, item 4)
+
+
+def _arm_cpus(arm_dir: Path) -> str:
+    """The CPU types an arm's runs recorded, with their counts ("AMD family 25 model 1 (5)")."""
+    from erci.analysis.runs import recorded, recorded_cpu
+
+    cpus = pd.Series([recorded_cpu(recorded(d)) or "not recorded" for d in sorted(arm_dir.glob("seed_*"))])
+    return ", ".join(f"{c} ({n})" for c, n in sorted(cpus.value_counts().items())) or "none"
+
+
+def _poi_change(r: pd.Series) -> str:
+    """A readings row as 'P [CI]; AS change [CI]', without intervals below the verdict's seeds."""
+    if not bool(r["min_seeds_met"]):
+        return f"{_num(r['poi'])}; {_pct(r['AS'])} (no CI: {int(min(r['seeds_A'], r['seeds_B']))} seeds)"
+    return (f"{_num(r['poi'])} [{_num(r['poi_lo'])}, {_num(r['poi_hi'])}]; "
+            f"{_pct(r['AS'])} [{_pct(r['AS_lo'])[:-2]}, {_pct(r['AS_hi'])[:-2]}]")
+
+
+def literal_reading(root: Path = REFERENCE) -> str:
+    """docs/results-readings.md's table of the paper's literal weights on every model
+    (``buffer.strength_scale=none``): per model and environment the seeds, the median
+    redirected share (committed reading -> literal), the readings' verdict against the
+    baseline with the baseline's CPU types, the same against a baseline rerun on the literal
+    runs' CPU type where readings_same_cpu has one, and against the committed reading."""
+    tables = root / READINGS.relative_to(REFERENCE)
+    rows = pd.read_csv(tables / "readings.csv")
+    same = pd.read_csv(tables.parent / "readings_same_cpu" / "readings.csv")
+    causal = pd.read_csv(tables / "causal.csv")
+
+    def pick(v: pd.DataFrame, a: str, b: str, env: str) -> pd.Series | None:
+        hit = v[(v["reading"] == LITERAL) & (v["A"] == a) & (v["B"] == b) & (v["scope"] == env) & (v["cpu"] == "all")]
+        return hit.iloc[0] if len(hit) else None
+
+    def share(reading: str, env: str, arm: str) -> str:
+        hit = causal[(causal["reading"] == reading) & (causal["env"] == env) & (causal["arm"] == arm)]
+        return _num(float(hit["median_share"].iloc[0])) if len(hit) and np.isfinite(hit["median_share"].iloc[0]) \
+            else "—"
+
+    lines = ["| model | env | seeds | median redirected share: committed → literal | vs the baseline (its CPU) "
+             "| vs a baseline on the literal runs' CPU type | vs the committed reading | literal runs' CPU |",
+             "|---|---|---|---|---|---|---|---|"]
+    lit = rows[(rows["reading"] == LITERAL) & rows["A"].str.endswith(f"@{LITERAL}") & (rows["scope"] != "all")]
+    for algo in ("ddpg", "td3"):
+        arm = f"{algo}-erci"
+        for env in [e for e in ENV_ORDER if e in set(lit[lit["A"] == f"{arm}@{LITERAL}"]["scope"])]:
+            base, mine = f"{algo}-uniform", f"{arm}@{LITERAL}"
+            r, c, s_ = pick(rows, mine, base, env), pick(rows, mine, arm, env), pick(same, mine, base, env)
+            if r is None:
+                continue
+            base_cpu = _arm_cpus(root / "raw" / "paper" / env / base)
+            swapped = s_ is not None and (s_["poi"], s_["AS"]) != (r["poi"], r["AS"])
+            rerun = (f"{_poi_change(s_)} ({_arm_cpus(root / 'cross_cpu' / 'raw' / 'paper' / env / base)})"
+                     if swapped else "none rerun")
+            lit_cpu = _arm_cpus(root / "readings" / LITERAL / "raw" / "paper" / env / arm)
+            committed = "—" if c is None else f"{_poi_change(c)} ({_arm_cpus(root / 'raw' / 'paper' / env / arm)})"
+            lines.append(f"| {algo.upper()}-ERCI | {ENV_TITLES.get(env, env)} | {int(r['seeds_A'])} "
+                         f"| {share('committed', env, arm)} → {share(LITERAL, env, arm)} "
+                         f"| {_poi_change(r)} ({base_cpu}) | {rerun} | {committed} "
+                         f"| {lit_cpu} |")
+    return "\n".join(lines) + "\n"
+
+
 BLOCKS: dict[str, Callable[[Path], str]] = {
+    "literal_reading": literal_reading,
     "seed_progress_sentence": seed_progress_sentence,
     "seed_progress": seed_progress,
     "seed_plan": seed_plan,
