@@ -22,6 +22,7 @@ finished cells with ``python -m erci.analysis.reference --add --runs
 from __future__ import annotations
 
 import argparse
+import json
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -86,19 +87,18 @@ class Cell:
 
     def gate_closed(self, root: Path) -> str | None:
         """Why the pilot's TD3 pair is not run, else None (issue 41, fixed before the cells
-        ran): it runs only if the finished DDPG pilot cells cost a median of at most
-        PILOT_TD3_MAX_H core-hours (one process, one torch thread: wall hours are core-hours)."""
+        ran): it runs only if the DDPG pilot cells cost a median of at most PILOT_TD3_MAX_H
+        core-hours (one process, one torch thread: wall hours are core-hours), decided once
+        every one of them has finished, so the pair is never cut by a later DDPG cell."""
         if not self.cost_gate:
             return None
-        hours: dict[str, float] = {}
-        for base in (self.results_dir(root) / "paper" / self.env, self.reference_root()):
-            for run in sorted(base.glob("ddpg-*/seed_*")):
-                key = f"{run.parent.name}/{run.name}"
-                if (run / "summary.json").exists() and key not in hours:
-                    hours[key] = float(read_episodes(run)["wall_time"].iloc[-1]) / 3600
-        if not hours:
-            return "no DDPG pilot cell has finished, so its cost is not known yet"
-        median = float(np.median(list(hours.values())))
+        ddpg = [c for c in streams()["racetrack"] if c.algo == "ddpg"]
+        done = [c.done(root) for c in ddpg]
+        if None in done:
+            return (f"{done.count(None)} of the {len(ddpg)} DDPG pilot cells have not finished, "
+                    "so their cost is not known yet")
+        hours = [float(json.loads((Path(d) / "summary.json").read_text())["wall_time"]) / 3600 for d in done]
+        median = float(np.median(hours))
         if median > PILOT_TD3_MAX_H:
             return (f"a DDPG pilot cell costs a median {median:.2f} core-hours over {len(hours)} cells "
                     f"(> {PILOT_TD3_MAX_H:g}: the TD3 pair is left out)")
@@ -197,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{label}: done ({where})", flush=True)
             continue
         ended = cell.path_ended(args.results) or cell.gate_closed(args.results)
-        if ended is not None and args.list and cell.cost_gate and ended.startswith("no DDPG"):
+        if ended is not None and args.list and cell.cost_gate and ended.endswith("not known yet"):
             print(f"{label}: to run if a DDPG pilot cell costs <= {PILOT_TD3_MAX_H:g} core-hour", flush=True)
             continue
         if ended is not None:

@@ -150,9 +150,10 @@ def test_the_committed_control_windows_whole_runs_equal_the_readings_rows():
     # i.i.d.-draws reading against TD3 over seeds 0-9, the same interval in both files
     tables = ROOT / "results" / "reference" / "tables" / "readings"
     rows = pd.read_csv(tables / "readings.csv")
-    rows = rows[(rows["scope"] == "highway") & (rows["B"] == "td3-uniform")].set_index("A")
+    rows = rows[(rows["scope"] == "highway") & (rows["B"] == "td3-uniform") & (rows["cpu"] == "all")
+                & (rows["reading"] == "flat_stratified_false")].set_index("A")
     for name, arm in [("stratified", "td3-erci_flat"), ("iid", "td3-erci_flat@flat_stratified_false")]:
-        r = rows.loc[arm].iloc[0] if isinstance(rows.loc[arm], pd.DataFrame) else rows.loc[arm]
+        r = rows.loc[arm]
         text = (tables / f"window_flat_{name}.txt").read_text()
         line = next(ln for ln in text.splitlines() if ln.split()[2:4] == ["TD3-ERCI-flat", "uniform"])
         assert f"{r.poi:.2f} [{r.poi_lo:.2f}, {r.poi_hi:.2f}]" in line, (name, line)

@@ -142,8 +142,10 @@ def test_the_analyses_config_reader_gives_what_yaml_safe_load_gives(tmp_path, ca
     # committed cells' config.yaml read back as safe_load reads them, value for value
     import yaml
 
-    from erci.analysis.runs import recorded
+    from erci.analysis.runs import _SAFE_LOADER, recorded
     from tests.conftest import ROOT
+
+    assert _SAFE_LOADER is (yaml.CSafeLoader if yaml.__with_libyaml__ else yaml.SafeLoader)
 
     paths = sorted((ROOT / "results" / "reference" / "raw" / "paper" / "reacher").glob("*/seed_0/config.yaml"))
     assert len(paths) >= 8

@@ -53,27 +53,27 @@ def test_the_racetrack_pilot_is_capped_apart_and_balanced():
 
 
 def test_the_pilots_td3_pair_runs_only_if_a_ddpg_cell_costs_at_most_one_core_hour(tmp_path, monkeypatch):
-    import pandas as pd
+    import json
 
     monkeypatch.setattr(dose_study, "REFERENCE", tmp_path / "reference")  # nothing committed
-    td3 = dose_study.streams()["racetrack"][10]
-    assert "no DDPG pilot cell has finished" in td3.gate_closed(tmp_path)
+    pilot = dose_study.streams()["racetrack"]
+    td3 = pilot[10]
 
-    def finished(run: str, hours: float) -> None:
-        d = tmp_path / "racetrack_pilot" / "raw" / "paper" / "racetrack" / run
-        d.mkdir(parents=True)
-        pd.DataFrame({"episode": [0, 1], "env_steps": [300, 600], "return": [1.0, 2.0],
-                      "wall_time": [10.0, 3600 * hours]}).to_csv(d / "episodes.csv", index=False)
-        (d / "summary.json").write_text("{}")
+    def finish(cell, hours: float) -> None:
+        d = cell.results_dir(tmp_path) / "paper" / cell.env / cell.run_glob()
+        d.mkdir(parents=True, exist_ok=True)
+        (d / "summary.json").write_text(json.dumps({"wall_time": 3600 * hours}))
 
-    finished("ddpg-uniform/seed_0", 0.8)
-    finished("ddpg-erci/seed_0", 1.4)
-    finished("ddpg-erci/seed_1", 1.3)
-    assert "costs a median 1.30 core-hours over 3 cells" in td3.gate_closed(tmp_path)
-    finished("ddpg-uniform/seed_1", 0.5)
-    finished("ddpg-uniform/seed_2", 0.6)
-    assert td3.gate_closed(tmp_path) is None  # median 0.8 h: the pair runs
-    assert dose_study.streams()["racetrack"][0].gate_closed(tmp_path) is None  # DDPG cells are never gated
+    assert "10 of the 10 DDPG pilot cells have not finished" in td3.gate_closed(tmp_path)
+    for cell, h in zip(pilot[:9], [0.5, 0.6, 0.7, 0.8, 0.9, 1.2, 1.3, 1.4, 1.5], strict=True):
+        finish(cell, h)
+    # decided only once every DDPG cell has finished, so a later one never cuts the pair
+    assert "1 of the 10 DDPG pilot cells have not finished" in td3.gate_closed(tmp_path)
+    finish(pilot[9], 1.6)
+    assert "costs a median 1.05 core-hours over 10 cells" in td3.gate_closed(tmp_path)
+    finish(pilot[9], 0.4)  # median of the ten now 0.85 h: the pair runs
+    assert td3.gate_closed(tmp_path) is None
+    assert pilot[0].gate_closed(tmp_path) is None  # DDPG cells are never gated
 
 
 def test_a_cell_another_process_trains_is_left_to_it_and_the_next_one_runs(tmp_path, monkeypatch, capsys):

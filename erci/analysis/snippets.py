@@ -372,16 +372,25 @@ def _poi_change(r: pd.Series) -> str:
             f"{_pct(r['AS'])} [{_pct(r['AS_lo'])[:-2]}, {_pct(r['AS_hi'])[:-2]}]")
 
 
+def _rerun_whole(root: Path, env: str, arm: str) -> bool:
+    """Whether results/reference/cross_cpu reruns ``arm`` whole (the same seed directories as
+    the paper's), the rule by which make readings-same-cpu swaps it in."""
+    mine, theirs = (sorted(p.name for p in (base / env / arm).glob("seed_*"))
+                    for base in (root / "cross_cpu" / "raw" / "paper", root / "raw" / "paper"))
+    return bool(mine) and mine == theirs
+
+
 def literal_reading(root: Path = REFERENCE) -> str:
     """docs/results-readings.md's table of the paper's literal weights on every model
     (``buffer.strength_scale=none``): per model and environment the seeds, the median
     redirected share (committed reading -> literal), the readings' verdict against the
-    baseline with the baseline's CPU types, the same against a baseline rerun on the literal
-    runs' CPU type where readings_same_cpu has one, and against the committed reading."""
+    baseline and against the committed reading, each with its runs' CPU types, and the same
+    from readings_same_cpu where that swaps the arm for its whole rerun on AMD EPYC."""
     tables = root / READINGS.relative_to(REFERENCE)
     rows = pd.read_csv(tables / "readings.csv")
     same = pd.read_csv(tables.parent / "readings_same_cpu" / "readings.csv")
     causal = pd.read_csv(tables / "causal.csv")
+    paper, cross = root / "raw" / "paper", root / "cross_cpu" / "raw" / "paper"
 
     def pick(v: pd.DataFrame, a: str, b: str, env: str) -> pd.Series | None:
         hit = v[(v["reading"] == LITERAL) & (v["A"] == a) & (v["B"] == b) & (v["scope"] == env) & (v["cpu"] == "all")]
@@ -392,27 +401,30 @@ def literal_reading(root: Path = REFERENCE) -> str:
         return _num(float(hit["median_share"].iloc[0])) if len(hit) and np.isfinite(hit["median_share"].iloc[0]) \
             else "—"
 
-    lines = ["| model | env | seeds | median redirected share: committed → literal | vs the baseline (its CPU) "
-             "| vs a baseline on the literal runs' CPU type | vs the committed reading | literal runs' CPU |",
-             "|---|---|---|---|---|---|---|---|"]
+    def against(mine: str, other: str, env: str) -> str:
+        r = pick(rows, mine, other, env)
+        if r is None:
+            return "—"
+        text = f"{_poi_change(r)} ({_arm_cpus(paper / env / other)})"
+        rerun = pick(same, mine, other, env) if _rerun_whole(root, env, other) else None
+        if rerun is not None:
+            text += f"; rerun: {_poi_change(rerun)} ({_arm_cpus(cross / env / other)})"
+        return text
+
+    lines = ["| model | env | seeds | median redirected share: committed → literal | vs the baseline (its CPU; "
+             "rerun: its whole rerun, readings_same_cpu) | vs the committed reading (same) | literal runs' CPU |",
+             "|---|---|---|---|---|---|---|"]
     lit = rows[(rows["reading"] == LITERAL) & rows["A"].str.endswith(f"@{LITERAL}") & (rows["scope"] != "all")]
     for algo in ("ddpg", "td3"):
-        arm = f"{algo}-erci"
-        for env in [e for e in ENV_ORDER if e in set(lit[lit["A"] == f"{arm}@{LITERAL}"]["scope"])]:
-            base, mine = f"{algo}-uniform", f"{arm}@{LITERAL}"
-            r, c, s_ = pick(rows, mine, base, env), pick(rows, mine, arm, env), pick(same, mine, base, env)
+        arm, mine = f"{algo}-erci", f"{algo}-erci@{LITERAL}"
+        for env in [e for e in ENV_ORDER if e in set(lit[lit["A"] == mine]["scope"])]:
+            r = pick(rows, mine, f"{algo}-uniform", env)
             if r is None:
                 continue
-            base_cpu = _arm_cpus(root / "raw" / "paper" / env / base)
-            swapped = s_ is not None and (s_["poi"], s_["AS"]) != (r["poi"], r["AS"])
-            rerun = (f"{_poi_change(s_)} ({_arm_cpus(root / 'cross_cpu' / 'raw' / 'paper' / env / base)})"
-                     if swapped else "none rerun")
-            lit_cpu = _arm_cpus(root / "readings" / LITERAL / "raw" / "paper" / env / arm)
-            committed = "—" if c is None else f"{_poi_change(c)} ({_arm_cpus(root / 'raw' / 'paper' / env / arm)})"
             lines.append(f"| {algo.upper()}-ERCI | {ENV_TITLES.get(env, env)} | {int(r['seeds_A'])} "
                          f"| {share('committed', env, arm)} → {share(LITERAL, env, arm)} "
-                         f"| {_poi_change(r)} ({base_cpu}) | {rerun} | {committed} "
-                         f"| {lit_cpu} |")
+                         f"| {against(mine, f'{algo}-uniform', env)} | {against(mine, arm, env)} "
+                         f"| {_arm_cpus(root / 'readings' / LITERAL / 'raw' / 'paper' / env / arm)} |")
     return "\n".join(lines) + "\n"
 
 
