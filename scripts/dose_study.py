@@ -25,6 +25,7 @@ import argparse
 import json
 import subprocess
 import sys
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -190,22 +191,27 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     cells = streams()[args.stream]
     held: list[str] = []
+    tally = Counter()
     for i, cell in enumerate(cells, 1):
         where = cell.done(args.results)
         label = f"[{i}/{len(cells)}] {cell.group}/{cell.name or '-'} {cell.env} {cell.run_glob()}"
         if where is not None:
             print(f"{label}: done ({where})", flush=True)
+            tally["done"] += 1
             continue
         ended = cell.path_ended(args.results) or cell.gate_closed(args.results)
         if ended is not None and args.list and cell.cost_gate and ended.endswith("not known yet"):
             print(f"{label}: to run if a DDPG pilot cell costs <= {PILOT_TD3_MAX_H:g} core-hour", flush=True)
+            tally["to run"] += 1
             continue
         if ended is not None:
             print(f"{label}: skipped, {ended}", flush=True)
+            tally["skipped"] += 1
             continue
         if args.list:
             print(f"{label}: to run" + (f" (while {cell.after}'s median share < {PATH_TARGET})" if cell.after else ""),
                   flush=True)
+            tally["to run"] += 1
             continue
         print(f"{label}: running", flush=True)
         rc = subprocess.call(cell.command(args.results))
@@ -216,6 +222,9 @@ def main(argv: list[str] | None = None) -> int:
         if rc != 0:
             print(f"{label}: failed with exit code {rc}", flush=True)
             return rc
+    if args.list:
+        print(f"{args.stream}: {tally['done']} done, {tally['to run']} to run, {tally['skipped']} skipped "
+              f"of {len(cells)}", flush=True)
     if held:
         print(f"{len(held)} cell(s) left to the processes training them; run the stream again once they "
               "finish to take any they leave", flush=True)
