@@ -191,7 +191,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     cells = streams()[args.stream]
     held: list[str] = []
-    tally = Counter()
+    tally: Counter[str] = Counter()
     for i, cell in enumerate(cells, 1):
         where = cell.done(args.results)
         label = f"[{i}/{len(cells)}] {cell.group}/{cell.name or '-'} {cell.env} {cell.run_glob()}"
