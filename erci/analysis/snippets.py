@@ -356,11 +356,12 @@ READINGS = REFERENCE / "tables" / "readings"
 LITERAL = "strength_scale_none"  # the paper's literal weights: a softmax of raw tau (issue 40, item 4)
 
 
-def _arm_cpus(arm_dir: Path) -> str:
+def _arm_cpus(*arm_dirs: Path) -> str:
     """The CPU types an arm's runs recorded, with their counts ("AMD family 25 model 1 (5)")."""
     from erci.analysis.runs import recorded, recorded_cpu
 
-    cpus = pd.Series([recorded_cpu(recorded(d)) or "not recorded" for d in sorted(arm_dir.glob("seed_*"))])
+    cpus = pd.Series([recorded_cpu(recorded(d)) or "not recorded" for a in arm_dirs for d in sorted(a.glob("seed_*"))],
+                     dtype=object)
     return ", ".join(f"{c} ({n})" for c, n in sorted(cpus.value_counts().items())) or "none"
 
 
@@ -405,10 +406,14 @@ def literal_reading(root: Path = REFERENCE) -> str:
         r = pick(rows, mine, other, env)
         if r is None:
             return "—"
-        text = f"{_poi_change(r)} ({_arm_cpus(paper / env / other)})"
+        # the readings' baselines: the paper's arm and, for a baseline, the roots make
+        # readings-tables adds (controls, extra seeds; mk/study.mk READINGS_BASELINES)
+        extra = [root / g / "raw" / "paper" / env / other for g in ("controls", "extra_seeds")] \
+            if other.endswith("-uniform") else []
+        text = f"{_poi_change(r)} ({_arm_cpus(paper / env / other, *extra)})"
         rerun = pick(same, mine, other, env) if _rerun_whole(root, env, other) else None
         if rerun is not None:
-            text += f"; rerun: {_poi_change(rerun)} ({_arm_cpus(cross / env / other)})"
+            text += f"; rerun: {_poi_change(rerun)} ({_arm_cpus(cross / env / other, *extra)})"
         return text
 
     lines = ["| model | env | seeds | median redirected share: committed → literal | vs the baseline (its CPU; "
