@@ -373,12 +373,16 @@ def _poi_change(r: pd.Series) -> str:
             f"{_pct(r['AS'])} [{_pct(r['AS_lo'])[:-2]}, {_pct(r['AS_hi'])[:-2]}]")
 
 
-def _rerun_whole(root: Path, env: str, arm: str) -> bool:
-    """Whether results/reference/cross_cpu reruns ``arm`` whole (the same seed directories as
-    the paper's), the rule by which make readings-same-cpu swaps it in."""
-    mine, theirs = (sorted(p.name for p in (base / env / arm).glob("seed_*"))
-                    for base in (root / "cross_cpu" / "raw" / "paper", root / "raw" / "paper"))
-    return bool(mine) and mine == theirs
+def _rerun_whole(root: Path, env: str, arm: str) -> Path | None:
+    """The rerun make readings-same-cpu swaps in for ``arm``: the first of results/reference/
+    cross_cpu and the registered seeds' group that reruns it whole (the paper's seed
+    directories, no other), as ``<root>/<env>/<arm>``; None where neither does."""
+    theirs = sorted(p.name for p in (root / "raw" / "paper" / env / arm).glob("seed_*"))
+    for group in ("cross_cpu", "seeds"):
+        rerun = root / group / "raw" / "paper" / env / arm
+        if theirs and sorted(p.name for p in rerun.glob("seed_*")) == theirs:
+            return rerun
+    return None
 
 
 def literal_reading(root: Path = REFERENCE) -> str:
@@ -391,7 +395,7 @@ def literal_reading(root: Path = REFERENCE) -> str:
     rows = pd.read_csv(tables / "readings.csv")
     same = pd.read_csv(tables.parent / "readings_same_cpu" / "readings.csv")
     causal = pd.read_csv(tables / "causal.csv")
-    paper, cross = root / "raw" / "paper", root / "cross_cpu" / "raw" / "paper"
+    paper = root / "raw" / "paper"
 
     def pick(v: pd.DataFrame, a: str, b: str, env: str) -> pd.Series | None:
         hit = v[(v["reading"] == LITERAL) & (v["A"] == a) & (v["B"] == b) & (v["scope"] == env) & (v["cpu"] == "all")]
@@ -411,9 +415,10 @@ def literal_reading(root: Path = REFERENCE) -> str:
         extra = [root / g / "raw" / "paper" / env / other for g in ("controls", "extra_seeds")] \
             if other.endswith("-uniform") else []
         text = f"{_poi_change(r)} ({_arm_cpus(paper / env / other, *extra)})"
-        rerun = pick(same, mine, other, env) if _rerun_whole(root, env, other) else None
-        if rerun is not None:
-            text += f"; rerun: {_poi_change(rerun)} ({_arm_cpus(cross / env / other, *extra)})"
+        swapped = _rerun_whole(root, env, other)
+        rerun = pick(same, mine, other, env) if swapped is not None else None
+        if swapped is not None and rerun is not None:
+            text += f"; rerun: {_poi_change(rerun)} ({_arm_cpus(swapped, *extra)})"
         return text
 
     lines = ["| model | env | seeds | median redirected share: committed → literal | vs the baseline (its CPU; "
