@@ -96,18 +96,20 @@ readings-reference: readings-tables readings-same-cpu ## make those (and reading
 	cp -r $(RESULTS)/tables/readings_same_cpu $(REFERENCE)/tables/readings_same_cpu
 	$(PY) -m erci.analysis.snippets --write $(SNIPPET_DOCS)
 
-## The same verdicts on one CPU type where the reruns allow it: every baseline arm that
-## results/reference/cross_cpu, or else the registered seeds' group (results/reference/seeds),
-## reruns whole (each seed the reference holds, no other) replaces its committed arm, so that
-## arm's comparisons do not mix CPU types; arms rerun in part stay as committed. Into
+## The same verdicts on one CPU type where the reruns allow it: every baseline arm whose
+## seeds results/reference/cross_cpu, or else the registered seeds' group
+## (results/reference/seeds), reruns all of is replaced by those reruns (the same seeds), so
+## that arm's comparisons do not mix CPU types; arms rerun in part stay as committed. Into
 ## $(RESULTS)/tables/readings_same_cpu; the swapped arms are printed.
 SAME_CPU_RERUNS := $(CROSS_CPU) $(wildcard $(REFERENCE)/seeds/raw/paper)
 readings-same-cpu: $(STAMP) ## the readings' verdicts against baseline arms rerun on their CPU type
 	rm -rf $(RESULTS)/tables/readings_same_cpu $(RESULTS)/readings_overlay && mkdir -p $(RESULTS)/readings_overlay/raw
 	cp -r $(PAPER_RUNS) $(RESULTS)/readings_overlay/raw/paper
 	for src in $(SAME_CPU_RERUNS); do for arm in $$(cd $$src && ls -d */*); do \
-		if [ ! -e $(RESULTS)/readings_overlay/swapped/$$arm ] && [ "$$(ls $$src/$$arm)" = "$$(ls $(PAPER_RUNS)/$$arm 2>/dev/null)" ]; then \
-			rm -rf $(RESULTS)/readings_overlay/raw/paper/$$arm && cp -r $$src/$$arm $(RESULTS)/readings_overlay/raw/paper/$$arm; \
+		want="$$(ls $(PAPER_RUNS)/$$arm 2>/dev/null)"; \
+		if [ -n "$$want" ] && [ ! -e $(RESULTS)/readings_overlay/swapped/$$arm ] && (cd $$src/$$arm && ls -d $$want) >/dev/null 2>&1; then \
+			rm -rf $(RESULTS)/readings_overlay/raw/paper/$$arm && mkdir -p $(RESULTS)/readings_overlay/raw/paper/$$arm; \
+			for s in $$want; do cp -r $$src/$$arm/$$s $(RESULTS)/readings_overlay/raw/paper/$$arm/; done; \
 			mkdir -p $(RESULTS)/readings_overlay/swapped/$$arm; echo "readings-same-cpu: $$arm from $$src"; \
 		fi; \
 	done; done

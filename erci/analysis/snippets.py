@@ -356,12 +356,13 @@ READINGS = REFERENCE / "tables" / "readings"
 LITERAL = "strength_scale_none"  # the paper's literal weights: a softmax of raw tau (issue 40, item 4)
 
 
-def _arm_cpus(*arm_dirs: Path) -> str:
-    """The CPU types an arm's runs recorded, with their counts ("AMD family 25 model 1 (5)")."""
+def _arm_cpus(*arm_dirs: Path, runs: tuple[Path, ...] = ()) -> str:
+    """The CPU types an arm's runs recorded (those of ``arm_dirs`` and ``runs``), with their
+    counts ("AMD family 25 model 1 (5)")."""
     from erci.analysis.runs import recorded, recorded_cpu
 
-    cpus = pd.Series([recorded_cpu(recorded(d)) or "not recorded" for a in arm_dirs for d in sorted(a.glob("seed_*"))],
-                     dtype=object)
+    dirs = [*runs, *(d for a in arm_dirs for d in sorted(a.glob("seed_*")))]
+    cpus = pd.Series([recorded_cpu(recorded(d)) or "not recorded" for d in dirs], dtype=object)
     return ", ".join(f"{c} ({n})" for c, n in sorted(cpus.value_counts().items())) or "none"
 
 
@@ -373,16 +374,16 @@ def _poi_change(r: pd.Series) -> str:
             f"{_pct(r['AS'])} [{_pct(r['AS_lo'])[:-2]}, {_pct(r['AS_hi'])[:-2]}]")
 
 
-def _rerun_whole(root: Path, env: str, arm: str) -> Path | None:
-    """The rerun make readings-same-cpu swaps in for ``arm``: the first of results/reference/
-    cross_cpu and the registered seeds' group that reruns it whole (the paper's seed
-    directories, no other), as ``<root>/<env>/<arm>``; None where neither does."""
+def _rerun_whole(root: Path, env: str, arm: str) -> list[Path]:
+    """The reruns make readings-same-cpu swaps in for ``arm``: from the first of
+    results/reference/cross_cpu and the registered seeds' group that reruns every seed the
+    paper's arm holds, those seeds' run directories; [] where neither does."""
     theirs = sorted(p.name for p in (root / "raw" / "paper" / env / arm).glob("seed_*"))
     for group in ("cross_cpu", "seeds"):
         rerun = root / group / "raw" / "paper" / env / arm
-        if theirs and sorted(p.name for p in rerun.glob("seed_*")) == theirs:
-            return rerun
-    return None
+        if theirs and all((rerun / s).is_dir() for s in theirs):
+            return [rerun / s for s in theirs]
+    return []
 
 
 def literal_reading(root: Path = REFERENCE) -> str:
@@ -416,9 +417,9 @@ def literal_reading(root: Path = REFERENCE) -> str:
             if other.endswith("-uniform") else []
         text = f"{_poi_change(r)} ({_arm_cpus(paper / env / other, *extra)})"
         swapped = _rerun_whole(root, env, other)
-        rerun = pick(same, mine, other, env) if swapped is not None else None
-        if swapped is not None and rerun is not None:
-            text += f"; rerun: {_poi_change(rerun)} ({_arm_cpus(swapped, *extra)})"
+        rerun = pick(same, mine, other, env) if swapped else None
+        if rerun is not None:
+            text += f"; rerun: {_poi_change(rerun)} ({_arm_cpus(*extra, runs=tuple(swapped))})"
         return text
 
     lines = ["| model | env | seeds | median redirected share: committed → literal | vs the baseline (its CPU; "
