@@ -208,10 +208,16 @@ def test_the_same_cpu_readings_tables_swap_whole_rerun_arms_and_rebuild_byte_for
     # every seed of it (Humanoid DDPG-PER and DDPG-PERCI, Reacher DDPG-PER, TD3-ERCI and, since
     # issue 40, TD3-uniform, all AMD; arms rerun in part stay), and what it writes is
     # what is committed
+    from erci.analysis.snippets import _rerun_whole
+
     proc = make_target("readings-same-cpu", tmp_path)
     swapped = [ln.split()[1] for ln in proc.stdout.splitlines() if ln.startswith("readings-same-cpu: ")]
-    assert swapped == ["humanoid/ddpg-per", "humanoid/ddpg-perci", "reacher/ddpg-per", "reacher/td3-erci",
-                       "reacher/td3-uniform"]
+    assert {"humanoid/ddpg-per", "humanoid/ddpg-perci", "reacher/ddpg-per", "reacher/td3-erci",
+            "reacher/td3-uniform"} <= set(swapped)
+    # the Makefile's rule and the literal-reading table's (erci.analysis.snippets) agree
+    ref = ROOT / "results" / "reference"
+    assert sorted(swapped) == sorted(f"{a.parent.name}/{a.name}" for a in (ref / "raw" / "paper").glob("*/*")
+                                     if _rerun_whole(ref, a.parent.name, a.name))
     out = tmp_path / "mine" / "tables" / "readings_same_cpu"
     assert not (tmp_path / "mine" / "readings_overlay").exists()
     causal = pd.read_csv(out / "causal.csv")
