@@ -3,7 +3,7 @@
 # product's targets are in the Makefile itself.
 .PHONY: cross-cpu readings-part1 readings-part2 readings-part3 readings-tables readings-reference \
 	readings-same-cpu dose-tables dose-reference seeds-verdict seeds-reference \
-	pilot-tables pilot-reference
+	pilot-tables pilot-reference study-add study-reference
 
 # The pages whose generated blocks (erci.analysis.snippets) quote the study's committed tables
 SNIPPET_DOCS := README.md docs/results-paper.md docs/results-dose.md docs/results-readings.md
@@ -154,3 +154,20 @@ pilot-tables: $(STAMP) ## the Racetrack pilot's verdict, cap share and cost per 
 pilot-reference: pilot-tables ## make those the committed ones (results/reference/tables/racetrack_pilot)
 	rm -rf $(REFERENCE)/tables/racetrack_pilot && cp -r $(RESULTS)/tables/racetrack_pilot $(REFERENCE)/tables/racetrack_pilot
 	$(PY) -m erci.analysis.snippets --write $(SNIPPET_DOCS)
+
+## Commit the study streams' finished cells as they complete: every group scripts/dose_study.py
+## writes under its --results (STUDY_RUNS) is added to its reference folder (unfinished cells are
+## listed and left out), then the study's committed tables, figures and generated prose are
+## rebuilt (study-reference). Run the tests before committing them.
+STUDY_GROUPS := dose/eta1 dose/eta1_t0.25 dose/eta1_t0.1 dose/eta1_literal dose/warmup seeds \
+	readings/strength_scale_none racetrack_pilot
+study-add: $(STAMP) ## add the finished cells under STUDY_RUNS (dose_study.py's --results) to the reference
+	@test -n "$(STUDY_RUNS)" -a -d "$(STUDY_RUNS)" || \
+		{ echo "study-add: STUDY_RUNS=<scripts/dose_study.py's --results directory> is required" >&2; exit 2; }
+	for g in $(STUDY_GROUPS); do if [ -d $(STUDY_RUNS)/$$g/raw/paper ]; then \
+		$(PY) -m erci.analysis.reference --add --runs $(STUDY_RUNS)/$$g/raw/paper --reference $(REFERENCE)/$$g \
+			--profile paper || exit $$?; fi; done
+
+study-reference: study-add ## study-add, then every study table, figure and page that reads the cells
+	$(MAKE) --no-print-directory dose-reference seeds-reference readings-reference
+	if [ -d $(PILOT_RUNS) ]; then $(MAKE) --no-print-directory pilot-reference; fi

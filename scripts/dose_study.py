@@ -13,10 +13,11 @@ may run one stream: a cell the other one trains (its run directory's lock is hel
 skipped, so each takes the next free cell; a conditional dose then sees only the runs
 finished by the time it is due.
 ``--list`` prints a stream's cells and which are done. Each cell's run directory is
-``<results>/<group>/<name>/raw/paper/<env>/<algo>-<buffer>/seed_<n>``; commit a group's
-finished cells with ``python -m erci.analysis.reference --add --runs
-<results>/<group>/<name>/raw/paper --reference results/reference/<group>/<name> --profile paper``
-(the same-CPU baselines: ``<results>/cross_cpu/raw/paper`` into ``results/reference/cross_cpu``).
+``<results>/<group>/<name>/raw/paper/<env>/<algo>-<buffer>/seed_<n>``; ``make study-reference
+STUDY_RUNS=<results>`` adds every group's finished cells to ``results/reference/<group>/<name>``
+and rebuilds the tables, figures and pages that read them (one group by hand: ``python -m
+erci.analysis.reference --add --runs <results>/<group>/<name>/raw/paper --reference
+results/reference/<group>/<name> --profile paper``).
 """
 
 from __future__ import annotations
