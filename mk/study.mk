@@ -159,7 +159,7 @@ pilot-reference: pilot-tables ## make those the committed ones (results/referenc
 ## writes under its --results (STUDY_RUNS) is added to its reference folder (unfinished cells are
 ## listed and left out), then the study's committed tables, figures and generated prose are
 ## rebuilt (study-reference). Run the tests before committing them.
-STUDY_GROUPS := dose/eta1 dose/eta1_t0.25 dose/eta1_t0.1 dose/eta1_literal dose/warmup seeds \
+STUDY_GROUPS := dose/eta1 dose/eta1_t0.25 dose/eta1_t0.1 dose/eta1_literal dose/warmup cross_cpu seeds \
 	readings/strength_scale_none racetrack_pilot
 study-add: $(STAMP) ## add the finished cells under STUDY_RUNS (dose_study.py's --results) to the reference
 	@test -n "$(STUDY_RUNS)" -a -d "$(STUDY_RUNS)" || \
