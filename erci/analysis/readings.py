@@ -79,6 +79,11 @@ def cpu_of(run_dir: Path) -> str:
     return recorded_cpu(recorded(Path(run_dir))) or "not recorded"
 
 
+def cpu_counts(cpus: pd.Series) -> str:
+    """The CPU types of a set of runs with how many ran on each ("AMD family 25 model 1 (5)")."""
+    return ", ".join(f"{k} ({n})" for k, n in sorted(cpus.value_counts().items()))
+
+
 def reading_claims(name: str, arms: list[str]) -> list[Claim]:
     """For each reading arm ``<algo>-<erci|perci|erci_flat>``: the reading vs the paper's
     baseline and vs the committed reading of the same model; then, for each arm, the
@@ -251,7 +256,7 @@ def analyse(paper: Path, readings: Path, reps: int = DEFAULT_REPS,
                   fallback=("fallback", "mean"), mean_abs_z=("mean_abs_z", "mean"),
                   median_share=("share", "median"),
                   share_source=("share_source", lambda c: "; ".join(sorted(set(c)))),
-                  cpu=("cpu", lambda c: ", ".join(f"{k} ({n})" for k, n in sorted(c.value_counts().items())))))
+                  cpu=("cpu", cpu_counts)))
     return v, d
 
 

@@ -359,11 +359,10 @@ LITERAL = "strength_scale_none"  # the paper's literal weights: a softmax of raw
 def _arm_cpus(*arm_dirs: Path, runs: tuple[Path, ...] = ()) -> str:
     """The CPU types an arm's runs recorded (those of ``arm_dirs`` and ``runs``), with their
     counts ("AMD family 25 model 1 (5)")."""
-    from erci.analysis.runs import recorded, recorded_cpu
+    from erci.analysis.readings import cpu_counts, cpu_of
 
     dirs = [*runs, *(d for a in arm_dirs for d in sorted(a.glob("seed_*")))]
-    cpus = pd.Series([recorded_cpu(recorded(d)) or "not recorded" for d in dirs], dtype=object)
-    return ", ".join(f"{c} ({n})" for c, n in sorted(cpus.value_counts().items())) or "none"
+    return cpu_counts(pd.Series([cpu_of(d) for d in dirs], dtype=object)) or "none"
 
 
 def _poi_change(r: pd.Series) -> str:
