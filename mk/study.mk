@@ -156,15 +156,13 @@ pilot-reference: pilot-tables ## make those the committed ones (results/referenc
 	$(PY) -m erci.analysis.snippets --write $(SNIPPET_DOCS)
 
 ## Commit the study streams' finished cells as they complete: every group scripts/dose_study.py
-## writes under its --results (STUDY_RUNS) is added to its reference folder (unfinished cells are
+## writes under its --results (STUDY_RUNS; the script's --groups names them) is added to its reference folder (unfinished cells are
 ## listed and left out), then the study's committed tables, figures and generated prose are
 ## rebuilt (study-reference). Run the tests before committing them.
-STUDY_GROUPS := dose/eta1 dose/eta1_t0.25 dose/eta1_t0.1 dose/eta1_literal dose/warmup cross_cpu seeds \
-	readings/strength_scale_none racetrack_pilot
 study-add: $(STAMP) ## add the finished cells under STUDY_RUNS (dose_study.py's --results) to the reference
 	@test -n "$(STUDY_RUNS)" -a -d "$(STUDY_RUNS)" || \
 		{ echo "study-add: STUDY_RUNS=<scripts/dose_study.py's --results directory> is required" >&2; exit 2; }
-	for g in $(STUDY_GROUPS); do if [ -d $(STUDY_RUNS)/$$g/raw/paper ]; then \
+	for g in $$($(PY) scripts/dose_study.py --groups); do if [ -d $(STUDY_RUNS)/$$g/raw/paper ]; then \
 		$(PY) -m erci.analysis.reference --add --runs $(STUDY_RUNS)/$$g/raw/paper --reference $(REFERENCE)/$$g \
 			--profile paper || exit $$?; fi; done
 

@@ -183,13 +183,27 @@ def streams() -> dict[str, list[Cell]]:
     return {"reacher": reacher, "highway": highway, "racetrack": racetrack}
 
 
+def groups() -> list[str]:
+    """Every stream's run groups, ``<group>`` or ``<group>/<name>`` (each a ``raw/paper`` tree
+    under the results and under results/reference), in the order they first appear."""
+    return list(dict.fromkeys(str(c.results_dir(Path()).parent) for s in streams().values() for c in s))
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python scripts/dose_study.py", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--stream", choices=sorted(streams()), required=True)
+    ap.add_argument("--stream", choices=sorted(streams()))
     ap.add_argument("--results", type=Path, default=Path("results"), help="where the runs go (git-ignored)")
     ap.add_argument("--list", action="store_true", help="print the stream's cells and exit")
+    ap.add_argument("--groups", action="store_true",
+                    help="print every stream's run groups (<group>[/<name>], relative to --results and to "
+                         "results/reference; make study-add commits them) and exit")
     args = ap.parse_args(argv)
+    if args.groups:
+        print(" ".join(groups()))
+        return 0
+    if args.stream is None:
+        ap.error("--stream is required (or --groups)")
     cells = streams()[args.stream]
     held: list[str] = []
     tally: Counter[str] = Counter()

@@ -102,3 +102,10 @@ def test_a_cell_another_process_trains_is_left_to_it_and_the_next_one_runs(tmp_p
     assert "1 cell(s) left to the processes training them" in out
     assert (pair[1].results_dir(tmp_path) / "smoke" / "pendulum" / "td3-uniform" / "seed_1" / "summary.json").exists()
     assert not (held / "summary.json").exists()
+
+
+def test_the_groups_make_study_add_commits_cover_every_cell():
+    groups = dose_study.groups()
+    assert len(groups) == len(set(groups))
+    assert {str(c.results_dir(Path()).parent) for c in cells()} == set(groups)
+    assert {"dose/warmup", "cross_cpu", "seeds", "readings/strength_scale_none", "racetrack_pilot"} <= set(groups)
