@@ -37,6 +37,7 @@ ARM_COLORS = {"baseline": "#000000", "flat": "#999999", "committed": "#0072B2", 
               "eta1_t0.25": "#009E73", "eta1_t0.1": "#CC79A7", "eta1_literal": "#E69F00", "literal": "#8C564B",
               "warmup": "#D55E00"}
 LOGGED = ("causal_tv", "redirected_share")
+LITERAL = "strength_scale_none"  # the readings study's name for the paper's literal weights (softmax of raw tau)
 MIN_SEEDS = 5  # the verdict's minimum for an interval and a decided outcome
 # the verdict's rule, read for an arm against TD3: P(arm > TD3) above / below 0.5, or neither
 VERDICT_WORDS = {OUTCOMES[0]: "above TD3", OUTCOMES[2]: "below TD3", OUTCOMES[1]: "no difference detected"}
@@ -133,7 +134,7 @@ def arms(reference: Path = REFERENCE) -> list[Arm]:
         for name in ("eta1", "eta1_t0.25", "eta1_t0.1", "eta1_literal"):
             out.append(Arm(env, name, dose / name / "raw/paper" / env, "td3-erci"))
         out.append(Arm(env, "warmup", dose / "warmup/raw/paper" / env, "td3-erci_warmup", control=True))
-        out.append(Arm(env, "literal", reference / "readings/strength_scale_none/raw/paper" / env, "td3-erci"))
+        out.append(Arm(env, "literal", reference / "readings" / LITERAL / "raw/paper" / env, "td3-erci"))
     return out
 
 
@@ -141,7 +142,7 @@ def arms(reference: Path = REFERENCE) -> list[Arm]:
 # (erci.analysis.stats.stream, keyed by arm ids): the committed reading is the verdict's
 # td3-erci, the literal one the readings study's strength_scale_none, a dose <arm>@<dose>
 STREAM_ARMS = {"committed": "td3-erci", "flat": "td3-erci_flat", "warmup": "td3-erci_warmup",
-               "literal": "td3-erci@strength_scale_none"}
+               "literal": f"td3-erci@{LITERAL}"}
 
 
 def stream_arm(name: str) -> str:

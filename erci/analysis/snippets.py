@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from erci.analysis.dose import MIN_SEEDS
+from erci.analysis.dose import LITERAL, MIN_SEEDS
 from erci.analysis.power import LABELS, summary
 
 REFERENCE = Path("results/reference")
@@ -353,7 +353,6 @@ def seed_progress_sentence(root: Path = REFERENCE) -> str:
 
 
 READINGS = REFERENCE / "tables" / "readings"
-LITERAL = "strength_scale_none"  # the paper's literal weights: a softmax of raw tau (issue 40, item 4)
 
 
 def _arm_cpus(*arm_dirs: Path, runs: tuple[Path, ...] = ()) -> str:
