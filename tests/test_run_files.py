@@ -135,6 +135,18 @@ def test_rows_out_of_sequence_or_not_numbers_are_damaged():
     assert results.damaged_row(header, [["0", "1", "2.0", "1"], ["2", "2", "1.5", "1"]])[0] == 1
     assert "not a number" in results.damaged_row(header, [["0", "1", "2.0x", "1"]])[1]
     assert "empty" in results.damaged_row(header, [["0", "1", "", "1"]])[1]
+    # the first damaged row is named, whichever kind of damage comes first; within a row the
+    # field count, the episode and the empty columns are named before a non-number
+    whole = [[str(n), "1", "2.0", "1"] for n in range(6)]
+    text, short = [*whole[:2], ["2", "1", "nan(1)", "1"], *whole[3:]], [*whole[:4], ["4", "1"], whole[5]]
+    assert results.damaged_row(header, text) == (2, "column 'return' holds 'nan(1)', not a number")
+    assert results.damaged_row(header, [*text[:4], *short[4:]]) == (2, "column 'return' holds 'nan(1)', not a number")
+    assert results.damaged_row(header, [*short[:4], ["4", "1"], ["5", "x", "y", "z"]])[0] == 4
+    assert results.damaged_row(header, [*whole[:3], ["3", "1", "", "x"]]) == (3, "column 'return' is empty")
+    assert results.damaged_row(header, [*whole[:3], ["4", "x", "1", "1"]])[1] == "episode '4' where episode 3 belongs"
+    # what float() takes is a number (nan, inf, whitespace, underscores); what it refuses is not
+    assert results.damaged_row(header, [["0", " 1 ", "nan", "1_0"], ["1", "-inf", "1e5", ".5"]]) is None
+    assert results.damaged_row(header, [["0", "1", "NA", "1"]])[1] == "column 'return' holds 'NA', not a number"
 
 
 def test_the_analyses_config_reader_gives_what_yaml_safe_load_gives(tmp_path, capsys):

@@ -83,21 +83,26 @@ def rebuild(run_dir: Path, episodes: pd.DataFrame | None = None) -> tuple[pd.Dat
             return None, f"refresh {rec['refresh']}: its TSCFs do not cover its transitions"
         z = np.array([rec["weight_strength"][n] for n in names], float)
         steps.append((int(rec["episode_ids"][1]), z if signed else np.abs(z), np.array([cover[n] for n in names])))
-    out = []
-    for ep, n in zip(df["episode"].to_numpy(int), df["env_steps"].to_numpy(int), strict=True):
-        done = [s for s in steps if s[0] <= ep]
-        if not done:
-            out.append(0.0)
-            continue
+    tv = np.zeros(len(df))
+    episode, pool = df["episode"].to_numpy(int), df["env_steps"].to_numpy(int)
+    # The weights change only at a refresh: the strengths, their exponentials and the fill
+    # value are computed once per span between refreshes, and each episode only redoes what
+    # its pool size n changes (the same sums, in the same order, as before).
+    span = np.searchsorted(np.sort([s[0] for s in steps]), episode, side="right")
+    for k in np.unique(span[span > 0]):
+        rows = np.flatnonzero(span == k)
+        done = [s for s in steps if s[0] <= episode[rows[0]]]
         x = np.concatenate([s[1] for s in done]) / temperature
         c = np.concatenate([s[2] for s in done])
         terms = np.exp(x - x.max())
         fill = float((terms * c).sum() / c.sum())
-        values, counts = np.append(terms, fill), np.append(c, n - c.sum())
-        total = float((values * counts).sum())
-        out.append(0.5 * float((np.abs(values / total - 1.0 / n) * counts).sum()))
+        values, covered = np.append(terms, fill), c.sum()
+        for i in rows:
+            n = pool[i]
+            counts = np.append(c, n - covered)
+            total = float((values * counts).sum())
+            tv[i] = 0.5 * float((np.abs(values / total - 1.0 / n) * counts).sum())
     mu = curriculum_mu(eta, df["episode"].to_numpy(), episodes)
-    tv = np.array(out)
     return (pd.DataFrame({"episode": df["episode"], "mu": mu, "causal_tv": tv, "redirected_share": mu * tv}),
             "rebuilt from causal_records.jsonl")
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import csv
 import os
+from collections import deque
+from itertools import chain
 from pathlib import Path
 
 from erci.run.layout import EPISODES
@@ -33,6 +35,11 @@ def damaged_row(header: list[str], rows: list[list[str]]) -> tuple[int, str] | N
     if "episode" not in index:
         return -1, "the header has no 'episode' column"
     required = [c for c in REQUIRED if c in index]
+    # Reading hundreds of runs spent most of its time in the row-by-row check below: a whole
+    # file (the usual case) is recognised in a few passes over all rows at once, and only a
+    # damaged one is walked row by row, to name its first damaged row.
+    if _whole(header, rows, index["episode"], [index[c] for c in required]):
+        return None
     for n, row in enumerate(rows):
         if len(row) != len(header):
             return n, f"{len(row)} fields where the header has {len(header)} (a row cut short or run together)"
@@ -48,6 +55,23 @@ def damaged_row(header: list[str], rows: list[list[str]]) -> tuple[int, str] | N
                 except ValueError:
                     return n, f"column {c!r} holds {v!r}, not a number"
     return None
+
+
+def _whole(header: list[str], rows: list[list[str]], episode: int, required: list[int]) -> bool:
+    """Whether every row has the header's field count, its episode number in sequence, its
+    required columns filled and only numbers (to float()) in its other fields: exactly when
+    :func:`damaged_row` finds nothing."""
+    if any(len(row) != len(header) for row in rows):
+        return False
+    if [row[episode] for row in rows] != [str(n) for n in range(len(rows))]:
+        return False
+    if not all(row[i] for i in required for row in rows):
+        return False
+    try:
+        deque(map(float, filter(None, chain.from_iterable(rows))), maxlen=0)
+    except ValueError:
+        return False
+    return True
 
 
 def check_rows(path: Path, header: list[str], rows: list[list[str]]) -> None:
