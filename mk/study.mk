@@ -7,6 +7,8 @@
 
 # The pages whose generated blocks (erci.analysis.snippets) quote the study's committed tables
 SNIPPET_DOCS := README.md docs/results-paper.md docs/results-dose.md docs/results-readings.md
+# each *-reference target rewrites them; study-reference runs several and rewrites them once
+WRITE_SNIPPETS ?= $(PY) -m erci.analysis.snippets --write $(SNIPPET_DOCS)
 
 ## The committed paper cells rerun on another CPU type (results/reference/cross_cpu, issue 27)
 ## set in place of their committed originals, per environment: which cells differ and how far
@@ -94,25 +96,17 @@ readings-reference: readings-tables readings-same-cpu ## make those (and reading
 	rm -rf $(REFERENCE)/tables/readings $(REFERENCE)/tables/readings_same_cpu && mkdir -p $(REFERENCE)/tables
 	cp -r $(RESULTS)/tables/readings $(REFERENCE)/tables/readings
 	cp -r $(RESULTS)/tables/readings_same_cpu $(REFERENCE)/tables/readings_same_cpu
-	$(PY) -m erci.analysis.snippets --write $(SNIPPET_DOCS)
+	$(WRITE_SNIPPETS)
 
 ## The same verdicts on one CPU type where the reruns allow it: every baseline arm whose
 ## seeds results/reference/cross_cpu, or else the registered seeds' group
 ## (results/reference/seeds), reruns all of is replaced by those reruns (the same seeds), so
 ## that arm's comparisons do not mix CPU types; arms rerun in part stay as committed. Into
-## $(RESULTS)/tables/readings_same_cpu; the swapped arms are printed.
-SAME_CPU_RERUNS := $(CROSS_CPU) $(wildcard $(REFERENCE)/seeds/raw/paper)
+## $(RESULTS)/tables/readings_same_cpu; the swapped arms are printed. The rule is
+## erci.analysis.same_cpu's, which the literal-reading table uses too.
 readings-same-cpu: $(STAMP) ## the readings' verdicts against baseline arms rerun on their CPU type
 	rm -rf $(RESULTS)/tables/readings_same_cpu $(RESULTS)/readings_overlay && mkdir -p $(RESULTS)/readings_overlay/raw
-	cp -r $(PAPER_RUNS) $(RESULTS)/readings_overlay/raw/paper
-	for src in $(SAME_CPU_RERUNS); do for arm in $$(cd $$src && ls -d */*); do \
-		want="$$(ls $(PAPER_RUNS)/$$arm 2>/dev/null)"; \
-		if [ -n "$$want" ] && [ ! -e $(RESULTS)/readings_overlay/swapped/$$arm ] && (cd $$src/$$arm && ls -d $$want) >/dev/null 2>&1; then \
-			rm -rf $(RESULTS)/readings_overlay/raw/paper/$$arm && mkdir -p $(RESULTS)/readings_overlay/raw/paper/$$arm; \
-			for s in $$want; do cp -r $$src/$$arm/$$s $(RESULTS)/readings_overlay/raw/paper/$$arm/; done; \
-			mkdir -p $(RESULTS)/readings_overlay/swapped/$$arm; echo "readings-same-cpu: $$arm from $$src"; \
-		fi; \
-	done; done
+	$(PY) -m erci.analysis.same_cpu --reference $(REFERENCE) --paper $(PAPER_RUNS) --out $(RESULTS)/readings_overlay/raw/paper
 	$(PY) -m erci.analysis.readings --paper $(RESULTS)/readings_overlay/raw/paper --readings $(REFERENCE)/readings \
 		$(if $(READINGS_BASELINES),--baselines $(READINGS_BASELINES)) --out $(RESULTS)/tables/readings_same_cpu
 	rm -rf $(RESULTS)/readings_overlay
@@ -128,7 +122,7 @@ dose-reference: dose-tables ## make those the committed ones
 	rm -rf $(REFERENCE)/tables/dose $(REFERENCE)/figures/dose && mkdir -p $(REFERENCE)/figures/dose
 	cp -r $(RESULTS)/tables/dose $(REFERENCE)/tables/dose
 	mv $(REFERENCE)/tables/dose/dose_response.png $(REFERENCE)/figures/dose/dose_response.png
-	$(PY) -m erci.analysis.snippets --write $(SNIPPET_DOCS)
+	$(WRITE_SNIPPETS)
 
 ## Seeds where they decide (issue 41, docs/results-paper.md): the registered rows (erci/analysis/seeds.py's
 ## REGISTERED: Highway TD3-ERCI vs TD3 at 10 per arm, Humanoid TD3-PERCI vs TD3-PER at 20), both arms
@@ -139,7 +133,7 @@ seeds-verdict: $(STAMP) ## the registered seed counts' rows over every committed
 
 seeds-reference: seeds-verdict ## make those the committed ones (results/reference/tables/seeds)
 	rm -rf $(REFERENCE)/tables/seeds && cp -r $(RESULTS)/tables/seeds $(REFERENCE)/tables/seeds
-	$(PY) -m erci.analysis.snippets --write $(SNIPPET_DOCS)
+	$(WRITE_SNIPPETS)
 
 ## The Racetrack pilot (issue 41, docs/protocol.md): DDPG vs DDPG-ERCI at the paper protocol with episodes
 ## capped at 300 steps, its own cells (results/reference/racetrack_pilot; scripts/dose_study.py --stream
@@ -153,7 +147,7 @@ pilot-tables: $(STAMP) ## the Racetrack pilot's verdict, cap share and cost per 
 
 pilot-reference: pilot-tables ## make those the committed ones (results/reference/tables/racetrack_pilot)
 	rm -rf $(REFERENCE)/tables/racetrack_pilot && cp -r $(RESULTS)/tables/racetrack_pilot $(REFERENCE)/tables/racetrack_pilot
-	$(PY) -m erci.analysis.snippets --write $(SNIPPET_DOCS)
+	$(WRITE_SNIPPETS)
 
 ## Commit the study streams' finished cells as they complete: every group scripts/dose_study.py
 ## writes under its --results (STUDY_RUNS; the script's --groups names them) is added to its reference folder (unfinished cells are
@@ -167,5 +161,6 @@ study-add: $(STAMP) ## add the finished cells under STUDY_RUNS (dose_study.py's 
 			--profile paper || exit $$?; fi; done
 
 study-reference: study-add ## study-add, then every study table, figure and page that reads the cells
-	$(MAKE) --no-print-directory dose-reference seeds-reference readings-reference
-	if [ -d $(PILOT_RUNS) ]; then $(MAKE) --no-print-directory pilot-reference; fi
+	$(MAKE) --no-print-directory dose-reference seeds-reference readings-reference WRITE_SNIPPETS=:
+	if [ -d $(PILOT_RUNS) ]; then $(MAKE) --no-print-directory pilot-reference WRITE_SNIPPETS=:; fi
+	$(PY) -m erci.analysis.snippets --write $(SNIPPET_DOCS)

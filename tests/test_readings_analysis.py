@@ -203,21 +203,53 @@ def test_the_committed_readings_tables_rebuild_byte_for_byte(tmp_path):
     assert_same_files(out, ROOT / "results" / "reference" / "tables" / "readings")
 
 
+def test_the_same_cpu_overlay_swaps_an_arm_only_for_a_whole_rerun(tmp_path):
+    # erci.analysis.same_cpu: an arm is swapped for the first rerun group holding every one
+    # of its seeds (cross_cpu before seeds), an arm rerun in part stays, and the swapped
+    # arm holds exactly the paper's seeds (a rerun group's extra seeds stay out)
+    from erci.analysis.same_cpu import build_overlay, main, rerun_whole
+
+    ref = tmp_path / "ref"
+
+    def runs(group: str, arm: str, seeds: range, tag: str) -> None:
+        for s in seeds:
+            d = ref / group / "raw" / "paper" / arm / f"seed_{s}"
+            d.mkdir(parents=True)
+            (d / "who").write_text(tag)
+
+    runs("", "reacher/td3-uniform", range(3), "paper")
+    runs("", "reacher/td3-per", range(3), "paper")
+    runs("", "highway/td3-uniform", range(2), "paper")
+    runs("cross_cpu", "reacher/td3-uniform", range(3), "cross")
+    runs("seeds", "reacher/td3-uniform", range(5), "seeds")
+    runs("cross_cpu", "reacher/td3-per", range(2), "cross")   # in part: stays
+    runs("seeds", "highway/td3-uniform", range(4), "seeds")   # whole, with extra seeds
+    assert rerun_whole(ref, "reacher", "td3-per") == []
+    assert rerun_whole(ref, "humanoid", "td3-per") == []
+    swapped = build_overlay(ref, tmp_path / "out")
+    assert swapped == {"highway/td3-uniform": ref / "seeds" / "raw" / "paper",
+                       "reacher/td3-uniform": ref / "cross_cpu" / "raw" / "paper"}
+
+    def tags(arm: str) -> dict[str, str]:
+        return {p.parent.name: p.read_text() for p in sorted((tmp_path / "out" / arm).glob("seed_*/who"))}
+
+    assert tags("reacher/td3-uniform") == {f"seed_{s}": "cross" for s in range(3)}
+    assert tags("reacher/td3-per") == {f"seed_{s}": "paper" for s in range(3)}
+    assert tags("highway/td3-uniform") == {f"seed_{s}": "seeds" for s in range(2)}
+    # an overlay goes into a new directory; a reference without paper runs is named
+    assert main(["--reference", str(ref), "--out", str(tmp_path / "out")]) == 2
+    assert main(["--reference", str(tmp_path / "none"), "--out", str(tmp_path / "o2")]) == 2
+
+
 def test_the_same_cpu_readings_tables_swap_whole_rerun_arms_and_rebuild_byte_for_byte(tmp_path):
     # make readings-same-cpu: the cross-CPU reruns replace a baseline arm only where they rerun
     # every seed of it (Humanoid DDPG-PER and DDPG-PERCI, Reacher DDPG-PER, TD3-ERCI and, since
     # issue 40, TD3-uniform, all AMD; arms rerun in part stay), and what it writes is
     # what is committed
-    from erci.analysis.snippets import _rerun_whole
-
     proc = make_target("readings-same-cpu", tmp_path)
     swapped = [ln.split()[1] for ln in proc.stdout.splitlines() if ln.startswith("readings-same-cpu: ")]
     assert {"humanoid/ddpg-per", "humanoid/ddpg-perci", "reacher/ddpg-per", "reacher/td3-erci",
             "reacher/td3-uniform"} <= set(swapped)
-    # the Makefile's rule and the literal-reading table's (erci.analysis.snippets) agree
-    ref = ROOT / "results" / "reference"
-    assert sorted(swapped) == sorted(f"{a.parent.name}/{a.name}" for a in (ref / "raw" / "paper").glob("*/*")
-                                     if _rerun_whole(ref, a.parent.name, a.name))
     out = tmp_path / "mine" / "tables" / "readings_same_cpu"
     assert not (tmp_path / "mine" / "readings_overlay").exists()
     causal = pd.read_csv(out / "causal.csv")

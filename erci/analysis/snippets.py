@@ -27,6 +27,7 @@ import pandas as pd
 
 from erci.analysis.dose import LITERAL, MIN_SEEDS
 from erci.analysis.power import LABELS, summary
+from erci.analysis.same_cpu import rerun_whole
 
 REFERENCE = Path("results/reference")
 PAPER_VERDICT = REFERENCE / "tables" / "paper" / "verdict" / "verdict.csv"
@@ -372,18 +373,6 @@ def _poi_change(r: pd.Series) -> str:
             f"{_pct(r['AS'])} [{_pct(r['AS_lo'])[:-2]}, {_pct(r['AS_hi'])[:-2]}]")
 
 
-def _rerun_whole(root: Path, env: str, arm: str) -> list[Path]:
-    """The reruns make readings-same-cpu swaps in for ``arm``: from the first of
-    results/reference/cross_cpu and the registered seeds' group that reruns every seed the
-    paper's arm holds, those seeds' run directories; [] where neither does."""
-    theirs = sorted(p.name for p in (root / "raw" / "paper" / env / arm).glob("seed_*"))
-    for group in ("cross_cpu", "seeds"):
-        rerun = root / group / "raw" / "paper" / env / arm
-        if theirs and all((rerun / s).is_dir() for s in theirs):
-            return [rerun / s for s in theirs]
-    return []
-
-
 def literal_reading(root: Path = REFERENCE) -> str:
     """docs/results-readings.md's table of the paper's literal weights on every model
     (``buffer.strength_scale=none``): per model and environment the seeds, the median
@@ -414,7 +403,7 @@ def literal_reading(root: Path = REFERENCE) -> str:
         extra = [root / g / "raw" / "paper" / env / other for g in ("controls", "extra_seeds")] \
             if other.endswith("-uniform") else []
         text = f"{_poi_change(r)} ({_arm_cpus(paper / env / other, *extra)})"
-        swapped = _rerun_whole(root, env, other)
+        swapped = rerun_whole(root, env, other)
         rerun = pick(same, mine, other, env) if swapped else None
         if rerun is not None:
             text += f"; rerun: {_poi_change(rerun)} ({_arm_cpus(*extra, runs=tuple(swapped))})"
