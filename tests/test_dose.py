@@ -151,27 +151,28 @@ def test_warmup_control_config_and_run_directory():
         load_config({"buffer": {"name": "per", "strengths": "warmup"}})
 
 
-def test_the_dose_rebuilt_from_causal_records_equals_the_logged_one(tmp_path):
+def test_the_dose_rebuilt_from_causal_records_equals_the_logged_one(erci_run):
     """A real ERCI run with causal refreshes logs its dose; erci.analysis.dose rebuilds the
-    same numbers from its causal records and env_steps alone (how older cells get theirs)."""
+    same numbers from its causal records and env_steps alone (how older cells get theirs):
+    on the session's shared TD3-ERCI run (T 1) and on committed paper cells at T 0.25 and
+    0.1, which log theirs (1000 episodes each)."""
+    from pathlib import Path
+
     import pandas as pd
 
     from erci.analysis.dose import rebuild
-    from tests.conftest import run_cli
 
-    res = run_cli(["profile=smoke", "profile.episodes=12", "env=pendulum", "algo=td3", "buffer=erci",
-                   "buffer.temp_capacity=1000", "buffer.temperature=0.5", "causal.min_episodes=5",
-                   f"results_dir={tmp_path}", "logging.progress_bar=false"])
-    assert res.returncode == 0, res.stderr[-2000:]
-    run = tmp_path / "smoke" / "pendulum" / "td3-erci" / "seed_0"
-    logged = pd.read_csv(run / "episodes.csv")
-    assert logged["causal_refreshes"].max() >= 2 and logged["causal_tv"].max() > 0.05
-    logged.drop(columns=["causal_tv", "redirected_share"]).to_csv(run / "episodes.csv", index=False)
-    rebuilt, how = rebuild(run)
-    assert how == "rebuilt from causal_records.jsonl"
-    assert np.allclose(rebuilt["causal_tv"], logged["causal_tv"], atol=1e-12)
-    assert np.allclose(rebuilt["redirected_share"], logged["redirected_share"], atol=1e-12)
-    assert np.allclose(rebuilt["mu"], logged["mu"], atol=1e-12)
+    dose = Path(__file__).resolve().parents[1] / "results" / "reference" / "dose"
+    runs = [erci_run, dose / "eta1_t0.25" / "raw" / "paper" / "reacher" / "td3-erci" / "seed_0",
+            dose / "eta1_t0.1" / "raw" / "paper" / "highway" / "td3-erci" / "seed_5"]
+    for run in runs:
+        logged = pd.read_csv(run / "episodes.csv")
+        assert logged["causal_refreshes"].max() >= 2 and logged["causal_tv"].max() > 0.05, run
+        rebuilt, how = rebuild(run, logged.drop(columns=["causal_tv", "redirected_share"]))
+        assert how == "rebuilt from causal_records.jsonl", run
+        assert np.allclose(rebuilt["causal_tv"], logged["causal_tv"], atol=1e-12), run
+        assert np.allclose(rebuilt["redirected_share"], logged["redirected_share"], atol=1e-12), run
+        assert np.allclose(rebuilt["mu"], logged["mu"], atol=1e-12), run
 
 
 def test_committed_cells_get_their_dose_or_the_reason_they_cannot():
