@@ -166,3 +166,51 @@ def test_the_analyses_config_reader_gives_what_yaml_safe_load_gives(tmp_path, ca
     (tmp_path / "config.yaml").write_text("config: [unclosed\n")
     assert recorded(tmp_path) == {}
     assert "config.yaml: unreadable" in capsys.readouterr().err
+
+
+def test_an_analysis_reads_each_run_file_once_and_a_changed_one_again(tmp_path, monkeypatch):
+    # erci.run.memo: inside memoised_reads (an analysis's entry point) a run's episodes.csv
+    # and config.yaml are parsed once; each caller gets its own copy, a file changed since
+    # is parsed again, and outside the block every call parses
+    import pandas as pd
+
+    import erci.analysis.runs as runs
+    from erci.run.memo import memoised_reads, memoising
+
+    _write(tmp_path / "episodes.csv", 4)
+    (tmp_path / "config.yaml").write_text("config: {seed: 3}\n")
+    parsed: list[str] = []
+    real_csv, real_yaml = results._read_episodes, runs._read_config
+    monkeypatch.setattr(results, "_read_episodes", lambda p: parsed.append(p.name) or real_csv(p))
+    monkeypatch.setattr(runs, "_read_config", lambda p: parsed.append(p.name) or real_yaml(p))
+
+    results.read_episodes(tmp_path), runs.recorded(tmp_path), results.read_episodes(tmp_path)
+    assert parsed == ["episodes.csv", "config.yaml", "episodes.csv"]
+    parsed.clear()
+    with memoised_reads():
+        first = results.read_episodes(tmp_path)
+        first.loc[0, "return"] = 99.0  # a caller's edit stays its own
+        cfg = runs.recorded(tmp_path)
+        cfg["config"]["seed"] = 7
+        with memoised_reads():  # a nested block shares the memo
+            assert results.read_episodes(tmp_path)["return"].tolist() == [-0.0, -1.0, -2.0, -3.0]
+            assert runs.recorded(tmp_path) == {"config": {"seed": 3}}
+        assert parsed == ["episodes.csv", "config.yaml"]
+        _write(tmp_path / "episodes.csv", 6)
+        assert len(results.read_episodes(tmp_path)) == 6
+        assert parsed == ["episodes.csv", "config.yaml", "episodes.csv"]
+    parsed.clear()
+    assert len(results.read_episodes(tmp_path)) == 6 and parsed == ["episodes.csv"]  # the memo ended
+
+    @memoising
+    def twice() -> pd.DataFrame:
+        return pd.concat([results.read_episodes(tmp_path), results.read_episodes(tmp_path)])
+
+    parsed.clear()
+    assert len(twice()) == 12 and parsed == ["episodes.csv"]
+    # a read that raised is not kept: it raises again, naming the file
+    (tmp_path / "episodes.csv").write_text("episode,env_steps,return,length\n0,1,x,1\n")
+    with memoised_reads():
+        for _ in range(2):
+            with pytest.raises(ValueError, match="episodes.csv: line 2"):
+                results.read_episodes(tmp_path)

@@ -76,6 +76,7 @@ from erci.analysis.tables import (
     load_paper_table1,
     relative_changes,
 )
+from erci.run.memo import memoising
 
 ALGOS = {"ddpg": "DDPG", "td3": "TD3"}
 # The replay variants in drawing order: the paper's four, then the controls. One colour
@@ -590,6 +591,7 @@ def _source(text: str) -> str:
     return text
 
 
+@memoising  # a run's files are read by several passes
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m erci.analysis.plots", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -61,6 +61,7 @@ from erci.analysis.verdict import (
 )
 from erci.run.episodes import read_episodes
 from erci.run.layout import CAUSAL_RECORDS, find_runs, parse_run_dir, read_causal_records
+from erci.run.memo import memoising
 
 BASELINE = {"erci": "uniform", "perci": "per", "erci_flat": "uniform"}
 
@@ -217,11 +218,13 @@ def load_baselines(paper: Path, baselines: Sequence[Path] = ()) -> tuple[pd.Data
     return runs, norms
 
 
+@memoising
 def analyse(paper: Path, readings: Path, reps: int = DEFAULT_REPS,
             min_seeds: int = DEFAULT_MIN_SEEDS,
             baselines: Sequence[Path] = ()) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The verdict rows (one per reading claim and scope) and the causal diagnostics (one
-    per reading and model, the committed reading's included for comparison)."""
+    per reading and model, the committed reading's included for comparison). Each run's
+    files are parsed once, though its scores and its diagnostics both read them."""
     base_runs, norms = load_baselines(paper, baselines)
     verdicts, diagnostics = [], []
     committed: dict[str, pd.DataFrame] = {}

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import copy
 import sys
 from collections.abc import Collection, Iterator
 from pathlib import Path
@@ -13,6 +14,7 @@ import yaml
 from erci.analysis.metrics import RunMetrics, compute
 from erci.run.episodes import read_episodes
 from erci.run.layout import CONFIG, find_runs, is_finished, parse_run_dir
+from erci.run.memo import read_once
 
 MODEL_NAMES = {("ddpg", "uniform"): "DDPG", ("ddpg", "erci"): "DDPG-ERCI", ("td3", "uniform"): "TD3",
                ("td3", "erci"): "TD3-ERCI", ("ddpg", "per"): "DDPG-PER", ("ddpg", "perci"): "DDPG-PERCI",
@@ -135,10 +137,15 @@ _SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 def recorded(run_dir: Path) -> dict:
     """Everything a run recorded in its config.yaml (``{}`` when it has none or it is
-    unreadable, with a warning): its config, versions and provenance."""
+    unreadable, with a warning): its config, versions and provenance. Read once per
+    :func:`erci.run.memo.memoised_reads` block."""
     path = Path(run_dir) / CONFIG
     if not path.exists():
         return {}
+    return read_once("config", path, _read_config, copy.deepcopy)
+
+
+def _read_config(path: Path) -> dict:
     try:
         saved = yaml.load(path.read_text(), Loader=_SAFE_LOADER)
     except (OSError, yaml.YAMLError) as exc:

@@ -29,6 +29,7 @@ import pandas as pd
 from erci.analysis.markdown import md_table
 from erci.analysis.runs import recorded, recorded_cpu
 from erci.run.layout import is_finished
+from erci.run.memo import memoising
 
 REFERENCE = Path("results/reference")
 SOURCES = ("seeds", "extra_seeds")  # reference groups holding the rows' cells (raw/paper/<env>/<arm>)
@@ -111,6 +112,7 @@ def run_row(row: Registered, reference: Path, out: Path, verdict_args: list[str]
     return progress_row(row, sorted(found[row.a]), sorted(found[row.b]), verdict)
 
 
+@memoising  # a run's files are read by several passes
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m erci.analysis.seeds", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -72,6 +72,7 @@ from erci.analysis.stats import (  # noqa: F401 (the verdict's statistics, impor
     stream,
 )
 from erci.analysis.tables import load_paper_table1
+from erci.run.memo import memoising
 
 DEFAULT_MIN_SEEDS = 5
 
@@ -249,6 +250,7 @@ def _power_section(power: pd.DataFrame) -> list[str]:
             summary(power), "", md_table(power), ""]
 
 
+@memoising  # a run's files are read by several passes
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m erci.analysis.verdict", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -9,6 +9,7 @@ from itertools import chain
 from pathlib import Path
 
 from erci.run.layout import EPISODES
+from erci.run.memo import read_once
 
 BASE_COLUMNS = ["episode", "env_steps", "return", "length", "wall_time", "critic_loss", "actor_loss"]
 
@@ -86,10 +87,15 @@ def check_rows(path: Path, header: list[str], rows: list[list[str]]) -> None:
 def read_episodes(run_dir: Path):  # -> pandas.DataFrame (pandas is imported only here)
     """A run's episodes.csv as a DataFrame, every row checked whole (:func:`check_rows`): the
     one reader of the file for analysis, explain and the study tools. A damaged row is a
-    ValueError naming the file and line, never a row of NaNs."""
+    ValueError naming the file and line, never a row of NaNs. Read once per
+    :func:`erci.run.memo.memoised_reads` block."""
+    path = Path(run_dir) / EPISODES
+    return read_once("episodes", path, _read_episodes, lambda df: df.copy())
+
+
+def _read_episodes(path: Path):
     import pandas as pd
 
-    path = Path(run_dir) / EPISODES
     try:
         header, rows = read_rows(path)
         df = pd.read_csv(path)
