@@ -88,6 +88,7 @@ def test_labels():
     assert P.label(OUTCOMES[1], True, 0.2) == "the paper's gain excluded"
     assert P.label(OUTCOMES[1], False, 0.123) == "undecided (power 0.12)"
     assert P.label(OUTCOMES[1], False, float("nan")) == "undecided (no paper gain to power)"
+    assert P.label(OUTCOMES[1], True, 0.9, too_few=(3, 4)) == "undecided (too few seeds: 3 and 4)"
 
 
 def test_annotate_uses_the_papers_relative_gain_on_our_scale():
@@ -108,6 +109,13 @@ def test_annotate_uses_the_papers_relative_gain_on_our_scale():
     assert row["label"] == "the paper's gain excluded"
     text = P.summary(P.annotate(verdict, runs, gains, sims=200))
     assert "1 of the 1 per-environment claim rows had at least 80 % power" in text
+    # three seeds per arm (an interim row of a registered count): the same clear gap, but a
+    # bootstrap interval over three seeds excludes nothing, and the rule decides nothing
+    few = runs[runs.groupby("arm").cumcount() < 3]
+    row = P.annotate(verdict.assign(seeds_A=3, seeds_B=3, min_seeds_met=False), few, gains, sims=200).iloc[0]
+    assert not np.isfinite(row["change_lo"]) or not row["change_lo"] <= 20.0 <= row["change_hi"]
+    assert not bool(row["paper_gain_outside"]) and row["power_rule"] == 0.0 and row["null_rate"] == 0.0
+    assert row["label"] == "undecided (too few seeds: 3 and 3)"
 
 
 # --- the verdict's statistics against the field's libraries ---------------------------------

@@ -68,3 +68,20 @@ def test_committed_progress_is_what_the_cells_give(tmp_path):
     fresh = pd.read_csv(tmp_path / "s" / "progress.csv")
     committed = pd.read_csv(REF / "tables" / "seeds" / "progress.csv")
     pd.testing.assert_frame_equal(fresh, committed)
+
+
+def test_a_row_below_the_verdicts_minimum_shows_points_and_no_interval(tmp_path):
+    # an interim row with 3 seeds per arm: a bootstrap interval over 3 seeds is too narrow
+    # to show or to exclude the paper's gain (erci.analysis.power); from 5 on both show
+    from erci.analysis.snippets import seed_progress
+
+    row = {"claim": "TD3-PERCI vs TD3-PER", "env": "humanoid", "registered_per_arm": 20, "status": "interim (3 of 20)",
+           "poi": 0.111, "poi_lo": 0.0, "poi_hi": 0.444, "change_pct": -31.6, "change_lo": -51.6, "change_hi": -2.06,
+           "paper_gain_pct": 27.4, "label": "undecided (too few seeds: 3 and 3)"}
+    path = tmp_path / "tables" / "seeds" / "progress.csv"
+    path.parent.mkdir(parents=True)
+    pd.DataFrame([{**row, "seeds_A": 3, "seeds_B": 3}, {**row, "seeds_A": 5, "seeds_B": 6}]).to_csv(path, index=False)
+    few, five = seed_progress(tmp_path).splitlines()[2:]
+    assert "| 3 / 3 | interim (3 of 20) | 0.11 | −31.6 % (too few seeds for an interval) | +27.4 % |" in few
+    assert "[" not in few
+    assert "| 5 / 6 | interim (3 of 20) | 0.11 [0.00, 0.44] | −31.6 % [−51.6, −2.1] |" in five

@@ -253,11 +253,12 @@ def test_cli_on_the_committed_quick_runs(tmp_path):
     assert len(agg) == 4 and (agg["n_envs"] == 5).all() and (agg["seeds_A"] == 2).all()
     assert set(v["outcome"]) == {"not reproduced at this scale"}
     assert v["poi"].between(0, 1).all() and (v["poi_lo"] <= v["poi"]).all() and (v["poi"] <= v["poi_hi"]).all()
-    # every row with a paper gain says how much 2 seeds could see; the placebo rows have none
+    # 2 seeds are below the rule's minimum: no row is decided, none excludes the paper's gain
+    # (a bootstrap interval over 2 seeds is too narrow to), and each says why
     claimed = v[v["paper_gain_pct"].notna()]
-    labels = r"undecided \(power [01]\.\d\d\)|the paper's gain excluded"
-    assert len(claimed) and claimed["label"].str.match(labels).all()
-    assert (claimed["null_rate"] < 0.05).all() and claimed["power_rule"].between(0, 1).all()
+    assert len(claimed) and (claimed["label"] == "undecided (too few seeds: 2 and 2)").all()
+    assert not claimed["paper_gain_outside"].any()
+    assert (claimed["null_rate"] == 0).all() and (claimed["power_rule"] == 0).all()
 
 
 def test_curve_band_is_the_range_below_the_minimum_seed_count():

@@ -28,7 +28,10 @@ the paper's gain is the mean of the per-environment g, as in Tables 2-3.
   its power and null rate are 0 there.
 - ``label``: *reproduced* / *contradicted* (the rule), else *the paper's gain excluded*
   when the paper's relative gain lies outside our 95 % AS-change interval, else
-  *undecided (power p)* with p = ``power_rule``.
+  *undecided (power p)* with p = ``power_rule``. Below the rule's minimum seed count a
+  bootstrap interval over so few seeds is too narrow to exclude anything (an interim row
+  of a registered seed count, erci/analysis/seeds.py): ``paper_gain_outside`` is false there
+  and the label *undecided (too few seeds: a and b)*.
 """
 
 from __future__ import annotations
@@ -208,8 +211,11 @@ def null_rate(n_a: int, n_b: int, n_envs: int = 1, reps: int = DEFAULT_REPS, tri
     return float(np.mean(decided))
 
 
-def label(verdict_outcome: str, excluded: bool, power: float) -> str:
-    """The row's label in words (module docstring)."""
+def label(verdict_outcome: str, excluded: bool, power: float, too_few: tuple[int, int] | None = None) -> str:
+    """The row's label in words (module docstring); ``too_few``: the seeds per arm of a row
+    below the rule's minimum, which nothing decides."""
+    if too_few is not None:
+        return f"{LABELS[3]} (too few seeds: {too_few[0]} and {too_few[1]})"
     if verdict_outcome == OUTCOMES[0]:
         return LABELS[0]
     if verdict_outcome == OUTCOMES[2]:
@@ -261,7 +267,8 @@ def annotate(verdict: pd.DataFrame, runs: pd.DataFrame, gains: PaperGains, metri
         paper = 100 * float(np.mean(g)) if has_gain else float("nan")
         extra: dict[str, object] = {"paper_gain_pct": paper, "change_pct": change, "change_lo": c_lo,
                                     "change_hi": c_hi}
-        extra["paper_gain_outside"] = bool(has_gain and np.isfinite(c_lo) and not (c_lo <= paper <= c_hi))
+        enough = bool(row.get("min_seeds_met", True))
+        extra["paper_gain_outside"] = bool(enough and has_gain and np.isfinite(c_lo) and not (c_lo <= paper <= c_hi))
         if len(envs) == 1:
             d, lo, hi = welch_interval(a[0], b[0])
             extra.update({"welch_diff": d, "welch_lo": lo, "welch_hi": hi})
@@ -281,11 +288,12 @@ def annotate(verdict: pd.DataFrame, runs: pd.DataFrame, gains: PaperGains, metri
         else:
             pw, pr, n80 = float("nan"), float("nan"), None
         null = null_rate(int(row["seeds_A"]), int(row["seeds_B"]), len(envs))
-        if not bool(row.get("min_seeds_met", True)):  # below the rule's minimum it decides nothing
+        if not enough:  # below the rule's minimum it decides nothing
             pr, null = (0.0 if np.isfinite(pr) else pr), 0.0
         extra.update({"power_welch": pw, "power_rule": pr, "seeds_80": n80 if n80 is not None else np.nan,
                       "null_rate": null})
-        extra["label"] = label(row["outcome"], bool(extra["paper_gain_outside"]), pr)
+        too_few = None if enough else (int(row["seeds_A"]), int(row["seeds_B"]))
+        extra["label"] = label(row["outcome"], bool(extra["paper_gain_outside"]), pr, too_few)
         out.append({**row.to_dict(), **extra})
     return pd.DataFrame(out)
 

@@ -319,7 +319,8 @@ SEED_PROGRESS = REFERENCE / "tables" / "seeds" / "progress.csv"
 
 def seed_progress(root: Path = REFERENCE) -> str:
     """docs/results-paper.md's table of the registered seed rows (issue 41): the count fixed
-    in advance, the AMD seeds committed per arm, and the row's numbers so far."""
+    in advance, the AMD seeds committed per arm, and the row's numbers so far (intervals from
+    the verdict's minimum seed count per arm on)."""
     path = root / SEED_PROGRESS.relative_to(REFERENCE)
     if not path.exists():
         return "No registered row has a committed verdict yet (`make seeds-reference`).\n"
@@ -327,7 +328,10 @@ def seed_progress(root: Path = REFERENCE) -> str:
     lines = ["| claim | env | registered per arm | AMD seeds (A / B) | status | P(A > B) | AS change | paper | label |",
              "|---|---|---|---|---|---|---|---|---|"]
     for _, r in v.iterrows():
-        if np.isfinite(r.get("poi", np.nan)):
+        if np.isfinite(r.get("poi", np.nan)) and min(int(r["seeds_A"]), int(r["seeds_B"])) < MIN_SEEDS:
+            poi, change = _num(r["poi"]), f"{_pct(r['change_pct'])} (too few seeds for an interval)"
+            paper, label = _pct(r["paper_gain_pct"]), r["label"]
+        elif np.isfinite(r.get("poi", np.nan)):
             poi = f"{_num(r['poi'])} [{_num(r['poi_lo'])}, {_num(r['poi_hi'])}]"
             change = f"{_pct(r['change_pct'])} [{_pct(r['change_lo'])[:-2]}, {_pct(r['change_hi'])[:-2]}]"
             paper, label = _pct(r["paper_gain_pct"]), r["label"]
