@@ -85,3 +85,11 @@ def test_a_row_below_the_verdicts_minimum_shows_points_and_no_interval(tmp_path)
     assert "| 3 / 3 | interim (3 of 20) | 0.11 | −31.6 % (too few seeds for an interval) | +27.4 % |" in few
     assert "[" not in few
     assert "| 5 / 6 | interim (3 of 20) | 0.11 [0.00, 0.44] | −31.6 % [−51.6, −2.1] |" in five
+    # the README's line: counts, and a complete row's verdict as the answer table gives one
+    from erci.analysis.snippets import seed_progress_sentence
+
+    done = {**row, "seeds_A": 20, "seeds_B": 21, "status": "complete", "label": "undecided (power 0.31)"}
+    pd.DataFrame([{**row, "seeds_A": 3, "seeds_B": 4}, done]).to_csv(path, index=False)
+    assert seed_progress_sentence(tmp_path) == (
+        "Seeds fixed in advance (issue 41; AMD seeds per arm): Humanoid TD3-PERCI vs TD3-PER 3 of 20 (interim); "
+        "Humanoid TD3-PERCI vs TD3-PER 20 of 20 (done: 0.11 [0.00, 0.44]; −31.6 % (+27.4 %); undecided, power 0.31).\n")

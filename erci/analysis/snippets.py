@@ -344,14 +344,18 @@ def seed_progress(root: Path = REFERENCE) -> str:
 
 
 def seed_progress_sentence(root: Path = REFERENCE) -> str:
-    """The README's one line on the registered seed counts (issue 41) and how far each is."""
+    """The README's one line on the registered seed counts (issue 41), how far each is, and
+    a complete row's verdict in the answer table's form."""
     path = root / SEED_PROGRESS.relative_to(REFERENCE)
     if not path.exists():
         return "No registered seed row is committed yet.\n"
     parts = []
     for _, r in pd.read_csv(path).iterrows():
         n = min(int(r["seeds_A"]), int(r["seeds_B"]))
-        state = "done" if r["status"] == "complete" else "interim"
+        state = "interim"
+        if r["status"] == "complete":  # its verdict, as the README's answer table gives a row's
+            state = (f"done: {_num(r['poi'])} [{_num(r['poi_lo'])}, {_num(r['poi_hi'])}]; "
+                     f"{_pct(r['change_pct'])} ({_pct(r['paper_gain_pct'])}); {short_label(r['label'])}")
         parts.append(f"{ENV_TITLES.get(r['env'], r['env']).split(' (')[0]} {r['claim']} {n} of "
                      f"{int(r['registered_per_arm'])} ({state})")
     return "Seeds fixed in advance (issue 41; AMD seeds per arm): " + "; ".join(parts) + ".\n"
