@@ -376,7 +376,8 @@ def _arm_cpus(*arm_dirs: Path, runs: tuple[Path, ...] = ()) -> str:
 def _poi_change(r: pd.Series) -> str:
     """A readings row as 'P [CI]; AS change [CI]', without intervals below the verdict's seeds."""
     if not bool(r["min_seeds_met"]):
-        return f"{_num(r['poi'])}; {_pct(r['AS'])} (no CI: {int(min(r['seeds_A'], r['seeds_B']))} seeds)"
+        n = int(min(r["seeds_A"], r["seeds_B"]))
+        return f"{_num(r['poi'])}; {_pct(r['AS'])} (no CI: {n} seed{'s' if n != 1 else ''})"
     return (f"{_num(r['poi'])} [{_num(r['poi_lo'])}, {_num(r['poi_hi'])}]; "
             f"{_pct(r['AS'])} [{_pct(r['AS_lo'])[:-2]}, {_pct(r['AS_hi'])[:-2]}]")
 
