@@ -163,4 +163,4 @@ study-add: $(STAMP) ## add the finished cells under STUDY_RUNS (dose_study.py's 
 study-reference: study-add ## study-add, then every study table, figure and page that reads the cells
 	$(MAKE) --no-print-directory dose-reference seeds-reference readings-reference WRITE_SNIPPETS=:
 	if [ -d $(PILOT_RUNS) ]; then $(MAKE) --no-print-directory pilot-reference WRITE_SNIPPETS=:; fi
-	$(PY) -m erci.analysis.snippets --write $(SNIPPET_DOCS)
+	$(WRITE_SNIPPETS)

@@ -283,13 +283,12 @@ def annotate(verdict: pd.DataFrame, runs: pd.DataFrame, gains: PaperGains, metri
             else:
                 pw = aggregate_power(g, mb, sa, sb, pairs)
                 n80 = aggregate_seeds(g, mb, sa, sb)
+            # below the rule's minimum it decides nothing: no power and no null rate to simulate
             pr = rule_power(mb, deltas, sa, sb, [p[0] for p in pairs], [p[1] for p in pairs], sims, rule_reps,
-                            seed)
+                            seed) if enough else 0.0
         else:
             pw, pr, n80 = float("nan"), float("nan"), None
-        null = null_rate(int(row["seeds_A"]), int(row["seeds_B"]), len(envs))
-        if not enough:  # below the rule's minimum it decides nothing
-            pr, null = (0.0 if np.isfinite(pr) else pr), 0.0
+        null = null_rate(int(row["seeds_A"]), int(row["seeds_B"]), len(envs)) if enough else 0.0
         extra.update({"power_welch": pw, "power_rule": pr, "seeds_80": n80 if n80 is not None else np.nan,
                       "null_rate": null})
         too_few = None if enough else (int(row["seeds_A"]), int(row["seeds_B"]))

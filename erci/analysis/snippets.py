@@ -328,15 +328,15 @@ def seed_progress(root: Path = REFERENCE) -> str:
     lines = ["| claim | env | registered per arm | AMD seeds (A / B) | status | P(A > B) | AS change | paper | label |",
              "|---|---|---|---|---|---|---|---|---|"]
     for _, r in v.iterrows():
-        if np.isfinite(r.get("poi", np.nan)) and min(int(r["seeds_A"]), int(r["seeds_B"])) < MIN_SEEDS:
-            poi, change = _num(r["poi"]), f"{_pct(r['change_pct'])} (too few seeds for an interval)"
-            paper, label = _pct(r["paper_gain_pct"]), r["label"]
-        elif np.isfinite(r.get("poi", np.nan)):
-            poi = f"{_num(r['poi'])} [{_num(r['poi_lo'])}, {_num(r['poi_hi'])}]"
-            change = f"{_pct(r['change_pct'])} [{_pct(r['change_lo'])[:-2]}, {_pct(r['change_hi'])[:-2]}]"
-            paper, label = _pct(r["paper_gain_pct"]), r["label"]
-        else:
+        if not np.isfinite(r.get("poi", np.nan)):
             poi = change = paper = label = "—"
+        else:
+            paper, label = _pct(r["paper_gain_pct"]), r["label"]
+            if min(int(r["seeds_A"]), int(r["seeds_B"])) < MIN_SEEDS:
+                poi, change = _num(r["poi"]), f"{_pct(r['change_pct'])} (too few seeds for an interval)"
+            else:
+                poi = f"{_num(r['poi'])} [{_num(r['poi_lo'])}, {_num(r['poi_hi'])}]"
+                change = f"{_pct(r['change_pct'])} [{_pct(r['change_lo'])[:-2]}, {_pct(r['change_hi'])[:-2]}]"
         lines.append(f"| {r['claim']} | {ENV_TITLES.get(r['env'], r['env'])} | {int(r['registered_per_arm'])} "
                      f"| {int(r['seeds_A'])} / {int(r['seeds_B'])} | {r['status']} | {poi} | {change} | {paper} "
                      f"| {label} |")
